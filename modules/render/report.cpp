@@ -55,11 +55,13 @@ std::string html(const std::string& s) {
   return o;
 }
 
+// RFC 4648 base64. VTK's mark_end must stay off: it appends "====" to input whose size
+// is a multiple of 3, which browsers refuse (a third of a report's images were broken).
 std::string base64(const std::string& in) {
   std::string out(in.size() / 3 * 4 + 8, '\0');
   const unsigned long n = vtkBase64Utilities::Encode(
       reinterpret_cast<const unsigned char*>(in.data()), static_cast<unsigned long>(in.size()),
-      reinterpret_cast<unsigned char*>(&out[0]), 1);
+      reinterpret_cast<unsigned char*>(&out[0]), 0);
   out.resize(n);
   return out;
 }

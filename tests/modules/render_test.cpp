@@ -297,5 +297,25 @@ TEST(Report, RunAndSweepPagesReferenceOnlyFilesThatExist) {
   EXPECT_NE(all.find("case_002/report.html"), std::string::npos);
 }
 
+// Images are embedded as RFC 4648 base64 (its test vectors): at most two '=' of padding,
+// whatever the file's size modulo 3 (VTK's end mark made "====", which browsers refuse).
+TEST(Report, EmbeddedImagesAreStrictBase64ForEverySizeModuloThree) {
+  const testing::TempDir tmp("report_b64");
+  const fs::path run = tmp.path() / "run";
+  fs::create_directories(run / "render");
+  std::ofstream(run / "metrics.json")
+      << R"({"pipeline": "t", "status": "ok", "seed": 1, "metrics": {}, "wall_time_s": {}})";
+  std::ofstream(run / "config.resolved.yaml") << "nodes: {}\n";
+  const std::pair<const char*, const char*> cases[] = {
+      {"foo", "Zm9v"}, {"foob", "Zm9vYg=="}, {"fooba", "Zm9vYmE="}, {"foobar", "Zm9vYmFy"}};
+  for (const auto& [bytes, _] : cases)
+    std::ofstream(run / "render" / (std::string(bytes) + ".png"), std::ios::binary) << bytes;
+  const std::string page = testing::readFile(writeRunReport(run));
+  for (const auto& [bytes, encoded] : cases)
+    EXPECT_NE(page.find(std::string("base64,") + encoded + "\""), std::string::npos)
+        << bytes << " should be embedded as " << encoded;
+  EXPECT_EQ(page.find("==="), std::string::npos);
+}
+
 }  // namespace
 }  // namespace powderbed::render
