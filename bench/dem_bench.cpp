@@ -9,6 +9,11 @@
 //   dem_bench --mixed [--steps S]     (the size-ratio case, multi-level grid vs one grid)
 //   dem_bench --composite [--steps S] (5,000 glass fibres among 5,000 PA12 clumps, made by
 //                                      the powder generator, falling onto a plate)
+//   dem_bench --contended ...         (any of the above with a core-burning process beside
+//                                      it, started and stopped here: lines get contended=1)
+//   dem_bench --fixed-team ...        (threads as asked throughout, no adaptive team: the
+//                                      engine as it was before issue 20, for comparison)
+#include <signal.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -32,6 +37,39 @@
 using namespace powderbed;
 
 namespace {
+
+bool g_contended = false;
+bool g_fixed_team = false;  // --fixed-team: no adaptive thread team (the engine before issue 20)
+
+// One other process keeping one core busy, as a build, a browser or another job on a
+// shared node does, for as long as this object lives (only with --contended).
+class CoreBurner {
+ public:
+  CoreBurner() {
+    if (!g_contended) return;
+    pid_ = fork();
+    if (pid_ == 0) {
+      volatile unsigned long long x = 0;
+      for (;;)
+        x = x + 1;
+    }
+    usleep(100000);  // let the scheduler see it
+  }
+  ~CoreBurner() {
+    if (pid_ <= 0) return;
+    kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+  }
+  CoreBurner(const CoreBurner&) = delete;
+  CoreBurner& operator=(const CoreBurner&) = delete;
+
+ private:
+  pid_t pid_ = -1;
+};
+
+const char* contendedField() {
+  return g_contended ? " contended=1" : "";
+}
 
 std::vector<std::array<double, 4>> readBed(const std::string& path) {
   std::ifstream in(path);
@@ -73,6 +111,7 @@ Result runOne(const std::vector<std::array<double, 4>>& rows, int threads, int t
   s.periodic_hi = {tile * L, tile * L, 0};
   s.threads = threads;
   s.skin = 5e-6;  // 0.1 d, as the LIGGGHTS run (neighbor 5e-6 bin)
+  s.adaptive_threads = !g_fixed_team;
   dem::WallSpec floor;
   floor.name = "floor";
   floor.material = pa12;
@@ -87,12 +126,16 @@ Result runOne(const std::vector<std::array<double, 4>>& rows, int threads, int t
   r.wall_s = wall;
   std::snprintf(r.line, sizeof r.line,
                 "threads=%d particles=%zu steps=%lld wall_s=%.3f particle_steps_per_s=%.4g "
-                "contacts=%zu peak_rss_mb=%.1f",
+                "contacts=%zu peak_rss_mb=%.1f%s%s",
                 threads, n, steps, wall, static_cast<double>(n) * steps / wall, eng.contactCount(),
-                ru.ru_maxrss / 1024.0);
+                ru.ru_maxrss / 1024.0, contendedField(), g_fixed_team ? " fixed_team=1" : "");
   const auto st = eng.stats();
-  std::fprintf(stderr, "  %s (rebuilds=%lld verlet_pairs=%zu grid_levels=%d)\n", r.line,
-               st.rebuilds, st.pairs, st.levels);
+  const auto team = eng.teamReport();
+  std::fprintf(stderr,
+               "  %s (rebuilds=%lld verlet_pairs=%zu grid_levels=%d threads_at_end=%d "
+               "contended_windows=%lld/%lld last_core_share=%.2f)\n",
+               r.line, st.rebuilds, st.pairs, st.levels, team.in_use, team.contended_windows,
+               team.windows, team.core_share);
   return r;
 }
 
@@ -209,24 +252,31 @@ void runComposite(long long steps) {
   for (int threads : {1, 2}) {
     dem::EngineSettings s;
     s.threads = threads;
+    s.adaptive_threads = !g_fixed_team;
     s.periodic = {true, true, false};
     s.periodic_hi = {1500e-6, 650e-6, 0};
     dem::WallSpec plate;
     plate.material = mats.find("steel_316L");
     dem::Engine eng(bodies, mats, s, {plate});
     eng.step(200);  // warm up, first rebuilds
-    const auto t0 = std::chrono::steady_clock::now();
-    eng.step(steps);
-    const double wall =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    double wall = 0.0;
+    {
+      CoreBurner burner;
+      const auto t0 = std::chrono::steady_clock::now();
+      eng.step(steps);
+      wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
     const auto st = eng.stats();
+    const auto team = eng.teamReport();
     std::printf(
         "composite threads=%d steps=%lld dt=%.3g wall_s=%.3f element_steps_per_s=%.3g "
         "body_steps_per_s=%.3g contacts=%zu segment_pairs=%zu verlet_pairs=%zu "
-        "rebuilds=%lld rebuild_ms_each=%.1f\n",
+        "rebuilds=%lld rebuild_ms_each=%.1f threads_at_end=%d contended_windows=%lld/%lld%s%s\n",
         threads, steps, eng.dt(), wall, static_cast<double>(elements) * steps / wall,
         static_cast<double>(bodies.size()) * steps / wall, eng.contactCount(), st.segment_pairs,
-        st.pairs, st.rebuilds, 1e3 * st.rebuild_seconds / std::max<long long>(1, st.rebuilds));
+        st.pairs, st.rebuilds, 1e3 * st.rebuild_seconds / std::max<long long>(1, st.rebuilds),
+        team.in_use, team.contended_windows, team.windows, contendedField(),
+        g_fixed_team ? " fixed_team=1" : "");
     std::fflush(stdout);
   }
 }
@@ -247,14 +297,19 @@ int main(int argc, char** argv) {
       mixed = true;
     } else if (!std::strcmp(argv[i], "--composite")) {
       composite = true;
+    } else if (!std::strcmp(argv[i], "--contended")) {
+      g_contended = true;
+    } else if (!std::strcmp(argv[i], "--fixed-team")) {
+      g_fixed_team = true;
     } else if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) {
       repeat = std::max(1, std::atoi(argv[++i]));
     } else if (!std::strcmp(argv[i], "--only") && i + 2 < argc) {
       only_threads = std::atoi(argv[++i]);
       only_tile = std::atoi(argv[++i]);
     } else {
-      std::fprintf(
-          stderr, "usage: dem_bench [--bed FILE] [--steps S] [--repeat N] [--only THREADS TILE]\n");
+      std::fprintf(stderr,
+                   "usage: dem_bench [--bed FILE] [--steps S] [--repeat N] [--only THREADS TILE] "
+                   "[--mixed | --composite] [--contended] [--fixed-team]\n");
       return 2;
     }
   }
@@ -275,6 +330,7 @@ int main(int argc, char** argv) {
     for (int k = 0; k < repeat; ++k) {
       int fd[2];
       if (pipe(fd) != 0) return 1;
+      CoreBurner burner;  // started before the run's process, stopped after it
       const pid_t pid = fork();
       if (pid == 0) {
         close(fd[0]);

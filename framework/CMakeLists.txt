@@ -4,6 +4,7 @@ add_library(powderbed_framework
   src/bodies.cpp
   src/cli.cpp
   src/config_tree.cpp
+  src/core_budget.cpp
   src/expression.cpp
   src/geometry.cpp
   src/interrupt.cpp

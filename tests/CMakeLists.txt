@@ -28,6 +28,7 @@ powderbed_add_test(framework_tests
   framework/runner_test.cpp
   framework/cli_test.cpp
   framework/misc_test.cpp
+  framework/core_budget_test.cpp
   framework/mass_properties_test.cpp
 )
 
@@ -43,6 +44,7 @@ powderbed_add_test(dem_tests
   modules/dem_contact_test.cpp
   modules/dem_engine_test.cpp
   modules/dem_fibre_test.cpp
+  modules/dem_thread_team_test.cpp
 )
 target_link_libraries(dem_tests PRIVATE powderbed::dem_engine)
 

@@ -6,8 +6,8 @@
 #include <iostream>
 #include <set>
 #include <sstream>
-#include <thread>
 
+#include "powderbed/core_budget.hpp"
 #include "powderbed/interrupt.hpp"
 #include "powderbed/runner.hpp"
 
@@ -97,7 +97,8 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
                                             "run folder (default runs/<pipeline>-<timestamp>)")(
       "set,s", po::value(&sets)->composing(),
       "override a value: node.param=VALUE, VARIABLE=VALUE, node.repeat=N (repeatable)")(
-      "threads,j", po::value(&threads), "threads (default: all cores)")(
+      "threads,j", po::value(&threads),
+      "threads (default and most: the cores this process may use)")(
       "seed", po::value(&seed), "random seed (overrides pipeline.seed)")(
       "force", "reuse a non-empty run folder (its contents are removed)")(
       "log-level", po::value(&log_level), "trace, debug, info, warn, error or off");
@@ -124,7 +125,11 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
     err << "powderbed run: --threads must be >= 1\n";
     return kExitBadInput;
   }
-  if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
+  // Never more threads than the cores this process may use: the extra ones would only
+  // wait for each other at every step's barriers.
+  const CoreBudget cores = coreBudget();
+  const int asked = threads;
+  if (threads == 0 || threads > cores.usable) threads = cores.usable;
 
   Loaded l;
   try {
@@ -154,6 +159,11 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
   logger.info("powderbed", std::string("version ") + versionString() + ", pipeline " + l.spec.name +
                                ", seed " + std::to_string(l.spec.seed) + ", " +
                                std::to_string(threads) + " thread(s), output in " + dir.string());
+  logger.info("powderbed", "threads: " + std::to_string(threads) + " of " + cores.describe());
+  if (asked > threads)
+    logger.warn("powderbed", "--threads " + std::to_string(asked) + " is more than the " +
+                                 cores.describe() + " this process may use; running " +
+                                 std::to_string(threads));
   RunOptions o{dir, threads, &logger, &progress};
   RunResult r;
   try {
@@ -313,7 +323,8 @@ std::string usage(const ModuleRegistry& registry) {
   std::string u = kUsage;
   if (registry.commands().empty()) return u;
   std::string extra;
-  for (const auto& [name, c] : registry.commands()) extra += "  " + c.summary + "\n";
+  for (const auto& [name, c] : registry.commands())
+    extra += "  " + c.summary + "\n";
   const std::size_t at = u.find("\n  --version");
   return u.insert(at, extra);
 }

@@ -54,6 +54,7 @@ void ProgressReporter::begin(const std::string& stage, std::uint64_t total,
   unit_ = unit;
   total_ = total;
   done_ = 0;
+  note_.clear();
   start_ = last_print_ = Clock::now();
   active_ = true;
 }
@@ -61,6 +62,11 @@ void ProgressReporter::begin(const std::string& stage, std::uint64_t total,
 void ProgressReporter::setTotal(std::uint64_t total) {
   std::lock_guard<std::mutex> lock(mutex_);
   total_ = total;
+}
+
+void ProgressReporter::setNote(const std::string& note) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  note_ = note;
 }
 
 void ProgressReporter::update(std::uint64_t done) {
@@ -97,7 +103,8 @@ void ProgressReporter::clearLine() {
 void ProgressReporter::print(bool) {
   if (!active_) return;
   const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
-  const std::string line = formatLine(stage_, done_, total_, elapsed, unit_);
+  std::string line = formatLine(stage_, done_, total_, elapsed, unit_);
+  if (!note_.empty()) line += " (" + note_ + ")";
   if (mode_ == Mode::kTerminal) {
     // The logger's lock keeps a log line from landing in the middle of this one.
     std::unique_lock<std::mutex> lock;

@@ -5,6 +5,7 @@
 
 #include "aor/aor.hpp"
 #include "bed_io/bed_io.hpp"
+#include "dem/contention_watch.hpp"
 #include "dem/engine.hpp"
 #include "generator/placement.hpp"
 #include "powderbed/interrupt.hpp"
@@ -177,6 +178,7 @@ class AorModule final : public Module {
     // At most: two full settlings and the lift; revised when the first settling ends.
     Progress progress(ctx.progress(), ctx.nodePath(),
                       static_cast<std::uint64_t>(2 * settle_steps + lift_steps));
+    dem::ContentionWatch watchContention;
     long long done_steps = 0;
     auto advance = [&](long long steps) {
       for (long long k = 0; k < steps;) {
@@ -185,6 +187,7 @@ class AorModule final : public Module {
         k += slice;
         done_steps += slice;
         progress.update(static_cast<std::uint64_t>(done_steps));
+        watchContention(eng, progress, ctx);
         if (stopRequested()) {
           record();
           writeBedFile(eng.snapshot(), mats, (dir / "bed_final.h5").string());

@@ -5,6 +5,7 @@
 #include <fstream>
 
 #include "bed_io/bed_io.hpp"
+#include "dem/contention_watch.hpp"
 #include "dem/dem_module.hpp"
 #include "dem/engine.hpp"
 #include "powderbed/interrupt.hpp"
@@ -115,6 +116,7 @@ class DemModule final : public Module {
     const long long per_output =
         std::max(1LL, static_cast<long long>(std::llround(c_.output_interval / eng.dt())));
     Progress progress(ctx.progress(), ctx.nodePath(), static_cast<std::uint64_t>(total));
+    dem::ContentionWatch watchContention;
     std::string why_stopped = "reached the duration";
     try {
       while (eng.stepCount() < total) {
@@ -125,6 +127,7 @@ class DemModule final : public Module {
           eng.step(slice);
           done += slice;
           progress.update(static_cast<std::uint64_t>(eng.stepCount()));
+          watchContention(eng, progress, ctx);
           if (stopRequested()) {
             record();
             writeFinal(eng, mats, dir);

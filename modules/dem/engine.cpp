@@ -9,7 +9,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <limits>
 #include <numeric>
 #include <sstream>
@@ -18,6 +20,7 @@
 #include "dem/fibre_bond.hpp"
 #include "dem/hertz_mindlin.hpp"
 #include "dem/rigid_rotation.hpp"
+#include "dem/thread_team.hpp"
 #include "dem/wall_geometry.hpp"
 #include "powderbed/geometry.hpp"
 
@@ -68,8 +71,9 @@ struct Engine::Impl {
   EngineSettings s;
   double dt = 0.0, time = 0.0, skin = 0.0;
   long long steps = 0, rebuilds = 0;
-  int threads = 1;
+  int threads = 1;        // the team now: settings.threads, or fewer (see team)
   bool parallel = false;  // threads > 1 and enough bodies to pay for a parallel region
+  ThreadTeam team{1};     // fewer threads while another process competes for the cores
   std::array<double, 3> box_len{};
 
   // Per body work arrays.
@@ -547,33 +551,54 @@ struct Engine::Impl {
       }
     }
     shared_bodies.clear();
-    if (parallel) {
-      block_start.assign(static_cast<std::size_t>(threads) + 1, np);
-      block_start[0] = 0;
-      std::vector<float> cost(np);
-      double work = 0.0;
-      for (std::size_t q = 0; q < np; ++q) {
-        const Pair& P = pairs[q];
-        const ElementState &A = es[P.a], &B = es[P.b];
-        const double dx = B.x + P.ix * box_len[0] - A.x, dy = B.y + P.iy * box_len[1] - A.y,
-                     dz = B.z + P.iz * box_len[2] - A.z;
-        cost[q] = dx * dx + dy * dy + dz * dz < (A.r + B.r) * (A.r + B.r) ? 4.0f : 1.0f;
-        work += cost[q];
-      }
-      double so_far = 0.0;
-      int cut = 1;
-      for (std::size_t q = 0; q < np && cut < threads; ++q) {
-        while (cut < threads && so_far >= work * cut / threads)
-          block_start[cut++] = q;
-        so_far += cost[q];
-      }
-      while (cut < threads)
-        block_start[cut++] = np;
-      classifyShared();
-    }
+    if (parallel) cutBlocks();
     ex0 = ex, ey0 = ey, ez0 = ez;
   }
   std::vector<std::uint64_t> e_key_old_;
+
+  // Cuts the pair list into one block per thread (see block_start) and marks the shared
+  // bodies. Where the cut falls changes only who computes what, never the result.
+  void cutBlocks() {
+    const std::size_t np = pairs.size();
+    block_start.assign(static_cast<std::size_t>(threads) + 1, np);
+    block_start[0] = 0;
+    std::vector<float> cost(np);
+    double work = 0.0;
+    for (std::size_t q = 0; q < np; ++q) {
+      const Pair& P = pairs[q];
+      const ElementState &A = es[P.a], &B = es[P.b];
+      const double dx = B.x + P.ix * box_len[0] - A.x, dy = B.y + P.iy * box_len[1] - A.y,
+                   dz = B.z + P.iz * box_len[2] - A.z;
+      cost[q] = dx * dx + dy * dy + dz * dz < (A.r + B.r) * (A.r + B.r) ? 4.0f : 1.0f;
+      work += cost[q];
+    }
+    double so_far = 0.0;
+    int cut = 1;
+    for (std::size_t q = 0; q < np && cut < threads; ++q) {
+      while (cut < threads && so_far >= work * cut / threads)
+        block_start[cut++] = q;
+      so_far += cost[q];
+    }
+    while (cut < threads)
+      block_start[cut++] = np;
+    classifyShared();
+  }
+
+  // Runs on t threads from the next step (the team adapts, see thread_team.hpp). The
+  // pair list does not depend on the thread count, only its cut into blocks does, so
+  // the result is the same bits either way.
+  void setTeam(int t) {
+    threads = std::max(1, t);
+    parallel = threads > 1 && b.size() >= s.parallel_min_bodies;
+    shared_bodies.clear();
+    for (Pair& P : pairs)
+      P.shared_a = P.shared_b = 0;
+    if (parallel) {
+      // Scratch for the shared sides, written by every touching shared pair each step.
+      pforce.assign(pairs.size(), PairForce{});
+      cutBlocks();
+    }
+  }
 
   // Marks the bodies whose pairs fall in more than one thread block (see block_start).
   void classifyShared() {
@@ -1488,6 +1513,7 @@ Engine::Engine(BodyStore bodies, const MaterialTable& materials, EngineSettings 
   m.s = settings;
   m.threads = std::max(1, settings.threads);
   m.parallel = m.threads > 1 && m.b.size() >= settings.parallel_min_bodies;
+  m.team = ThreadTeam(settings.adaptive_threads && m.parallel ? m.threads : 1);
   for (std::size_t i = 0; i < m.b.size(); ++i)
     if (m.b.material[i] < 0 || static_cast<std::size_t>(m.b.material[i]) >= m.mats.size())
       throw std::invalid_argument("body id " + std::to_string(m.b.id[i]) +
@@ -1571,8 +1597,25 @@ Engine::Engine(BodyStore bodies, const MaterialTable& materials, EngineSettings 
 
 Engine::~Engine() = default;
 
+namespace {
+
+double wallSeconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// The calling thread's CPU time: below the wall time while it waits for a core.
+double threadCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+}  // namespace
+
 void Engine::step(long long n) {
   Impl& m = *impl_;
+  const bool adapt = m.team.requested() > 1;
+  if (adapt) m.team.restart(wallSeconds(), threadCpuSeconds());
   for (long long k = 0; k < n; ++k) {
     // Per-pair forces are kept only for the step a snapshot can see.
     m.record_pair_forces = k + 1 == n;
@@ -1583,7 +1626,49 @@ void Engine::step(long long n) {
     m.time += m.dt;
     ++m.steps;
     m.checkState();
+    if (adapt) {
+      const double now = wallSeconds();
+      if (m.team.windowDone(now) && m.team.closeWindow(now, threadCpuSeconds()))
+        m.setTeam(m.team.size());
+    }
   }
+}
+
+void Engine::setTeamSize(int threads) {
+  Impl& m = *impl_;
+  m.setTeam(std::clamp(threads, 1, std::max(1, m.s.threads)));
+}
+
+int Engine::threadsInUse() const {
+  return impl_->parallel ? impl_->threads : 1;
+}
+
+std::string contentionNote(const Engine::TeamReport& team) {
+  if (!team.contended) return "";
+  char buf[200];
+  if (team.in_use < team.requested)
+    std::snprintf(buf, sizeof buf,
+                  "another process is competing for the cores: running on %d of %d threads, "
+                  "which measured faster",
+                  team.in_use, team.requested);
+  else
+    std::snprintf(buf, sizeof buf,
+                  "another process is competing for the cores: the stepping thread had %.0f %% "
+                  "of a core",
+                  100.0 * team.core_share);
+  return buf;
+}
+
+Engine::TeamReport Engine::teamReport() const {
+  const ThreadTeam& t = impl_->team;
+  TeamReport r;
+  r.requested = std::max(1, impl_->s.threads);
+  r.in_use = threadsInUse();
+  r.contended = t.requested() > 1 && t.contended();
+  r.core_share = t.lastShare();
+  r.windows = t.windows();
+  r.contended_windows = t.contendedWindows();
+  return r;
 }
 
 double Engine::dt() const {

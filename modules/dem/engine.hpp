@@ -52,6 +52,9 @@ struct EngineSettings {
   /// Threads are used only from this many bodies up: below, a step is too short to pay
   /// for the parallel regions (measured: 300 clumps ran 2x slower on two threads).
   std::size_t parallel_min_bodies = 2048;
+  /// Run on fewer threads while another process competes for the cores and one thread
+  /// is measured to be faster (thread_team.hpp). Changes the speed, never the result.
+  bool adaptive_threads = true;
 };
 
 /// How long powder released from rest must fall before a kinetic-energy test means
@@ -152,9 +155,27 @@ class Engine {
   };
   Stats stats() const;
 
+  /// Threads the steps run on now: settings.threads, or fewer while the team has found
+  /// another process competing for the cores (or below parallel_min_bodies: 1).
+  int threadsInUse() const;
+  /// Runs on `threads` (1 to settings.threads) from the next step. The result is the same
+  /// bits on any team size; with adaptive_threads the team may change it again.
+  void setTeamSize(int threads);
+  struct TeamReport {
+    int requested = 1, in_use = 1;
+    bool contended = false;   // the last windows said another process wants the cores
+    double core_share = 1.0;  // the stepping thread's share of a core, last full-team window
+    long long windows = 0, contended_windows = 0;
+  };
+  TeamReport teamReport() const;
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// One sentence for the progress line and the log while the team is short of cores
+/// ("another process is competing for the cores: ..."), "" when it is not.
+std::string contentionNote(const Engine::TeamReport& team);
 
 }  // namespace powderbed::dem

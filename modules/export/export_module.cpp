@@ -1,5 +1,8 @@
 // The `export` module: writes a bed (and the analyser's grids) for ParaView, OpenVDB
 // tools and melt-pool codes.
+#include <tbb/task_arena.h>
+
+#include <algorithm>
 #include <filesystem>
 
 #include "export/export.hpp"
@@ -20,7 +23,14 @@ class ExportModule final : public Module {
  public:
   explicit ExportModule(ExportConfig c) : c_(std::move(c)) {}
 
+  // TBB (and OpenVDB's tools on it) would take every core of the machine; the run's
+  // --threads, or a sweep case's share of them, is the budget (issue 20).
   void run(RunContext& ctx, PortData& io) override {
+    tbb::task_arena arena(std::max(1, ctx.threads()));
+    arena.execute([&] { runInArena(ctx, io); });
+  }
+
+  void runInArena(RunContext& ctx, PortData& io) {
     const auto bed = io.bedInput("bed");
     // A NaN or a negative radius stops here with the body's id, not deep in a grid.
     bed->bodies.validate();

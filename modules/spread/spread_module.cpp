@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "bed_io/bed_io.hpp"
+#include "dem/contention_watch.hpp"
 #include "dem/engine.hpp"
 #include "powderbed/interrupt.hpp"
 #include "spread/spread.hpp"
@@ -219,6 +220,7 @@ class SpreadModule final : public Module {
         ((c_.settle_before ? c_.settle_max : 0.0) + (end - c_.x0) / c_.speed + c_.settle_max) /
         eng.dt());
     Progress progress(ctx.progress(), ctx.nodePath(), static_cast<std::uint64_t>(expected));
+    dem::ContentionWatch watchContention;
     long long done_steps = 0;
     auto advance = [&](long long n) {
       for (long long k = 0; k < n;) {
@@ -227,6 +229,7 @@ class SpreadModule final : public Module {
         k += slice;
         done_steps += slice;
         progress.update(static_cast<std::uint64_t>(done_steps));
+        watchContention(eng, progress, ctx);
         if (stopRequested()) {
           record();
           writeBedFile(eng.snapshot(), mats, (dir / "bed_final.h5").string());

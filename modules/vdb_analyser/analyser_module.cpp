@@ -1,4 +1,6 @@
 // The `bed_analyser` module: a bed on OpenVDB grids and the numbers of Section 3.3.
+#include <tbb/task_arena.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -37,7 +39,14 @@ class BedAnalyserModule final : public Module {
  public:
   explicit BedAnalyserModule(AnalyserConfig c) : c_(std::move(c)) {}
 
+  // TBB (and OpenVDB's tools on it) would take every core of the machine; the run's
+  // --threads, or a sweep case's share of them, is the budget (issue 20).
   void run(RunContext& ctx, PortData& io) override {
+    tbb::task_arena arena(std::max(1, ctx.threads()));
+    arena.execute([&] { runInArena(ctx, io); });
+  }
+
+  void runInArena(RunContext& ctx, PortData& io) {
     // A bed, or particles straight from a generator (no contacts, not periodic, layer 0).
     const auto bed = io.bedInput("bed");
     const BodyStore& b = bed->bodies;

@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "powderbed/cli.hpp"
+#include "powderbed/core_budget.hpp"
 #include "powderbed/interrupt.hpp"
 #include "test_modules.hpp"
 #include "test_util.hpp"
@@ -140,4 +141,26 @@ TEST_F(Cli, ModulesAndConfigDefault) {
   EXPECT_EQ(cli({"validate", tmp.write("from_default.yaml", text)}), kExitOk) << err.str() << text;
   EXPECT_EQ(cli({"config", "--default", "nope"}), kExitBadInput);
   EXPECT_EQ(cli({"config"}), kExitBadInput);
+}
+
+// --threads never exceeds the cores this process may use; the log says how many it got.
+TEST_F(Cli, ThreadsAreCappedAtTheCoresThisProcessMayUse) {
+  const std::string file = tmp.write("good.yaml", kGood);
+  const CoreBudget cores = coreBudget();
+  const std::string dir = (tmp.path() / "many").string();
+  EXPECT_EQ(cli({"run", file, "--out", dir, "--threads", "4096", "--log-level", "off"}), kExitOk)
+      << err.str();
+  const std::string log = powderbed::testing::readFile(fs::path(dir) / "run.log");
+  const std::string n = std::to_string(cores.usable);
+  EXPECT_NE(log.find("threads: " + n + " of " + cores.describe()), std::string::npos) << log;
+  EXPECT_NE(log.find("--threads 4096 is more than the " + cores.describe() +
+                     " this process may use; running " + n),
+            std::string::npos)
+      << log;
+  // The default is the same budget, without a warning.
+  const std::string dflt = (tmp.path() / "default").string();
+  EXPECT_EQ(cli({"run", file, "--out", dflt, "--log-level", "off"}), kExitOk) << err.str();
+  const std::string log2 = powderbed::testing::readFile(fs::path(dflt) / "run.log");
+  EXPECT_NE(log2.find("threads: " + n + " of "), std::string::npos) << log2;
+  EXPECT_EQ(log2.find("is more than the"), std::string::npos) << log2;
 }

@@ -84,3 +84,27 @@ TEST(Registry, InitializeTwiceIsHarmlessButConflictsAreNot) {
   two_types.outputs = {{"o", {product::kMetrics, product::kBed}, true, ""}};
   EXPECT_THROW(r.add(two_types), std::logic_error);
 }
+
+TEST(Progress, NoteIsShownAfterTheLineUntilTheNextStage) {
+  powderbed::testing::TempDir tmp{"progress"};
+  const std::string path = (tmp.path() / "log.txt").string();
+  {
+    Logger log;
+    log.setStderrLevel(LogLevel::kOff);
+    log.openFile(path);
+    ProgressReporter r(ProgressReporter::Mode::kPlain, &log, 0.0);
+    r.begin("spread", 100);
+    r.setNote("another process is competing for the cores");
+    r.update(10);
+    r.end();
+    r.begin("settle", 100);
+    r.update(20);
+    r.end();
+  }
+  const std::string text = powderbed::testing::readFile(path);
+  EXPECT_NE(text.find("ETA"), std::string::npos) << text;
+  EXPECT_NE(text.find(" (another process is competing for the cores)"), std::string::npos) << text;
+  const auto settle = text.find("settle:");
+  ASSERT_NE(settle, std::string::npos) << text;
+  EXPECT_EQ(text.find("competing", settle), std::string::npos) << text;
+}

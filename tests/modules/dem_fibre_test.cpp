@@ -373,9 +373,11 @@ TEST(DemFibre, OneAndTwoThreadsGiveBitIdenticalStatesWithFibres) {
     b.addSphere({u(rng) * W, u(rng) * W, 100e-6 + 2e-6 * (n % 5)}, 4e-6, f.pa12, 1020.0);
     v0.push_back({0, 0, -1.0});
   }
-  auto run = [&](int threads) {
+  // switching: 2 threads, the team size changed between steps (1, 2, 1, ...).
+  auto run = [&](int threads, bool switching = false) {
     EngineSettings s;
     s.threads = threads;
+    s.adaptive_threads = false;
     s.parallel_min_bodies = 0;  // a small bed, but really on two threads
     s.periodic = {true, true, false};
     s.periodic_hi = {W, W, 0};
@@ -386,15 +388,20 @@ TEST(DemFibre, OneAndTwoThreadsGiveBitIdenticalStatesWithFibres) {
       eng.setVelocity(static_cast<std::int64_t>(i), v0[i], {0, 0, 0});
     std::size_t seen = 0;
     for (int k = 0; k < 40; ++k) {
+      if (switching && k % 3 == 0) eng.setTeamSize(eng.threadsInUse() == 1 ? 2 : 1);
       eng.step(100);
       seen += eng.contactCount();
     }
     EXPECT_GT(seen, 200u);  // contacts came and went all along
     return eng.snapshot();
   };
-  const BedProduct one = run(1), two = run(2);
+  const BedProduct one = run(1), two = run(2), switched = run(2, true);
   EXPECT_EQ(one.bodies.px, two.bodies.px);
   EXPECT_EQ(one.bodies.vz, two.bodies.vz);
   EXPECT_EQ(one.bodies.wx, two.bodies.wx);
   EXPECT_EQ(one.contacts.size(), two.contacts.size());
+  EXPECT_EQ(one.bodies.px, switched.bodies.px);
+  EXPECT_EQ(one.bodies.vz, switched.bodies.vz);
+  EXPECT_EQ(one.bodies.wx, switched.bodies.wx);
+  EXPECT_EQ(one.contacts.size(), switched.contacts.size());
 }

@@ -23,6 +23,9 @@ class ProgressReporter {
   void update(std::uint64_t done);
   /// Revises the stage's total once it is known better (the ETA follows).
   void setTotal(std::uint64_t total);
+  /// A short remark shown at the end of the stage's line until changed ("" for none),
+  /// e.g. that another process is competing for the cores. begin() clears it.
+  void setNote(const std::string& note);
   void end();
   /// Clears a terminal line (before a log line is printed).
   void clearLine();
@@ -41,7 +44,7 @@ class ProgressReporter {
   Logger* log_;
   double plain_interval_s_;
   std::mutex mutex_;
-  std::string stage_, unit_;
+  std::string stage_, unit_, note_;
   std::uint64_t total_ = 0, done_ = 0;
   Clock::time_point start_, last_print_;
   bool active_ = false, line_shown_ = false;
@@ -65,6 +68,9 @@ class Progress {
   }
   void setTotal(std::uint64_t total) {
     if (r_) r_->setTotal(total);
+  }
+  void setNote(const std::string& note) {
+    if (r_) r_->setNote(note);
   }
 
  private:

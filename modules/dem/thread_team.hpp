@@ -1,0 +1,87 @@
+// How many of its threads the engine uses right now: all of them, unless another process
+// is competing for the cores and one thread is measured to be faster.
+//
+// Why: a DEM step crosses about ten OpenMP barriers. When another process holds one of
+// two cores, the thread that reaches a barrier first spins (libgomp's default) while its
+// partner waits for that very core, and two threads ran 2.5x to 40x slower than one
+// (issue 20; bed16k, 1,000 steps: 1.49e6 particle-steps/s on 2 threads against 4.28e6 on
+// 1, with one core busy). A passive wait policy fixes the contended case but costs 55 %
+// on an idle machine here (futex wake-ups in a VM), so the team adapts instead.
+//
+// How: the engine times windows of steps (at least `window_s` of wall time). The calling
+// thread's CPU time over a window, divided by its wall time, is its share of a core: about
+// 1 when the team has its cores (spinning at a barrier counts as CPU), well below 1 when
+// it waits in the run queue. Below `contended_share` the team tries one thread for a
+// window and keeps it if its rate is clearly (`margin`) higher; on one thread it probes the
+// full team again after a hold that doubles while the contention lasts (so a probe costs
+// at most a few per cent), and returns to it as soon as the share is back.
+//
+// The engine gives the same bits on any thread count, so the team size changes only the
+// speed, never the result; the decisions may depend on timing.
+#pragma once
+
+namespace powderbed::dem {
+
+class ThreadTeam {
+ public:
+  struct Options {
+    double window_s = 0.05;         // shortest window that is judged
+    // A core share below this: competing for the cores. One other busy process on two
+    // cores leaves each of three tasks about 2/3 of a core; an idle VM's steal dips to
+    // 0.8 now and then (measured: 2-9 windows of 180 in a 9 s run).
+    double contended_share = 0.75;
+    // One thread must beat the full team's rate by this factor to be kept: consecutive
+    // windows differ by 10-20 % on a drifting machine, contention costs 2.4-2.9x.
+    double margin = 1.15;
+    int first_hold = 16;  // windows on one thread before the first probe (0.8 s)
+    int max_hold = 256;   // longest hold between probes (12.8 s): a probe costs < 1 %
+  };
+
+  /// `threads`: the team the engine was asked for. Below 2 the team never changes.
+  explicit ThreadTeam(int threads) : ThreadTeam(threads, Options{}) {}
+  ThreadTeam(int threads, Options options);
+
+  /// Threads to run the next step with.
+  int size() const { return size_; }
+  int requested() const { return requested_; }
+
+  /// Starts a new window (at the start of each Engine::step call: the time between calls
+  /// belongs to the caller, not to the team).
+  void restart(double wall_s, double cpu_s);
+  /// After each step: the wall clock and the calling thread's CPU clock (seconds, any
+  /// origin). Returns true when size() changed.
+  bool afterStep(double wall_s, double cpu_s) {
+    return windowDone(wall_s) && closeWindow(wall_s, cpu_s);
+  }
+  /// afterStep in two halves, so that the CPU clock (a system call) is read only when a
+  /// window ends: counts a step and says whether the window is long enough to judge...
+  bool windowDone(double wall_s);
+  /// ...then judges it and starts the next one; true when size() changed.
+  bool closeWindow(double wall_s, double cpu_s);
+
+  /// Windows judged, and those in which the team was short of cores (share below
+  /// contended_share, or running on fewer threads because of it).
+  long long windows() const { return windows_; }
+  long long contendedWindows() const { return contended_windows_; }
+  /// The core share of the last window judged on the full team (1 before any).
+  double lastShare() const { return last_share_; }
+  /// True while the last windows said another process is competing for the cores.
+  bool contended() const { return state_ != State::kFull || last_share_ < opt_.contended_share; }
+
+ private:
+  enum class State { kFull, kTryOne, kOne, kProbe };
+  void judge(double rate, double share);
+  void set(int size, State state);
+
+  Options opt_;
+  int requested_, size_;
+  State state_ = State::kFull;
+  double w0_ = 0.0, c0_ = 0.0;
+  long long steps_ = 0;
+  bool started_ = false;
+  double rate_full_ = 0.0, rate_one_ = 0.0, last_share_ = 1.0;
+  int hold_ = 0, next_hold_ = 0, cooldown_ = 0;
+  long long windows_ = 0, contended_windows_ = 0;
+};
+
+}  // namespace powderbed::dem

@@ -1,0 +1,206 @@
+// The engine's thread team (thread_team.hpp): decisions from measured windows, checked on
+// a simulated clock, and the engine's result unchanged by any change of team size.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "dem/engine.hpp"
+#include "dem/thread_team.hpp"
+
+using namespace powderbed;
+using namespace powderbed::dem;
+
+namespace {
+
+// A simulated machine: a step takes step_s(size) of wall time, and the stepping thread
+// gets `share` of a core while it runs on the full team with another process beside it.
+struct Machine {
+  double wall = 0.0, cpu = 0.0;
+  double full_step_s = 1e-3, one_step_s = 1.6e-3;  // idle: two threads 1.6x one
+  double contended_full_step_s = 4e-3;             // two threads behind a busy core
+  bool busy = false;
+  long long full_steps = 0, steps = 0;
+
+  void step(ThreadTeam& team) {
+    const bool full = team.size() > 1;
+    const double dt = !full ? one_step_s : busy ? contended_full_step_s : full_step_s;
+    const double share = full && busy ? 0.55 : 1.0;
+    wall += dt;
+    cpu += share * dt;
+    full_steps += full;
+    ++steps;
+    team.afterStep(wall, cpu);
+  }
+};
+
+}  // namespace
+
+TEST(ThreadTeam, KeepsEveryThreadOnAnIdleMachine) {
+  ThreadTeam team(2);
+  Machine m;
+  team.restart(m.wall, m.cpu);
+  for (int k = 0; k < 20000; ++k)
+    m.step(team);
+  EXPECT_EQ(team.size(), 2);
+  EXPECT_EQ(m.full_steps, m.steps);
+  EXPECT_GT(team.windows(), 300);
+  EXPECT_EQ(team.contendedWindows(), 0);
+  EXPECT_FALSE(team.contended());
+}
+
+TEST(ThreadTeam, DropsToOneThreadWhileACoreIsBusyAndProbesRarely) {
+  ThreadTeam team(2);
+  Machine m;
+  m.busy = true;
+  team.restart(m.wall, m.cpu);
+  for (int k = 0; k < 200000; ++k)
+    m.step(team);
+  EXPECT_EQ(team.size(), 1);
+  EXPECT_TRUE(team.contended());
+  // Wall time spent on the slow full team (probes): a few per cent of the run, with the
+  // hold doubling up to 256 windows.
+  const double probe_wall = static_cast<double>(m.full_steps) * m.contended_full_step_s;
+  EXPECT_LT(probe_wall / m.wall, 0.03) << m.full_steps << " full-team steps of " << m.steps;
+  // So the run is never slower than one thread would be, within the probes' cost.
+  EXPECT_LT(m.wall, 1.03 * static_cast<double>(m.steps) * m.one_step_s);
+}
+
+TEST(ThreadTeam, ReturnsToTheFullTeamWhenTheCoreIsFreeAgain) {
+  ThreadTeam team(2);
+  Machine m;
+  m.busy = true;
+  team.restart(m.wall, m.cpu);
+  for (int k = 0; k < 50000; ++k)
+    m.step(team);
+  ASSERT_EQ(team.size(), 1);
+  m.busy = false;
+  // The next probe comes within the longest hold (256 windows of 50 ms: 12.8 s).
+  const double t_free = m.wall;
+  while (team.size() == 1 && m.wall < t_free + 20.0)
+    m.step(team);
+  EXPECT_EQ(team.size(), 2);
+  EXPECT_LT(m.wall - t_free, 12.8 + 0.2);
+  for (int k = 0; k < 5000; ++k)
+    m.step(team);
+  EXPECT_EQ(team.size(), 2);
+  EXPECT_FALSE(team.contended());
+}
+
+TEST(ThreadTeam, KeepsTheFullTeamWhenItIsFasterEvenWhenContended) {
+  ThreadTeam team(2);
+  Machine m;
+  m.busy = true;
+  m.contended_full_step_s = 1.2e-3;  // still faster than one thread (1.6e-3)
+  team.restart(m.wall, m.cpu);
+  for (int k = 0; k < 100000; ++k)
+    m.step(team);
+  EXPECT_EQ(team.size(), 2);
+  EXPECT_GT(static_cast<double>(m.full_steps) / static_cast<double>(m.steps), 0.9);
+}
+
+// An idle but drifting VM: step times wander by +-15 % from window to window and the
+// hypervisor steals a share now and then. The team may try one thread, but must not stay.
+TEST(ThreadTeam, ADriftingIdleMachineKeepsTheFullTeam) {
+  ThreadTeam team(2);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  double wall = 0.0, cpu = 0.0, drift = 1.0;
+  long long full_steps = 0, steps = 0;
+  team.restart(wall, cpu);
+  for (int k = 0; k < 400000; ++k) {
+    if (k % 50 == 0) drift = 0.85 + 0.3 * u(rng);             // a new window's speed
+    const bool stolen = k % 50 < 50 && (k / 50) % 23 == 7;     // one window in 23
+    const double dt = drift * (team.size() > 1 ? 1e-3 : 1.6e-3);
+    wall += dt;
+    cpu += (stolen ? 0.7 : 1.0) * dt;
+    full_steps += team.size() > 1;
+    ++steps;
+    team.afterStep(wall, cpu);
+  }
+  EXPECT_GT(team.contendedWindows(), 0);  // the dips were seen
+  EXPECT_GT(static_cast<double>(full_steps) / static_cast<double>(steps), 0.97);
+}
+
+TEST(ThreadTeam, OneThreadNeverChanges) {
+  ThreadTeam team(1);
+  Machine m;
+  m.busy = true;
+  team.restart(m.wall, m.cpu);
+  for (int k = 0; k < 1000; ++k)
+    m.step(team);
+  EXPECT_EQ(team.size(), 1);
+  EXPECT_EQ(team.windows(), 0);
+  EXPECT_FALSE(team.contended());
+}
+
+// Changing the team size between any two steps (not at neighbour rebuilds) leaves every
+// bit of the state as one thread computes it (spheres on a wall here; fibres in
+// dem_fibre_test.cpp).
+TEST(DemEngine, ChangingTheTeamSizeMidRunGivesBitIdenticalStates) {
+  std::ifstream in(std::string(POWDERBED_SOURCE_DIR) + "/../shared/data/bed16k.xyz");
+  ASSERT_TRUE(in) << "needs ../shared/data/bed16k.xyz beside the checkout";
+  MaterialTable t;
+  const auto pa12 = t.find("PA12");
+  BodyStore b;
+  std::string line;
+  while (std::getline(in, line) && b.size() < 3000) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ss(line);
+    double x, y, z, r;
+    ss >> x >> y >> z >> r;
+    b.addSphere({x, y, z}, r, pa12, 1020.0);
+  }
+  WallSpec floor;
+  floor.material = t.find("steel_316L");
+  auto run = [&](int threads, bool switching) {
+    EngineSettings s;
+    s.dt = 1e-7;
+    s.threads = threads;
+    s.adaptive_threads = false;
+    s.parallel_min_bodies = 0;
+    s.periodic = {true, true, false};
+    s.periodic_hi = {1.2e-3, 1.2e-3, 0};
+    Engine eng(b, t, s, {floor});
+    // Stirred, so that contacts change and the lists are rebuilt between the switches.
+    for (std::size_t i = 0; i < b.size(); ++i) {
+      const double a = 0.7 * static_cast<double>(i);
+      eng.setVelocity(b.id[i], {0.3 * std::cos(a), 0.3 * std::sin(a), -0.1}, {0, 0, 0});
+    }
+    const int sizes[] = {1, 2, 1, 2};
+    for (int k = 0; k < 4; ++k) {
+      if (switching) eng.setTeamSize(sizes[k]);
+      EXPECT_EQ(eng.threadsInUse(), switching ? sizes[k] : threads);
+      eng.step(137 + 61 * k);
+    }
+    EXPECT_GT(eng.stats().rebuilds, 4);
+    return eng.snapshot();
+  };
+  const BedProduct one = run(1, false), switched = run(2, true);
+  ASSERT_EQ(one.bodies.size(), switched.bodies.size());
+  EXPECT_EQ(one.bodies.px, switched.bodies.px);
+  EXPECT_EQ(one.bodies.py, switched.bodies.py);
+  EXPECT_EQ(one.bodies.pz, switched.bodies.pz);
+  EXPECT_EQ(one.bodies.vx, switched.bodies.vx);
+  EXPECT_EQ(one.bodies.wz, switched.bodies.wz);
+  EXPECT_EQ(one.contacts.size(), switched.contacts.size());
+  EXPECT_GT(one.contacts.size(), 500u);
+}
+
+TEST(DemEngine, ContentionNoteNamesTheCauseAndTheTeam) {
+  Engine::TeamReport r;
+  r.requested = 2;
+  r.in_use = 2;
+  EXPECT_EQ(contentionNote(r), "");
+  r.contended = true;
+  r.in_use = 1;
+  EXPECT_EQ(contentionNote(r),
+            "another process is competing for the cores: running on 1 of 2 threads, which "
+            "measured faster");
+  r.in_use = 2;
+  r.core_share = 0.55;
+  EXPECT_EQ(contentionNote(r),
+            "another process is competing for the cores: the stepping thread had 55 % of a core");
+}
