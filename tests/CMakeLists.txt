@@ -45,6 +45,7 @@ powderbed_add_test(dem_tests
   modules/dem_engine_test.cpp
   modules/dem_fibre_test.cpp
   modules/dem_thread_team_test.cpp
+  modules/dem_contact_law_test.cpp
 )
 target_link_libraries(dem_tests PRIVATE powderbed::dem_engine)
 
@@ -90,5 +91,5 @@ if(TARGET powderbed::export)
 endif()
 if(TARGET powderbed::render)
   powderbed_add_test(render_tests modules/render_test.cpp)
-  target_link_libraries(render_tests PRIVATE powderbed::render powderbed::bed_io VTK::IOImage VTK::CommonDataModel)
+  target_link_libraries(render_tests PRIVATE powderbed::render powderbed::bed_io powderbed::modules VTK::IOImage VTK::CommonDataModel)
 endif()

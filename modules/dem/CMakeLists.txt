@@ -1,5 +1,14 @@
 # The engine: a library other modules (the spreader, the angle-of-repose test) drive.
-add_library(powderbed_dem_engine engine.cpp thread_team.cpp)
+add_library(powderbed_dem_engine
+  engine.cpp
+  fibres.cpp
+  integrator.cpp
+  neighbour_list.cpp
+  pair_contacts.cpp
+  snapshot.cpp
+  state_check.cpp
+  thread_team.cpp
+  walls.cpp)
 add_library(powderbed::dem_engine ALIAS powderbed_dem_engine)
 target_include_directories(powderbed_dem_engine PUBLIC ${PROJECT_SOURCE_DIR}/modules)
 target_link_libraries(powderbed_dem_engine PUBLIC powderbed::framework PRIVATE OpenMP::OpenMP_CXX powderbed_warnings)

@@ -1,0 +1,367 @@
+// The DEM engine's state and its parts, private to the engine (modules/dem/*.cpp): one
+// struct, Engine::Impl, whose jobs live in one file each, as docs/dem-engine.md has one
+// section each. The hot per-pair and per-element helpers stay inline here, where every
+// part's loops can inline them.
+#pragma once
+
+#include <omp.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numeric>
+#include <sstream>
+#include <vector>
+
+#include "dem/engine.hpp"
+#include "dem/fibre_bond.hpp"
+#include "dem/hertz_mindlin.hpp"
+#include "dem/rigid_rotation.hpp"
+#include "dem/thread_team.hpp"
+#include "dem/wall_geometry.hpp"
+#include "powderbed/geometry.hpp"
+
+namespace powderbed::dem {
+
+namespace engine_detail {
+
+inline std::uint64_t elementKey(std::int64_t body_id, int member) {
+  return (static_cast<std::uint64_t>(body_id) << 16) | static_cast<std::uint64_t>(member);
+}
+
+struct PairKey {
+  std::uint64_t a, b;
+  bool operator<(const PairKey& o) const { return a < o.a || (a == o.a && b < o.b); }
+  bool operator==(const PairKey& o) const { return a == o.a && b == o.b; }
+};
+
+}  // namespace engine_detail
+
+struct Engine::Impl {
+  using PairKey = engine_detail::PairKey;
+
+  // ---- state -------------------------------------------------------------------
+
+  BodyStore b;
+  MaterialTable mats;
+  EngineSettings s;
+  double dt = 0.0, time = 0.0, skin = 0.0;
+  long long steps = 0, rebuilds = 0;
+  int threads = 1;        // the team now: settings.threads, or fewer (see team)
+  bool parallel = false;  // threads > 1 and enough bodies to pay for a parallel region
+  ThreadTeam team{1};     // fewer threads while another process competes for the cores
+  std::array<double, 3> box_len{};
+
+  // Per body work arrays.
+  // Force and torque sums, one 48-byte record per body: the pair loop adds to two bodies
+  // at random, one cache line each instead of six.
+  struct Acc {
+    double fx, fy, fz, tx, ty, tz;
+  };
+  std::vector<Acc> acc;
+  std::vector<double> efx, efy, efz;
+  std::vector<double> etx, ety, etz;  // external torques
+  std::vector<double> lx, ly, lz;     // clumps: world angular momentum
+
+  // Elements (contact spheres), contiguous per body.
+  std::vector<std::int32_t> e_body, e_member, e_level;
+  std::vector<double> e_ox, e_oy, e_oz, e_r;  // body-frame offset, radius
+  std::vector<double> ex, ey, ez;             // world position
+  std::vector<double> ex0, ey0, ez0;          // at the last rebuild
+  // What the pair loop reads of both elements, in one 128-byte record each: position,
+  // radius, the body's velocity and spin, and the element's offset from the body's centre
+  // of mass. Two cache lines per element instead of one per field.
+  struct alignas(64) ElementState {
+    double x, y, z, r;
+    double vx, vy, vz, pad0;
+    double wx, wy, wz, pad1;
+    double ox, oy, oz, pad2;
+  };
+  std::vector<ElementState> es;
+  std::vector<std::uint64_t> e_key;
+  std::vector<std::int32_t> body_e_first, body_e_count;
+
+  // Verlet pairs. One record per pair (what the pair loop reads and its history) and one
+  // per pair for its result (what the gather reads, at random): each fits one or two
+  // cache lines, where a field per array would cost a line per field.
+  struct alignas(64) Pair {
+    std::int32_t a, b;
+    std::uint8_t touch;
+    std::int8_t ix, iy, iz;  // periodic image of b: add (ix Lx, iy Ly, iz Lz) to its position
+    std::uint8_t shared_a, shared_b;  // that side's body is shared between thread blocks
+    double r_eff, m_eff;
+    const MaterialPair* mp;
+    double ux, uy, uz;  // tangential history
+  };
+  struct PairForce {
+    double f[3];   // on a
+    double ta[3];  // torque on a's body
+    double tb[3];  // torque on b's body
+    std::uint64_t touch;
+  };
+  std::vector<Pair> pairs;
+  std::vector<PairForce> pforce;              // with threads: pairs with a shared body
+  std::vector<std::array<double, 3>> pair_f;  // every pair's force, for snapshots
+  bool record_pair_forces = true;             // on for the last step of each step(n) call
+  // Body -> its pair refs (2 p for side a, 2 p + 1 for side b), in pair order: every body
+  // sums its contacts in pair order, on one thread or many.
+  std::vector<std::int32_t> bp_first, bp_ref;
+  // With threads, the pair list is cut into one block per thread. A body all of whose
+  // pairs lie in one block is that block's thread's alone, and it adds its forces there
+  // directly, in pair order. A body with pairs in several blocks ("shared") gets them
+  // through pforce, summed afterwards in pair order. Either way every body sums its pairs
+  // in pair order, so one thread and many give the same bits.
+  std::vector<std::int32_t> shared_bodies;
+  // Block t is pairs [block_start[t], block_start[t + 1]). The cut balances estimated
+  // work (a touching pair costs about four times a pair that only checks its distance);
+  // where it falls never changes the results, only who computes what.
+  std::vector<std::size_t> block_start;
+
+  // Walls.
+  struct WallState {
+    WallSpec spec;
+    std::array<double, 4> q{1, 0, 0, 0};  // orientation of the wall frame
+    std::array<double, 3> force{}, torque{};
+  };
+  std::vector<WallFrame> wall_frames;  // world-frame geometry, refreshed every step
+  std::vector<WallState> walls;
+  std::vector<double> w_ux, w_uy, w_uz;  // per (element, wall) tangential history
+  std::vector<double> w_f, w_t;          // per (element, wall) force, torque on the wall (x3)
+  std::vector<std::uint8_t> w_touch;     // per (element, wall): touched at the last step
+
+  // Neighbour grid levels.
+  struct Level {
+    double rmax = 0.0;
+    std::array<double, 3> lo{}, cell{};
+    std::array<int, 3> n{};
+    std::vector<std::int32_t> start, items;
+  };
+  std::vector<Level> levels;
+  std::vector<double> wx_, wy_, wz_;  // wrapped element positions at rebuild
+  std::vector<int> nx_, ny_, nz_;     // image counts of elements at rebuild
+  std::vector<std::vector<std::int32_t>> thread_pairs;
+
+  BodyStore last_good;
+  long long last_good_step = 0;
+  double max_initial_overlap = 0.0;
+  std::vector<std::uint8_t> e_skip;
+
+  double rebuild_seconds = 0.0;
+  std::vector<std::uint64_t> e_key_old_;
+
+  bool force_rebuild = false;
+
+  // ---------------------------------------------------------------------------
+  // Flexible fibres. Each bond of the store is a segment: a bond (Eqs. 9, 12) between
+  // its two nodes, and a capsule of the fibre radius for contacts, which go through a
+  // virtual sphere at the closest point of the axis (Eqs. 10-11). Segment pairs are
+  // found at every neighbour rebuild on a hash grid into which elements and segments
+  // enter by their bounding boxes; distances use the minimum image, so a fibre may lie
+  // across a periodic boundary.
+  std::vector<BondStiffness> bond_k;
+  std::vector<BondState> bond_st;
+  std::vector<BondLoad> bond_load;
+  std::vector<std::int32_t> seg_index;  // position of the bond in its fibre
+  struct SegPair {
+    std::int32_t a, s;  // element-segment: element a; segment-segment: segment a
+    std::uint8_t touch;
+    double ux, uy, uz;
+  };
+  struct SegResult {
+    double f[3];    // on side a (element, or the first segment's virtual sphere)
+    double ta[3];   // element: torque on its body; segment: torque on the virtual sphere
+    double tb[3];   // torque on side b's virtual sphere
+    double xa, xb;  // xi on each segment side
+    double point[3];
+    double n[3];  // unit normal from side a to side b
+    std::uint8_t touch;
+  };
+  std::vector<SegPair> es_pairs, ss_pairs;
+  std::vector<SegResult> es_res, ss_res;
+  std::vector<std::uint64_t> seg_key_old_;
+
+  // ---- hot helpers, inline for every part's loops ------------------------------
+
+  std::array<double, 3> shift(const Pair& P) const {
+    return {P.ix * box_len[0], P.iy * box_len[1], P.iz * box_len[2]};
+  }
+  std::size_t blockStart(std::size_t, int t) const {
+    return block_start[static_cast<std::size_t>(t)];
+  }
+
+  // ---------------------------------------------------------------------------
+  // Runs f(i) for i in [0, n), on the engine's threads when there is enough work. Each
+  // index writes only its own outputs, so the result is the same either way.
+  template <class F>
+  void forEach(std::size_t n, F&& f) const {
+    if (parallel) {
+      // Plain static halves: each thread then works on the same bodies, elements and
+      // pairs in every loop of a step, and they stay in its core's cache. (Interleaved
+      // or dynamic chunks measured 20-30 % slower on the benchmark bed.)
+#pragma omp parallel for schedule(static) num_threads(threads)
+      for (std::size_t i = 0; i < n; ++i)
+        f(i);
+    } else {
+      for (std::size_t i = 0; i < n; ++i)
+        f(i);
+    }
+  }
+
+  double wrap(double x, int axis, int& image) const {
+    const double lo = s.periodic_lo[axis], L = box_len[axis];
+    const double k = std::floor((x - lo) / L);
+    image = static_cast<int>(k);
+    double w = x - k * L;
+    if (w >= lo + L) w -= L, ++image;  // round-off at the upper edge
+    return w;
+  }
+
+  bool wrapCell(int& c, int& image, int axis, const Level& L) const {
+    image = 0;
+    if (c >= 0 && c < L.n[axis]) return true;
+    if (!s.periodic[axis]) return false;
+    if (c < 0) {
+      c += L.n[axis];
+      image = -1;
+    } else {
+      c -= L.n[axis];
+      image = 1;
+    }
+    return true;
+  }
+
+  // Velocity of body i's material point at world position c.
+  inline void pointVelocity(std::int32_t i, double ax, double ay, double az, double v[3]) const {
+    v[0] = b.vx[i] + b.wy[i] * az - b.wz[i] * ay;
+    v[1] = b.vy[i] + b.wz[i] * ax - b.wx[i] * az;
+    v[2] = b.vz[i] + b.wx[i] * ay - b.wy[i] * ax;
+  }
+
+  inline void minImage(double d[3]) const {
+    for (int k = 0; k < 3; ++k)
+      if (s.periodic[k]) d[k] -= box_len[k] * std::nearbyint(d[k] / box_len[k]);
+  }
+  // Segment k: node a's position and the vector to node b (minimum image).
+  inline void segment(std::size_t k, double A[3], double d[3]) const {
+    const int i = b.bond_a[k], j = b.bond_b[k];
+    A[0] = b.px[i], A[1] = b.py[i], A[2] = b.pz[i];
+    d[0] = b.px[j] - A[0], d[1] = b.py[j] - A[1], d[2] = b.pz[j] - A[2];
+    minImage(d);
+  }
+  std::uint64_t segKey(std::size_t k) const {
+    const std::int64_t fid = b.fibre_id[static_cast<std::size_t>(b.bond_fibre[k])];
+    return (std::uint64_t{1} << 63) | (static_cast<std::uint64_t>(fid) << 16) |
+           static_cast<std::uint64_t>(seg_index[k]);
+  }
+
+  // Element e against segment k, in the frame of the segment's node a (minimum image):
+  // A, the axis d, the element's centre X, and the parameter of the closest axis point.
+  inline double elementOnSegment(std::size_t e, std::size_t k, double A[3], double d[3],
+                                 double X[3]) const {
+    segment(k, A, d);
+    X[0] = ex[e] - A[0], X[1] = ey[e] - A[1], X[2] = ez[e] - A[2];
+    minImage(X);
+    return closestParameterOnSegment({0, 0, 0}, {d[0], d[1], d[2]}, {X[0], X[1], X[2]});
+  }
+  // Segments k1 and k2 in the frame of k1's node a: A1, d1, k2's start `off` (minimum
+  // image) and d2, and the closest points of the two axes.
+  inline SegmentClosest segmentsClosest(std::size_t k1, std::size_t k2, double A1[3], double d1[3],
+                                        double off[3], double d2[3]) const {
+    double A2[3];
+    segment(k1, A1, d1);
+    segment(k2, A2, d2);
+    off[0] = A2[0] - A1[0], off[1] = A2[1] - A1[1], off[2] = A2[2] - A1[2];
+    minImage(off);
+    return closestPointsOnSegments({0, 0, 0}, {d1[0], d1[1], d1[2]}, {off[0], off[1], off[2]},
+                                   {off[0] + d2[0], off[1] + d2[1], off[2] + d2[2]});
+  }
+
+  // Velocity and spin of the virtual sphere at xi on segment k (Eq. 10).
+  inline void virtualMotion(std::size_t k, double xi, double v[3], double w[3]) const {
+    const int i = b.bond_a[k], j = b.bond_b[k];
+    v[0] = (1 - xi) * b.vx[i] + xi * b.vx[j];
+    v[1] = (1 - xi) * b.vy[i] + xi * b.vy[j];
+    v[2] = (1 - xi) * b.vz[i] + xi * b.vz[j];
+    w[0] = (1 - xi) * b.wx[i] + xi * b.wx[j];
+    w[1] = (1 - xi) * b.wy[i] + xi * b.wy[j];
+    w[2] = (1 - xi) * b.wz[i] + xi * b.wz[j];
+  }
+  // The mass a point force at xi moves: 1 / m = (1 - xi)^2 / m_1 + xi^2 / m_2.
+  inline double virtualMass(std::size_t k, double xi) const {
+    const double m1 = b.mass[b.bond_a[k]], m2 = b.mass[b.bond_b[k]];
+    return 1.0 / ((1 - xi) * (1 - xi) / m1 + xi * xi / m2);
+  }
+
+  void updateClumpSpin(std::size_t i) {
+    const double q[4] = {b.qw[i], b.qx[i], b.qy[i], b.qz[i]};
+    const double L[3] = {lx[i], ly[i], lz[i]};
+    double pi[3], w[3];
+    toBody(q, L, pi);
+    const double wb[3] = {pi[0] / b.ix[i], pi[1] / b.iy[i], pi[2] / b.iz[i]};
+    toWorld(q, wb, w);
+    b.wx[i] = w[0], b.wy[i] = w[1], b.wz[i] = w[2];
+  }
+
+  // Half a kick for body i: v and the spin (clumps: their angular momentum L).
+  inline void halfKick(std::size_t i, double h) {
+    const double im = h / b.mass[i];
+    b.vx[i] += acc[i].fx * im, b.vy[i] += acc[i].fy * im, b.vz[i] += acc[i].fz * im;
+    if (b.kind[i] == BodyKind::kClump) {
+      lx[i] += h * acc[i].tx, ly[i] += h * acc[i].ty, lz[i] += h * acc[i].tz;
+    } else {
+      const double ii = h / b.ix[i];
+      b.wx[i] += acc[i].tx * ii, b.wy[i] += acc[i].ty * ii, b.wz[i] += acc[i].tz * ii;
+    }
+  }
+
+  // ---- engine.cpp: the force sequence of a step
+  void contactForces();
+  void computeForces();
+
+  // ---- neighbour_list.cpp: elements, re-sort, multi-level grid, Verlet pairs, thread blocks
+  void buildElements();
+  void updateElementPositions();
+  void sortBodies();
+  void setupLevels();
+  void rebuild();
+  void rebuildLists();
+  void cutBlocks();
+  void setTeam(int t);
+  void classifyShared();
+  void findPartners(std::int32_t a, std::vector<std::int32_t>& out) const;
+  bool needsRebuild();
+
+  // ---- pair_contacts.cpp: sphere and clump-member pairs (Eqs. 3-6) and the ordered gather
+  void pairForces();
+  void initForces();
+  void gatherShared();
+
+  // ---- walls.cpp: planes, boxes and cylinders with prescribed motion
+  void elementWallForces(std::size_t e, double sf[3], double st[3]);
+  void sumWallLoads();
+  void refreshWallFrames();
+  void addWallForces();
+  void moveWalls();
+
+  // ---- fibres.cpp: bonds (Eqs. 9, 12) and segment contacts through virtual spheres (Eqs. 10-11)
+  void setupBonds();
+  void rebuildSegmentPairs();
+  bool contactPair(const double ca[3], double ra, const double va[3], const double wa[3],
+                   const double oa[3], double ma, std::int32_t mat_a, const double cb[3], double rb,
+                   const double vb[3], const double wb[3], double mb, std::int32_t mat_b,
+                   double u[3], SegResult& R) const;
+  void segmentForces();
+  void bondForces();
+
+  // ---- integrator.cpp: velocity Verlet, clumps by their angular momentum
+  void kick();
+  void kickDrift();
+
+  // ---- state_check.cpp: NaN and runaway speed, the last good state
+  void checkState();
+};
+
+}  // namespace powderbed::dem

@@ -1,0 +1,364 @@
+// Flexible fibres (docs/dem-engine.md "Flexible fibres"): bonds between nodes (Eqs. 9, 12;
+// fibre_bond.hpp) and segment contacts through virtual spheres (Eqs. 10-11), found on a
+// hash grid at every neighbour rebuild.
+#include "dem/engine_impl.hpp"
+
+namespace powderbed::dem {
+
+using engine_detail::elementKey;
+
+void Engine::Impl::setupBonds() {
+  const std::size_t nb = b.bondCount();
+  bond_k.resize(nb);
+  bond_st.assign(nb, BondState{});
+  bond_load.assign(nb, BondLoad{});
+  seg_index.assign(nb, 0);
+  for (std::size_t f = 0; f < b.fibreCount(); ++f)
+    for (int k = 0; k < b.fibre_bond_count[f]; ++k)
+      seg_index[static_cast<std::size_t>(b.fibre_first_bond[f] + k)] = k;
+  for (std::size_t k = 0; k < nb; ++k) {
+    const int i = b.bond_a[k], j = b.bond_b[k];
+    const Material& mat = mats[b.material[i]];
+    const double G = mat.youngs_modulus / (2.0 * (1.0 + mat.poisson_ratio));
+    bond_k[k] = bondStiffness(mat.youngs_modulus, G, b.radius[i], b.bond_rest_length[k],
+                              b.mass[i] + b.mass[j], 0.5 * (b.ix[i] + b.ix[j]), s.bond_damping);
+  }
+}
+
+void Engine::Impl::rebuildSegmentPairs() {
+  const std::size_t nb = b.bondCount();
+  if (nb == 0) {
+    es_pairs.clear(), ss_pairs.clear();
+    return;
+  }
+  // Old history by keys.
+  std::vector<std::pair<PairKey, std::array<double, 3>>> old;
+  for (const auto& P : es_pairs)
+    if (P.touch) old.push_back({{e_key_old_[P.a], seg_key_old_[P.s]}, {P.ux, P.uy, P.uz}});
+  for (const auto& P : ss_pairs)
+    if (P.touch) old.push_back({{seg_key_old_[P.a], seg_key_old_[P.s]}, {P.ux, P.uy, P.uz}});
+  std::sort(old.begin(), old.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+
+  const std::size_t ne = e_body.size();
+  // Cells of the typical contact size: big elements and long segments enter several
+  // cells each (by their boxes), and no cell holds a crowd.
+  double rsum = 0.0, rseg = 0.0;
+  std::size_t nr = 0;
+  for (std::size_t e = 0; e < ne; ++e)
+    if (!e_skip[e]) rsum += e_r[e], ++nr;
+  for (std::size_t k = 0; k < nb; ++k)
+    rseg = std::max(rseg, b.radius[b.bond_a[k]]);
+  const double rmean = nr ? rsum / static_cast<double>(nr) : rseg;
+  double lsum = 0.0;
+  for (std::size_t k = 0; k < nb; ++k)
+    lsum += b.bond_rest_length[k];
+  const double lmean = lsum / static_cast<double>(nb);
+  // Half a segment: measured on the 5,000-fibre benchmark bed, 0.5 l gave the fastest
+  // rebuild (1.0 l and 2 r_mean were 1.4-1.6x slower).
+  double cell = std::max({4.0 * rseg, 2.0 * rmean, 0.5 * lmean}) + skin;
+  std::array<int, 3> ncell{};
+  std::array<double, 3> csize{};
+  for (int k = 0; k < 3; ++k) {
+    if (s.periodic[k]) {
+      ncell[k] = std::max(1, static_cast<int>(std::floor(box_len[k] / cell)));
+      csize[k] = box_len[k] / ncell[k];
+    } else {
+      csize[k] = cell;
+    }
+  }
+  // Every element and segment covers a range of cells (unwrapped indices); the grid is
+  // a sorted list of (cell, id). A pair sharing several cells is taken only in the
+  // lowest cell of the two ranges' overlap, so nothing needs de-duplicating.
+  const std::size_t nid = ne + nb;
+  std::vector<std::array<long long, 6>> range(nid);
+  std::vector<std::pair<std::uint64_t, std::int32_t>> entries;
+  auto wrapIndex = [&](long long c, int k) {
+    return s.periodic[k] ? ((c % ncell[k]) + ncell[k]) % ncell[k] : c;
+  };
+  auto keyOf = [](long long x, long long y, long long z) {
+    const auto u = [](long long v) {
+      return static_cast<std::uint64_t>(v + (1LL << 20)) & 0x1FFFFF;
+    };
+    return (u(x) << 42) | (u(y) << 21) | u(z);
+  };
+  auto insertBox = [&](const double lo[3], const double hi[3], std::int32_t id) {
+    auto& r = range[static_cast<std::size_t>(id)];
+    for (int k = 0; k < 3; ++k) {
+      const double lo0 = s.periodic[k] ? s.periodic_lo[k] : 0.0;
+      r[k] = static_cast<long long>(std::floor((lo[k] - lo0) / csize[k]));
+      r[3 + k] = static_cast<long long>(std::floor((hi[k] - lo0) / csize[k]));
+      if (s.periodic[k] && r[3 + k] - r[k] + 1 > ncell[k]) r[3 + k] = r[k] + ncell[k] - 1;
+    }
+    for (long long z = r[2]; z <= r[5]; ++z)
+      for (long long y = r[1]; y <= r[4]; ++y)
+        for (long long x = r[0]; x <= r[3]; ++x)
+          entries.emplace_back(keyOf(wrapIndex(x, 0), wrapIndex(y, 1), wrapIndex(z, 2)), id);
+  };
+  const double half_skin = 0.5 * skin;
+  for (std::size_t e = 0; e < ne; ++e) {
+    if (e_skip[e] || (b.flags[e_body[e]] & kBodyRemoved)) continue;
+    const double r = e_r[e] + half_skin;
+    const double lo[3] = {ex[e] - r, ey[e] - r, ez[e] - r},
+                 hi[3] = {ex[e] + r, ey[e] + r, ez[e] + r};
+    insertBox(lo, hi, static_cast<std::int32_t>(e));
+  }
+  for (std::size_t k = 0; k < nb; ++k) {
+    if (b.flags[b.bond_a[k]] & kBodyRemoved) continue;
+    double A[3], d[3];
+    segment(k, A, d);
+    const double r = b.radius[b.bond_a[k]] + half_skin;
+    double lo[3], hi[3];
+    for (int c = 0; c < 3; ++c) {
+      lo[c] = std::min(A[c], A[c] + d[c]) - r;
+      hi[c] = std::max(A[c], A[c] + d[c]) + r;
+    }
+    insertBox(lo, hi, static_cast<std::int32_t>(ne + k));
+  }
+  std::sort(entries.begin(), entries.end());
+  // Is `cell` the lowest cell of the overlap of the ranges of ids x and y?
+  auto lowestShared = [&](std::size_t x, std::size_t y, const long long at[3]) {
+    const auto& A = range[x];
+    const auto& B = range[y];
+    for (int k = 0; k < 3; ++k) {
+      long long b0 = B[k];
+      if (s.periodic[k]) {
+        const double mid = 0.5 * static_cast<double>((A[k] + A[3 + k]) - (B[k] + B[3 + k]));
+        b0 += ncell[k] * static_cast<long long>(std::llround(mid / ncell[k]));
+      }
+      if (wrapIndex(std::max(A[k], b0), k) != at[k]) return false;
+    }
+    return true;
+  };
+  std::vector<std::pair<std::int32_t, std::int32_t>> es_c, ss_c;
+  for (std::size_t r0 = 0; r0 < entries.size();) {
+    std::size_t r1 = r0;
+    while (r1 < entries.size() && entries[r1].first == entries[r0].first)
+      ++r1;
+    const std::uint64_t key = entries[r0].first;
+    const long long here[3] = {static_cast<long long>((key >> 42) & 0x1FFFFF) - (1LL << 20),
+                               static_cast<long long>((key >> 21) & 0x1FFFFF) - (1LL << 20),
+                               static_cast<long long>(key & 0x1FFFFF) - (1LL << 20)};
+    for (std::size_t x = r0; x < r1; ++x) {
+      const auto ix = static_cast<std::size_t>(entries[x].second);
+      if (ix < ne) continue;
+      const auto k = static_cast<std::int32_t>(ix - ne);
+      for (std::size_t y = r0; y < r1; ++y) {
+        const auto iy = static_cast<std::size_t>(entries[y].second);
+        if (iy < ne) {
+          if (lowestShared(ix, iy, here)) es_c.emplace_back(static_cast<std::int32_t>(iy), k);
+        } else {
+          const auto k2 = static_cast<std::int32_t>(iy - ne);
+          if (k2 <= k) continue;
+          if (b.bond_fibre[k] == b.bond_fibre[k2] && std::abs(seg_index[k] - seg_index[k2]) <= 1)
+            continue;  // a fibre's own neighbouring segments share a node
+          if (lowestShared(ix, iy, here)) ss_c.emplace_back(k, k2);
+        }
+      }
+    }
+    r0 = r1;
+  }
+  // Keep the pairs within reach.
+  std::vector<std::uint64_t> seg_key_now(nb);
+  for (std::size_t k = 0; k < nb; ++k)
+    seg_key_now[k] = segKey(k);
+  auto carry = [&](SegPair& P, std::uint64_t ka, std::uint64_t kb) {
+    P.touch = 0;
+    P.ux = P.uy = P.uz = 0.0;
+    auto it = std::lower_bound(old.begin(), old.end(), PairKey{ka, kb},
+                               [](const auto& x, const PairKey& q) { return x.first < q; });
+    if (it != old.end() && it->first == PairKey{ka, kb}) {
+      P.ux = it->second[0], P.uy = it->second[1], P.uz = it->second[2];
+      P.touch = 1;
+    }
+  };
+  es_pairs.clear();
+  for (const auto& [e, k] : es_c) {
+    double A[3], d[3], X[3];
+    const double t =
+        elementOnSegment(static_cast<std::size_t>(e), static_cast<std::size_t>(k), A, d, X);
+    const double q[3] = {X[0] - t * d[0], X[1] - t * d[1], X[2] - t * d[2]};
+    const double reach = e_r[e] + b.radius[b.bond_a[k]] + skin;
+    if (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] >= reach * reach) continue;
+    SegPair P{e, k, 0, 0, 0, 0};
+    carry(P, e_key[e], seg_key_now[k]);
+    es_pairs.push_back(P);
+  }
+  ss_pairs.clear();
+  for (const auto& [k1, k2] : ss_c) {
+    double A1[3], d1[3], off[3], d2[3];
+    const SegmentClosest c = segmentsClosest(static_cast<std::size_t>(k1),
+                                             static_cast<std::size_t>(k2), A1, d1, off, d2);
+    const double reach = b.radius[b.bond_a[k1]] + b.radius[b.bond_a[k2]] + skin;
+    if (c.distance_squared >= reach * reach) continue;
+    SegPair P{k1, k2, 0, 0, 0, 0};
+    carry(P, seg_key_now[k1], seg_key_now[k2]);
+    ss_pairs.push_back(P);
+  }
+  seg_key_old_ = seg_key_now;
+  es_res.assign(es_pairs.size(), SegResult{});
+  ss_res.assign(ss_pairs.size(), SegResult{});
+}
+
+// Hertz-Mindlin-DMT between two spheres given by centre offsets from a common origin;
+// fills R (without touch bookkeeping). Returns false if apart.
+inline bool Engine::Impl::contactPair(const double ca[3], double ra, const double va[3],
+                                      const double wa[3], const double oa[3], double ma,
+                                      std::int32_t mat_a, const double cb[3], double rb,
+                                      const double vb[3], const double wb[3], double mb,
+                                      std::int32_t mat_b, double u[3], SegResult& R) const {
+  const double dv[3] = {cb[0] - ca[0], cb[1] - ca[1], cb[2] - ca[2]};
+  const double d2 = dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2];
+  const double reach = ra + rb;
+  if (d2 >= reach * reach || d2 <= 0.0) return false;
+  const double dist = std::sqrt(d2);
+  const double n[3] = {dv[0] / dist, dv[1] / dist, dv[2] / dist};
+  const double overlap = reach - dist;
+  const double la = ra - 0.5 * overlap, lb = rb - 0.5 * overlap;
+  // Arms: a's from its body's centre (oa = offset of the sphere centre), b's from the
+  // virtual sphere's centre.
+  const double arm_a[3] = {oa[0] + n[0] * la, oa[1] + n[1] * la, oa[2] + n[2] * la};
+  const double arm_b[3] = {-n[0] * lb, -n[1] * lb, -n[2] * lb};
+  const double vpa[3] = {va[0] + wa[1] * arm_a[2] - wa[2] * arm_a[1],
+                         va[1] + wa[2] * arm_a[0] - wa[0] * arm_a[2],
+                         va[2] + wa[0] * arm_a[1] - wa[1] * arm_a[0]};
+  const double vpb[3] = {vb[0] + wb[1] * arm_b[2] - wb[2] * arm_b[1],
+                         vb[1] + wb[2] * arm_b[0] - wb[0] * arm_b[2],
+                         vb[2] + wb[0] * arm_b[1] - wb[1] * arm_b[0]};
+  const double vrel[3] = {vpb[0] - vpa[0], vpb[1] - vpa[1], vpb[2] - vpa[2]};
+  const double r_eff = ra * rb / (ra + rb), m_eff = ma * mb / (ma + mb);
+  const ContactForce f =
+      hertzMindlinForce(n, overlap, vrel, r_eff, m_eff, mats.pair(mat_a, mat_b), dt, s.cohesion, u);
+  for (int c = 0; c < 3; ++c)
+    R.f[c] = f.f[c];
+  R.ta[0] = arm_a[1] * f.f[2] - arm_a[2] * f.f[1];
+  R.ta[1] = arm_a[2] * f.f[0] - arm_a[0] * f.f[2];
+  R.ta[2] = arm_a[0] * f.f[1] - arm_a[1] * f.f[0];
+  R.tb[0] = -(arm_b[1] * f.f[2] - arm_b[2] * f.f[1]);
+  R.tb[1] = -(arm_b[2] * f.f[0] - arm_b[0] * f.f[2]);
+  R.tb[2] = -(arm_b[0] * f.f[1] - arm_b[1] * f.f[0]);
+  const MaterialPair& mp = mats.pair(mat_a, mat_b);
+  if (mp.rolling_friction > 0.0)
+    addRollingTorque(mp.rolling_friction, r_eff, f.elastic, n, wa, wb, R.ta, R.tb);
+  for (int c = 0; c < 3; ++c)
+    R.point[c] = ca[c] + n[c] * la, R.n[c] = n[c];
+  return true;
+}
+
+void Engine::Impl::segmentForces() {
+  if (es_pairs.empty() && ss_pairs.empty()) return;
+  forEach(es_pairs.size(), [&](std::size_t p) {
+    SegPair& P = es_pairs[p];
+    SegResult& R = es_res[p];
+    R.touch = 0;
+    const std::size_t k = static_cast<std::size_t>(P.s);
+    double A[3], d[3], X[3];
+    const double xi = elementOnSegment(static_cast<std::size_t>(P.a), k, A, d, X);
+    bool touch = false;
+    // A node shared by two segments of a fibre is the first one's end: the second
+    // does not take contacts there again.
+    if (!(seg_index[k] > 0 && xi <= 0.0)) {
+      const ElementState& E = es[P.a];
+      const std::int32_t ia = e_body[P.a];
+      const double ca[3] = {A[0] + X[0], A[1] + X[1], A[2] + X[2]};
+      const double cb[3] = {A[0] + xi * d[0], A[1] + xi * d[1], A[2] + xi * d[2]};
+      const double va[3] = {E.vx, E.vy, E.vz}, wa[3] = {E.wx, E.wy, E.wz},
+                   oa[3] = {E.ox, E.oy, E.oz};
+      double vb[3], wb[3];
+      virtualMotion(k, xi, vb, wb);
+      double u[3] = {P.ux, P.uy, P.uz};
+      if (!P.touch) u[0] = u[1] = u[2] = 0.0;
+      touch =
+          contactPair(ca, E.r, va, wa, oa, b.mass[ia], b.material[ia], cb, b.radius[b.bond_a[k]],
+                      vb, wb, virtualMass(k, xi), b.material[b.bond_a[k]], u, R);
+      if (touch) P.ux = u[0], P.uy = u[1], P.uz = u[2];
+    }
+    if (!touch) {
+      P.touch = 0;
+      P.ux = P.uy = P.uz = 0.0;
+      return;
+    }
+    P.touch = 1;
+    R.touch = 1;
+    R.xb = xi;
+  });
+  forEach(ss_pairs.size(), [&](std::size_t p) {
+    SegPair& P = ss_pairs[p];
+    SegResult& R = ss_res[p];
+    R.touch = 0;
+    const std::size_t k1 = static_cast<std::size_t>(P.a), k2 = static_cast<std::size_t>(P.s);
+    double A1[3], d1[3], off[3], d2[3];
+    const SegmentClosest c = segmentsClosest(k1, k2, A1, d1, off, d2);
+    bool touch = false;
+    if (!(seg_index[k1] > 0 && c.s <= 0.0) && !(seg_index[k2] > 0 && c.t <= 0.0)) {
+      const double ca[3] = {A1[0] + c.s * d1[0], A1[1] + c.s * d1[1], A1[2] + c.s * d1[2]};
+      const double cb[3] = {A1[0] + off[0] + c.t * d2[0], A1[1] + off[1] + c.t * d2[1],
+                            A1[2] + off[2] + c.t * d2[2]};
+      double va[3], wa[3], vb[3], wb[3];
+      virtualMotion(k1, c.s, va, wa);
+      virtualMotion(k2, c.t, vb, wb);
+      const double zero[3] = {0, 0, 0};
+      double u[3] = {P.ux, P.uy, P.uz};
+      if (!P.touch) u[0] = u[1] = u[2] = 0.0;
+      touch = contactPair(ca, b.radius[b.bond_a[k1]], va, wa, zero, virtualMass(k1, c.s),
+                          b.material[b.bond_a[k1]], cb, b.radius[b.bond_a[k2]], vb, wb,
+                          virtualMass(k2, c.t), b.material[b.bond_a[k2]], u, R);
+      if (touch) P.ux = u[0], P.uy = u[1], P.uz = u[2];
+    }
+    if (!touch) {
+      P.touch = 0;
+      P.ux = P.uy = P.uz = 0.0;
+      return;
+    }
+    P.touch = 1;
+    R.touch = 1;
+    R.xa = c.s;
+    R.xb = c.t;
+  });
+  // Gather in pair order, on one thread: the same sums for any thread count.
+  auto toNodes = [&](std::size_t k, double xi, double sign, const double f[3], const double t[3]) {
+    const std::size_t i = static_cast<std::size_t>(b.bond_a[k]),
+                      j = static_cast<std::size_t>(b.bond_b[k]);
+    const double wi = 1.0 - xi, wj = xi;  // Eq. (11)
+    acc[i].fx += sign * wi * f[0], acc[i].fy += sign * wi * f[1], acc[i].fz += sign * wi * f[2];
+    acc[j].fx += sign * wj * f[0], acc[j].fy += sign * wj * f[1], acc[j].fz += sign * wj * f[2];
+    acc[i].tx += wi * t[0], acc[i].ty += wi * t[1], acc[i].tz += wi * t[2];
+    acc[j].tx += wj * t[0], acc[j].ty += wj * t[1], acc[j].tz += wj * t[2];
+  };
+  for (std::size_t p = 0; p < es_pairs.size(); ++p) {
+    const SegResult& R = es_res[p];
+    if (!R.touch) continue;
+    const std::int32_t ia = e_body[es_pairs[p].a];
+    acc[ia].fx += R.f[0], acc[ia].fy += R.f[1], acc[ia].fz += R.f[2];
+    acc[ia].tx += R.ta[0], acc[ia].ty += R.ta[1], acc[ia].tz += R.ta[2];
+    toNodes(static_cast<std::size_t>(es_pairs[p].s), R.xb, -1.0, R.f, R.tb);
+  }
+  for (std::size_t p = 0; p < ss_pairs.size(); ++p) {
+    const SegResult& R = ss_res[p];
+    if (!R.touch) continue;
+    toNodes(static_cast<std::size_t>(ss_pairs[p].a), R.xa, 1.0, R.f, R.ta);
+    toNodes(static_cast<std::size_t>(ss_pairs[p].s), R.xb, -1.0, R.f, R.tb);
+  }
+}
+
+void Engine::Impl::bondForces() {
+  const std::size_t nb = b.bondCount();
+  if (nb == 0) return;
+  forEach(nb, [&](std::size_t k) {
+    const int i = b.bond_a[k], j = b.bond_b[k];
+    double A[3], d[3];
+    segment(k, A, d);
+    const double va[3] = {b.vx[i], b.vy[i], b.vz[i]}, vb[3] = {b.vx[j], b.vy[j], b.vz[j]};
+    const double wa[3] = {b.wx[i], b.wy[i], b.wz[i]}, wb[3] = {b.wx[j], b.wy[j], b.wz[j]};
+    bond_load[k] = bondForce(d, b.bond_rest_length[k], va, vb, wa, wb, bond_k[k], dt, bond_st[k]);
+  });
+  for (std::size_t k = 0; k < nb; ++k) {
+    const int i = b.bond_a[k], j = b.bond_b[k];
+    const BondLoad& L = bond_load[k];
+    acc[i].fx += L.f[0], acc[i].fy += L.f[1], acc[i].fz += L.f[2];
+    acc[j].fx -= L.f[0], acc[j].fy -= L.f[1], acc[j].fz -= L.f[2];
+    acc[i].tx += L.ta[0], acc[i].ty += L.ta[1], acc[i].tz += L.ta[2];
+    acc[j].tx += L.tb[0], acc[j].ty += L.tb[1], acc[j].tz += L.tb[2];
+  }
+}
+
+}  // namespace powderbed::dem

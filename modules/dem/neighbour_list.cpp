@@ -1,0 +1,493 @@
+// Neighbour search (docs/dem-engine.md): contact spheres ("elements") per body, the
+// spatial re-sort, a multi-level cell grid into a Verlet list with a skin, the contact
+// history carried across rebuilds, and the cut of the pair list into thread blocks.
+#include "dem/engine_impl.hpp"
+
+namespace powderbed::dem {
+
+using engine_detail::elementKey;
+
+void Engine::Impl::buildElements() {
+  e_body.clear(), e_member.clear(), e_ox.clear(), e_oy.clear(), e_oz.clear(), e_r.clear();
+  e_key.clear();
+  body_e_first.assign(b.size(), 0);
+  body_e_count.assign(b.size(), 0);
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    body_e_first[i] = static_cast<std::int32_t>(e_body.size());
+    if (b.kind[i] == BodyKind::kClump) {
+      for (int k = 0; k < b.member_count[i]; ++k) {
+        const int m = b.member_first[i] + k;
+        e_body.push_back(static_cast<std::int32_t>(i));
+        e_member.push_back(k);
+        e_ox.push_back(b.member_ox[m]);
+        e_oy.push_back(b.member_oy[m]);
+        e_oz.push_back(b.member_oz[m]);
+        e_r.push_back(b.member_r[m]);
+        e_key.push_back(elementKey(b.id[i], k));
+      }
+    } else {
+      e_body.push_back(static_cast<std::int32_t>(i));
+      e_member.push_back(0);
+      e_ox.push_back(0), e_oy.push_back(0), e_oz.push_back(0);
+      e_r.push_back(b.radius[i]);
+      e_key.push_back(elementKey(b.id[i], 0));
+    }
+    body_e_count[i] = static_cast<std::int32_t>(e_body.size()) - body_e_first[i];
+  }
+  const std::size_t ne = e_body.size();
+  for (auto* v : {&ex, &ey, &ez, &ex0, &ey0, &ez0})
+    v->assign(ne, 0.0);
+  e_level.assign(ne, 0);
+  // A fibre node with bonds meets particles through its segments (Eqs. 10-11); it
+  // stays an element for the walls only.
+  e_skip.assign(ne, 0);
+  for (std::size_t e = 0; e < ne; ++e) {
+    const std::int32_t i = e_body[e];
+    if (b.kind[i] == BodyKind::kFibreNode && b.fibre[i] >= 0 && b.fibre_bond_count[b.fibre[i]] > 0)
+      e_skip[e] = 1;
+  }
+}
+
+void Engine::Impl::updateElementPositions() {
+  const std::size_t ne = e_body.size();
+  const double *px = b.px.data(), *py = b.py.data(), *pz = b.pz.data();
+  es.resize(ne);
+  forEach(ne, [&](std::size_t e) {
+    const std::int32_t i = e_body[e];
+    double w[3] = {0, 0, 0};
+    if (b.kind[i] == BodyKind::kClump) {
+      const double q[4] = {b.qw[i], b.qx[i], b.qy[i], b.qz[i]};
+      const double o[3] = {e_ox[e], e_oy[e], e_oz[e]};
+      toWorld(q, o, w);
+    }
+    ex[e] = px[i] + w[0], ey[e] = py[i] + w[1], ez[e] = pz[i] + w[2];
+    ElementState& st = es[e];
+    st.x = ex[e], st.y = ey[e], st.z = ez[e], st.r = e_r[e];
+    st.vx = b.vx[i], st.vy = b.vy[i], st.vz = b.vz[i];
+    st.wx = b.wx[i], st.wy = b.wy[i], st.wz = b.wz[i];
+    st.ox = w[0], st.oy = w[1], st.oz = w[2];
+  });
+}
+
+// Spatially re-sorts bodies by the cell of their centre, so that neighbours are near
+// in memory. History survives: it is keyed by body id and member.
+void Engine::Impl::sortBodies() {
+  const std::size_t n = b.size();
+  if (n < 2) return;
+  double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+  for (std::size_t i = 0; i < n; ++i) {
+    const double p[3] = {b.px[i], b.py[i], b.pz[i]};
+    for (int k = 0; k < 3; ++k)
+      lo[k] = std::min(lo[k], p[k]), hi[k] = std::max(hi[k], p[k]);
+  }
+  const double cell = std::max(levels.empty() ? 1e-3 : levels.back().cell[0], 1e-12);
+  // Row-major cell keys (z, then y, then x). Measured against a Morton order on the
+  // benchmark bed, this was 15 % faster on one thread and 2.5x on two.
+  std::vector<std::uint64_t> key(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto cx = static_cast<std::uint64_t>((b.px[i] - lo[0]) / cell);
+    const auto cy = static_cast<std::uint64_t>((b.py[i] - lo[1]) / cell);
+    const auto cz = static_cast<std::uint64_t>((b.pz[i] - lo[2]) / cell);
+    key[i] = (std::min<std::uint64_t>(cz, 0x1fffff) << 42) |
+             (std::min<std::uint64_t>(cy, 0x1fffff) << 21) | std::min<std::uint64_t>(cx, 0x1fffff);
+  }
+  std::vector<std::int32_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::int32_t x, std::int32_t y) { return key[x] < key[y]; });
+  bool identity = true;
+  for (std::size_t i = 0; i < n && identity; ++i)
+    identity = order[i] == static_cast<std::int32_t>(i);
+  if (identity) return;
+  // Element-keyed wall history, to be restored after the elements are rebuilt.
+  const std::size_t nw = walls.size();
+  std::vector<std::pair<std::uint64_t, std::size_t>> old_keys(e_key.size());
+  for (std::size_t e = 0; e < e_key.size(); ++e)
+    old_keys[e] = {e_key[e], e};
+  std::sort(old_keys.begin(), old_keys.end());
+  const auto ux = w_ux, uy = w_uy, uz = w_uz;
+  b.permute(order);
+  auto apply = [&](std::vector<double>& v) {
+    const auto tmp = v;
+    for (std::size_t i = 0; i < n; ++i)
+      v[i] = tmp[order[i]];
+  };
+  for (auto* v : {&efx, &efy, &efz, &etx, &ety, &etz, &lx, &ly, &lz})
+    apply(*v);
+  {
+    const auto tmp = acc;
+    for (std::size_t i = 0; i < n; ++i)
+      acc[i] = tmp[order[i]];
+  }
+  buildElements();
+  setupLevels();
+  w_ux.assign(e_body.size() * nw, 0.0), w_uy.assign(e_body.size() * nw, 0.0),
+      w_uz.assign(e_body.size() * nw, 0.0);
+  // Wall loads are recomputed next step; mark every slot for a reset check.
+  w_f.assign(3 * e_body.size() * nw, 0.0), w_t.assign(3 * e_body.size() * nw, 0.0);
+  w_touch.assign(e_body.size() * nw, 1);
+  for (std::size_t e = 0; e < e_key.size(); ++e) {
+    auto it = std::lower_bound(old_keys.begin(), old_keys.end(),
+                               std::make_pair(e_key[e], std::size_t{0}));
+    if (it == old_keys.end() || it->first != e_key[e]) continue;
+    for (std::size_t w = 0; w < nw; ++w) {
+      w_ux[e * nw + w] = ux[it->second * nw + w];
+      w_uy[e * nw + w] = uy[it->second * nw + w];
+      w_uz[e * nw + w] = uz[it->second * nw + w];
+    }
+  }
+}
+
+void Engine::Impl::setupLevels() {
+  // Levels by radius, a factor 2 apart, so 8 um fibre nodes and 100 um clump members
+  // each search a grid matched to their size.
+  const std::size_t ne = e_body.size();
+  double rmin = 1e300, rmax = 0.0;
+  for (double r : e_r)
+    rmin = std::min(rmin, r), rmax = std::max(rmax, r);
+  if (ne == 0) rmin = rmax = 1.0;
+  int nlev = 1;
+  while (rmin * std::pow(2.0, nlev) < rmax && nlev < std::max(1, s.max_grid_levels))
+    ++nlev;
+  levels.assign(nlev, Level{});
+  for (std::size_t e = 0; e < ne; ++e) {
+    int l = 0;
+    while (l + 1 < nlev && e_r[e] > rmin * std::pow(2.0, l + 1))
+      ++l;
+    e_level[e] = l;
+    levels[l].rmax = std::max(levels[l].rmax, e_r[e]);
+  }
+  for (int l = 0; l < nlev; ++l)
+    if (levels[l].rmax == 0.0) levels[l].rmax = rmin * std::pow(2.0, l + 1);
+}
+
+void Engine::Impl::rebuild() {
+  const auto t0 = std::chrono::steady_clock::now();
+  rebuildLists();
+  rebuild_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void Engine::Impl::rebuildLists() {
+  ++rebuilds;
+  const std::size_t n = b.size();
+  if (s.sort_every > 0 && (rebuilds % s.sort_every) == 1) sortBodies();
+  // Wrap bodies into the periodic box.
+  for (int k = 0; k < 3; ++k) {
+    if (!s.periodic[k]) continue;
+    std::vector<double>& p = k == 0 ? b.px : k == 1 ? b.py : b.pz;
+    for (std::size_t i = 0; i < n; ++i) {
+      int img;
+      p[i] = wrap(p[i], k, img);
+    }
+  }
+  updateElementPositions();
+  const std::size_t ne = e_body.size();
+  wx_.resize(ne), wy_.resize(ne), wz_.resize(ne), nx_.resize(ne), ny_.resize(ne), nz_.resize(ne);
+  double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+  for (std::size_t e = 0; e < ne; ++e) {
+    double* w[3] = {&wx_[e], &wy_[e], &wz_[e]};
+    int* im[3] = {&nx_[e], &ny_[e], &nz_[e]};
+    const double p[3] = {ex[e], ey[e], ez[e]};
+    for (int k = 0; k < 3; ++k) {
+      if (s.periodic[k]) {
+        *w[k] = wrap(p[k], k, *im[k]);
+      } else {
+        *w[k] = p[k];
+        *im[k] = 0;
+      }
+      lo[k] = std::min(lo[k], *w[k]);
+      hi[k] = std::max(hi[k], *w[k]);
+    }
+  }
+  // Grids.
+  for (Level& L : levels) {
+    const double want = 2.0 * L.rmax + skin;
+    for (int k = 0; k < 3; ++k) {
+      if (s.periodic[k]) {
+        L.n[k] = static_cast<int>(std::floor(box_len[k] / want));
+        if (L.n[k] < 3)
+          throw std::invalid_argument("periodic box along " + std::string(1, "xyz"[k]) + " (" +
+                                      std::to_string(box_len[k] * 1e6) +
+                                      " um) is under 3 neighbour cells of " +
+                                      std::to_string(want * 1e6) + " um: make it wider");
+        L.lo[k] = s.periodic_lo[k];
+        L.cell[k] = box_len[k] / L.n[k];
+      } else {
+        L.lo[k] = ne ? lo[k] : 0.0;
+        const double extent = ne ? hi[k] - lo[k] : 0.0;
+        L.n[k] = std::max(1, static_cast<int>(extent / want) + 1);
+        L.cell[k] = want;
+      }
+    }
+    // A far-flung particle must not blow the grid up: coarsen the open axes.
+    while (static_cast<double>(L.n[0]) * L.n[1] * L.n[2] > 4e7) {
+      for (int k = 0; k < 3; ++k)
+        if (!s.periodic[k] && L.n[k] > 1) {
+          L.cell[k] *= 2;
+          L.n[k] = (L.n[k] + 1) / 2;
+        }
+    }
+    const std::size_t cells = static_cast<std::size_t>(L.n[0]) * L.n[1] * L.n[2];
+    L.start.assign(cells + 1, 0);
+    L.items.clear();
+  }
+  std::vector<std::int64_t> e_cell(ne);
+  for (std::size_t e = 0; e < ne; ++e) {
+    Level& L = levels[e_level[e]];
+    const double w[3] = {wx_[e], wy_[e], wz_[e]};
+    int c[3];
+    for (int k = 0; k < 3; ++k)
+      c[k] = std::clamp(static_cast<int>((w[k] - L.lo[k]) / L.cell[k]), 0, L.n[k] - 1);
+    e_cell[e] = (static_cast<std::int64_t>(c[2]) * L.n[1] + c[1]) * L.n[0] + c[0];
+    ++L.start[e_cell[e] + 1];
+  }
+  for (Level& L : levels) {
+    for (std::size_t c = 1; c < L.start.size(); ++c)
+      L.start[c] += L.start[c - 1];
+    L.items.assign(L.start.back(), 0);
+  }
+  {
+    std::vector<std::vector<std::int32_t>> fill(levels.size());
+    for (std::size_t l = 0; l < levels.size(); ++l)
+      fill[l].assign(levels[l].start.begin(), levels[l].start.end() - 1);
+    for (std::size_t e = 0; e < ne; ++e) {
+      const int l = e_level[e];
+      levels[l].items[fill[l][e_cell[e]]++] = static_cast<std::int32_t>(e);
+    }
+  }
+
+  // Old history, keyed by element keys.
+  std::vector<std::pair<PairKey, std::array<double, 3>>> old;
+  for (const Pair& P : pairs) {
+    if (!P.touch) continue;
+    const std::uint64_t ka = e_key_old_[P.a], kb = e_key_old_[P.b];
+    if (ka < kb)
+      old.push_back({{ka, kb}, {P.ux, P.uy, P.uz}});
+    else
+      old.push_back({{kb, ka}, {-P.ux, -P.uy, -P.uz}});
+  }
+  std::sort(old.begin(), old.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+
+  // Candidate pairs, per element in element order (static schedule: thread t gets a
+  // contiguous block, so concatenating the thread buffers keeps element order).
+  const int nthreads = parallel ? threads : 1;
+  thread_pairs.resize(nthreads);
+  if (parallel) {
+#pragma omp parallel num_threads(nthreads)
+    {
+      auto& out = thread_pairs[omp_get_thread_num()];
+      out.clear();
+#pragma omp for schedule(static)
+      for (std::size_t a = 0; a < ne; ++a)
+        findPartners(static_cast<std::int32_t>(a), out);
+    }
+  } else {
+    thread_pairs[0].clear();
+    for (std::size_t a = 0; a < ne; ++a)
+      findPartners(static_cast<std::int32_t>(a), thread_pairs[0]);
+  }
+  std::size_t total = 0;
+  for (auto& v : thread_pairs)
+    total += v.size() / 5;
+  const std::size_t np = total;
+  pairs.assign(np, Pair{});
+  if (parallel) pforce.assign(np, PairForce{});
+  pair_f.assign(np, {0.0, 0.0, 0.0});
+  std::size_t p = 0;
+  for (auto& v : thread_pairs) {
+    for (std::size_t k = 0; k < v.size(); k += 5, ++p) {
+      const std::int32_t a = v[k], bb = v[k + 1];
+      Pair& P = pairs[p];
+      P.a = a;
+      P.b = bb;
+      P.touch = 0;
+      const int ix = v[k + 2] - nx_[bb] + nx_[a], iy = v[k + 3] - ny_[bb] + ny_[a],
+                iz = v[k + 4] - nz_[bb] + nz_[a];
+      if (std::abs(ix) > 127 || std::abs(iy) > 127 || std::abs(iz) > 127)
+        throw std::runtime_error("a clump spans more than 127 periodic boxes");
+      P.ix = static_cast<std::int8_t>(ix);
+      P.iy = static_cast<std::int8_t>(iy);
+      P.iz = static_cast<std::int8_t>(iz);
+      // Constant for the pair's life: effective radius and mass (Eq. 4 and m*), and its
+      // material pair coefficients.
+      P.r_eff = e_r[a] * e_r[bb] / (e_r[a] + e_r[bb]);
+      const double ma = b.mass[e_body[a]], mb = b.mass[e_body[bb]];
+      P.m_eff = ma * mb / (ma + mb);
+      P.mp = &mats.pair(b.material[e_body[a]], b.material[e_body[bb]]);
+      P.ux = P.uy = P.uz = 0.0;
+    }
+  }
+  // Carry the history over.
+  if (!old.empty()) {
+    for (std::size_t q = 0; q < np; ++q) {
+      Pair& P = pairs[q];
+      const std::uint64_t ka = e_key[P.a], kb = e_key[P.b];
+      const bool swap = kb < ka;
+      const PairKey key = swap ? PairKey{kb, ka} : PairKey{ka, kb};
+      auto it = std::lower_bound(old.begin(), old.end(), key,
+                                 [](const auto& x, const PairKey& k) { return x.first < k; });
+      if (it == old.end() || !(it->first == key)) continue;
+      const double sgn = swap ? -1.0 : 1.0;
+      P.ux = sgn * it->second[0];
+      P.uy = sgn * it->second[1];
+      P.uz = sgn * it->second[2];
+      P.touch = 1;
+    }
+  }
+  rebuildSegmentPairs();  // before the old keys are dropped
+  e_key_old_ = e_key;
+  // Element -> pair references, in pair order.
+  bp_first.assign(n + 1, 0);
+  for (const Pair& P : pairs)
+    ++bp_first[e_body[P.a] + 1], ++bp_first[e_body[P.b] + 1];
+  for (std::size_t i = 0; i < n; ++i)
+    bp_first[i + 1] += bp_first[i];
+  bp_ref.assign(bp_first[n], 0);
+  {
+    std::vector<std::int32_t> fill(bp_first.begin(), bp_first.end() - 1);
+    for (std::size_t q = 0; q < np; ++q) {
+      bp_ref[fill[e_body[pairs[q].a]]++] = static_cast<std::int32_t>(2 * q);
+      bp_ref[fill[e_body[pairs[q].b]]++] = static_cast<std::int32_t>(2 * q + 1);
+    }
+  }
+  shared_bodies.clear();
+  if (parallel) cutBlocks();
+  ex0 = ex, ey0 = ey, ez0 = ez;
+}
+
+// Cuts the pair list into one block per thread (see block_start) and marks the shared
+// bodies. Where the cut falls changes only who computes what, never the result.
+void Engine::Impl::cutBlocks() {
+  const std::size_t np = pairs.size();
+  block_start.assign(static_cast<std::size_t>(threads) + 1, np);
+  block_start[0] = 0;
+  std::vector<float> cost(np);
+  double work = 0.0;
+  for (std::size_t q = 0; q < np; ++q) {
+    const Pair& P = pairs[q];
+    const ElementState &A = es[P.a], &B = es[P.b];
+    const double dx = B.x + P.ix * box_len[0] - A.x, dy = B.y + P.iy * box_len[1] - A.y,
+                 dz = B.z + P.iz * box_len[2] - A.z;
+    cost[q] = dx * dx + dy * dy + dz * dz < (A.r + B.r) * (A.r + B.r) ? 4.0f : 1.0f;
+    work += cost[q];
+  }
+  double so_far = 0.0;
+  int cut = 1;
+  for (std::size_t q = 0; q < np && cut < threads; ++q) {
+    while (cut < threads && so_far >= work * cut / threads)
+      block_start[cut++] = q;
+    so_far += cost[q];
+  }
+  while (cut < threads)
+    block_start[cut++] = np;
+  classifyShared();
+}
+
+// Runs on t threads from the next step (the team adapts, see thread_team.hpp). The
+// pair list does not depend on the thread count, only its cut into blocks does, so
+// the result is the same bits either way.
+void Engine::Impl::setTeam(int t) {
+  threads = std::max(1, t);
+  parallel = threads > 1 && b.size() >= s.parallel_min_bodies;
+  shared_bodies.clear();
+  for (Pair& P : pairs)
+    P.shared_a = P.shared_b = 0;
+  if (parallel) {
+    // Scratch for the shared sides, written by every touching shared pair each step.
+    pforce.assign(pairs.size(), PairForce{});
+    cutBlocks();
+  }
+}
+
+// Marks the bodies whose pairs fall in more than one thread block (see block_start).
+void Engine::Impl::classifyShared() {
+  const std::size_t n = b.size();
+  shared_bodies.clear();
+  auto blockOf = [&](std::size_t q) {
+    int t = 0;
+    while (t + 1 < threads && q >= block_start[static_cast<std::size_t>(t) + 1])
+      ++t;
+    return t;
+  };
+  std::vector<std::uint8_t> shared(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (bp_first[i] == bp_first[i + 1]) continue;
+    const std::size_t first = static_cast<std::size_t>(bp_ref[bp_first[i]] >> 1);
+    const std::size_t last = static_cast<std::size_t>(bp_ref[bp_first[i + 1] - 1] >> 1);
+    if (blockOf(first) != blockOf(last)) {
+      shared[i] = 1;
+      shared_bodies.push_back(static_cast<std::int32_t>(i));
+    }
+  }
+  for (Pair& P : pairs) {
+    P.shared_a = shared[e_body[P.a]];
+    P.shared_b = shared[e_body[P.b]];
+  }
+}
+
+// Appends (a, b, image x, y, z) for every b within reach of a: same level with b > a,
+// and every coarser level. 27 cells suffice: a level's cells are at least the
+// largest reach into it.
+void Engine::Impl::findPartners(std::int32_t a, std::vector<std::int32_t>& out) const {
+  const int la = e_level[a];
+  const double wa[3] = {wx_[a], wy_[a], wz_[a]};
+  const double ra = e_r[a];
+  const std::int32_t body_a = e_body[a];
+  if (e_skip[a] || (b.flags[body_a] & kBodyRemoved)) return;
+  for (int l = la; l < static_cast<int>(levels.size()); ++l) {
+    const Level& L = levels[l];
+    int c[3];
+    for (int k = 0; k < 3; ++k)
+      c[k] = std::clamp(static_cast<int>(std::floor((wa[k] - L.lo[k]) / L.cell[k])), -1, L.n[k]);
+    for (int dz = -1; dz <= 1; ++dz) {
+      int cz = c[2] + dz, iz = 0;
+      if (!wrapCell(cz, iz, 2, L)) continue;
+      for (int dy = -1; dy <= 1; ++dy) {
+        int cy = c[1] + dy, iy = 0;
+        if (!wrapCell(cy, iy, 1, L)) continue;
+        for (int dx = -1; dx <= 1; ++dx) {
+          int cx = c[0] + dx, ix = 0;
+          if (!wrapCell(cx, ix, 0, L)) continue;
+          const std::size_t cell = (static_cast<std::size_t>(cz) * L.n[1] + cy) * L.n[0] + cx;
+          for (std::int32_t k = L.start[cell]; k < L.start[cell + 1]; ++k) {
+            const std::int32_t bb = L.items[k];
+            if (l == la && bb <= a) continue;
+            if (e_body[bb] == body_a || e_skip[bb] || (b.flags[e_body[bb]] & kBodyRemoved))
+              continue;
+            const double ddx = wx_[bb] + ix * box_len[0] - wa[0];
+            const double ddy = wy_[bb] + iy * box_len[1] - wa[1];
+            const double ddz = wz_[bb] + iz * box_len[2] - wa[2];
+            const double reach = ra + e_r[bb] + skin;
+            if (ddx * ddx + ddy * ddy + ddz * ddz >= reach * reach) continue;
+            out.insert(out.end(), {a, bb, ix, iy, iz});
+          }
+        }
+      }
+    }
+  }
+}
+
+bool Engine::Impl::needsRebuild() {
+  if (force_rebuild) {
+    force_rebuild = false;
+    return true;
+  }
+  const std::size_t ne = e_body.size();
+  const double limit = 0.25 * skin * skin;  // half the skin, squared
+  auto moved = [&](std::size_t e) {
+    const double dx = ex[e] - ex0[e], dy = ey[e] - ey0[e], dz = ez[e] - ez0[e];
+    return dx * dx + dy * dy + dz * dz > limit;
+  };
+  int over = 0;
+  if (parallel) {
+#pragma omp parallel for schedule(static) num_threads(threads) reduction(| : over)
+    for (std::size_t e = 0; e < ne; ++e)
+      over |= moved(e) ? 1 : 0;
+  } else {
+    for (std::size_t e = 0; e < ne && !over; ++e)
+      over = moved(e) ? 1 : 0;
+  }
+  return over != 0;
+}
+
+}  // namespace powderbed::dem

@@ -1,0 +1,119 @@
+// What the engine reports of its state: kinetic energy, contacts, the coordination
+// number (Eq. 19) and the bed snapshot (bodies, contacts, walls) as a framework product.
+#include "dem/engine_impl.hpp"
+
+namespace powderbed::dem {
+
+double Engine::kineticEnergy() const {
+  const Impl& m = *impl_;
+  const BodyStore& b = m.b;
+  double e = 0.0;
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    e += 0.5 * b.mass[i] * (b.vx[i] * b.vx[i] + b.vy[i] * b.vy[i] + b.vz[i] * b.vz[i]);
+    if (b.kind[i] == BodyKind::kClump) {
+      const double q[4] = {b.qw[i], b.qx[i], b.qy[i], b.qz[i]};
+      const double L[3] = {m.lx[i], m.ly[i], m.lz[i]};
+      double pi[3];
+      toBody(q, L, pi);
+      e += 0.5 * (pi[0] * pi[0] / b.ix[i] + pi[1] * pi[1] / b.iy[i] + pi[2] * pi[2] / b.iz[i]);
+    } else {
+      e += 0.5 * b.ix[i] * (b.wx[i] * b.wx[i] + b.wy[i] * b.wy[i] + b.wz[i] * b.wz[i]);
+    }
+  }
+  return e;
+}
+
+std::size_t Engine::contactCount() const {
+  std::size_t c = 0;
+  for (const auto& P : impl_->pairs)
+    c += P.touch;
+  for (const auto& R : impl_->es_res)
+    c += R.touch;
+  for (const auto& R : impl_->ss_res)
+    c += R.touch;
+  return c;
+}
+
+double Engine::coordinationNumber() const {
+  const BodyStore& b = impl_->b;
+  // Particles: every body, except that the nodes of a fibre are one particle.
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < b.size(); ++i)
+    n += !(b.flags[i] & kBodyRemoved) && (b.kind[i] != BodyKind::kFibreNode || b.fibre[i] < 0);
+  for (std::size_t f = 0; f < b.fibreCount(); ++f)
+    n += b.fibre_bond_count[f] > 0 && !(b.flags[b.bond_a[b.fibre_first_bond[f]]] & kBodyRemoved);
+  return n ? 2.0 * static_cast<double>(contactCount()) / static_cast<double>(n) : 0.0;
+}
+
+BedProduct Engine::snapshot() const {
+  const Impl& m = *impl_;
+  BedProduct bed;
+  bed.bodies = m.b;
+  bed.time = m.time;
+  bed.periodic = m.s.periodic;
+  for (int k = 0; k < 3; ++k) {
+    bed.domain_min[k] = m.s.periodic[k] ? m.s.periodic_lo[k] : 0.0;
+    bed.domain_max[k] = m.s.periodic[k] ? m.s.periodic_hi[k] : 0.0;
+  }
+  for (std::size_t p = 0; p < m.pairs.size(); ++p) {
+    const auto& P = m.pairs[p];
+    if (!P.touch) continue;
+    const auto a = P.a, bb = P.b;
+    const auto sh = m.shift(P);
+    const double dx = m.ex[bb] + sh[0] - m.ex[a], dy = m.ey[bb] + sh[1] - m.ey[a],
+                 dz = m.ez[bb] + sh[2] - m.ez[a];
+    const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const double n[3] = {dx / d, dy / d, dz / d};
+    const double ca = m.e_r[a] - 0.5 * (m.e_r[a] + m.e_r[bb] - d);
+    bed.contacts.body_a.push_back(m.e_body[a]);
+    bed.contacts.body_b.push_back(m.e_body[bb]);
+    bed.contacts.point.push_back({m.ex[a] + n[0] * ca, m.ey[a] + n[1] * ca, m.ez[a] + n[2] * ca});
+    // The tangential part is orthogonal to n, so the normal part is (F.n) n.
+    const double* f = m.pair_f[p].data();
+    const double fn = f[0] * n[0] + f[1] * n[1] + f[2] * n[2];
+    const std::array<double, 3> fnv{fn * n[0], fn * n[1], fn * n[2]};
+    bed.contacts.normal_force.push_back(fnv);
+    bed.contacts.tangential_force.push_back({f[0] - fnv[0], f[1] - fnv[1], f[2] - fnv[2]});
+  }
+  // Segment contacts: side b is the fibre node nearer the virtual sphere.
+  auto addSeg = [&](std::int32_t body_a, std::size_t k, double xi, const Impl::SegResult& R) {
+    const std::int32_t node = xi < 0.5 ? m.b.bond_a[k] : m.b.bond_b[k];
+    bed.contacts.body_a.push_back(body_a);
+    bed.contacts.body_b.push_back(node);
+    bed.contacts.point.push_back({R.point[0], R.point[1], R.point[2]});
+    const double* f = R.f;
+    const double fn = f[0] * R.n[0] + f[1] * R.n[1] + f[2] * R.n[2];
+    const std::array<double, 3> fnv{fn * R.n[0], fn * R.n[1], fn * R.n[2]};
+    bed.contacts.normal_force.push_back(fnv);
+    bed.contacts.tangential_force.push_back({f[0] - fnv[0], f[1] - fnv[1], f[2] - fnv[2]});
+  };
+  for (std::size_t p = 0; p < m.es_pairs.size(); ++p)
+    if (m.es_res[p].touch)
+      addSeg(m.e_body[m.es_pairs[p].a], static_cast<std::size_t>(m.es_pairs[p].s), m.es_res[p].xb,
+             m.es_res[p]);
+  for (std::size_t p = 0; p < m.ss_pairs.size(); ++p)
+    if (m.ss_res[p].touch) {
+      const std::size_t k1 = static_cast<std::size_t>(m.ss_pairs[p].a);
+      addSeg(m.ss_res[p].xa < 0.5 ? m.b.bond_a[k1] : m.b.bond_b[k1],
+             static_cast<std::size_t>(m.ss_pairs[p].s), m.ss_res[p].xb, m.ss_res[p]);
+    }
+  for (const auto& w : m.walls) {
+    WallState ws;
+    ws.name = w.spec.name;
+    ws.shape = w.spec.shape == WallSpec::Shape::kPlane ? "plane"
+               : w.spec.shape == WallSpec::Shape::kBox ? "box"
+                                                       : "cylinder";
+    ws.position = w.spec.position;
+    ws.direction = w.spec.direction;
+    ws.half_extent = w.spec.half_extent;
+    ws.radius = w.spec.radius;
+    ws.half_length = w.spec.half_length;
+    ws.inside = w.spec.inside;
+    ws.force = w.force;
+    ws.torque = w.torque;
+    bed.walls.push_back(ws);
+  }
+  return bed;
+}
+
+}  // namespace powderbed::dem

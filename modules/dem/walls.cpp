@@ -1,0 +1,133 @@
+// Walls: planes, boxes and cylinders with prescribed motion (wall_geometry.hpp), their
+// contact history per (element, wall), and the loads on them.
+#include "dem/engine_impl.hpp"
+
+namespace powderbed::dem {
+
+using engine_detail::elementKey;
+
+// Forces of every wall on element e (on its body: force sf, torque st), and each
+// wall's share in w_f / w_t for the wall totals.
+inline void Engine::Impl::elementWallForces(std::size_t e, double sf[3], double st[3]) {
+  const std::size_t nw = walls.size();
+  const std::int32_t i = e_body[e];
+  const double p[3] = {ex[e], ey[e], ez[e]};
+  if (b.flags[i] & kBodyRemoved) {
+    for (std::size_t w = 0; w < nw; ++w) {
+      const std::size_t k = e * nw + w;
+      if (!w_touch[k]) continue;
+      w_touch[k] = 0;
+      w_ux[k] = w_uy[k] = w_uz[k] = 0.0;
+      for (int d = 0; d < 3; ++d)
+        w_f[3 * k + d] = w_t[3 * k + d] = 0.0;
+    }
+    return;
+  }
+  for (std::size_t w = 0; w < nw; ++w) {
+    const std::size_t k = e * nw + w;
+    const WallState& W = walls[w];
+    WallContact c;
+    if (!wallContact(wall_frames[w], p, e_r[e], c)) {
+      if (w_touch[k]) {
+        w_touch[k] = 0;
+        w_ux[k] = w_uy[k] = w_uz[k] = 0.0;
+        for (int d = 0; d < 3; ++d)
+          w_f[3 * k + d] = w_t[3 * k + d] = 0.0;
+      }
+      continue;
+    }
+    w_touch[k] = 1;
+    // The wall is body b: n points from the element (a) to the wall.
+    const double ca = e_r[e] - c.overlap;
+    const double cp[3] = {p[0] + c.normal[0] * ca, p[1] + c.normal[1] * ca,
+                          p[2] + c.normal[2] * ca};
+    const double arm[3] = {cp[0] - b.px[i], cp[1] - b.py[i], cp[2] - b.pz[i]};
+    double va[3];
+    pointVelocity(i, arm[0], arm[1], arm[2], va);
+    const double rw[3] = {cp[0] - W.spec.position[0], cp[1] - W.spec.position[1],
+                          cp[2] - W.spec.position[2]};
+    const auto& om = W.spec.angular_velocity;
+    const double vw[3] = {W.spec.velocity[0] + om[1] * rw[2] - om[2] * rw[1],
+                          W.spec.velocity[1] + om[2] * rw[0] - om[0] * rw[2],
+                          W.spec.velocity[2] + om[0] * rw[1] - om[1] * rw[0]};
+    const double vrel[3] = {vw[0] - va[0], vw[1] - va[1], vw[2] - va[2]};
+    double u[3] = {w_ux[k], w_uy[k], w_uz[k]};
+    const ContactForce f =
+        hertzMindlinForce(c.normal, c.overlap, vrel, e_r[e], b.mass[i],
+                          mats.pair(b.material[i], W.spec.material), dt, s.cohesion, u);
+    w_ux[k] = u[0], w_uy[k] = u[1], w_uz[k] = u[2];
+    for (int d = 0; d < 3; ++d)
+      sf[d] += f.f[d];
+    st[0] += arm[1] * f.f[2] - arm[2] * f.f[1];
+    st[1] += arm[2] * f.f[0] - arm[0] * f.f[2];
+    st[2] += arm[0] * f.f[1] - arm[1] * f.f[0];
+    // On the wall: the opposite force, torque about the wall's position.
+    w_f[3 * k] = -f.f[0], w_f[3 * k + 1] = -f.f[1], w_f[3 * k + 2] = -f.f[2];
+    w_t[3 * k] = -(rw[1] * f.f[2] - rw[2] * f.f[1]);
+    w_t[3 * k + 1] = -(rw[2] * f.f[0] - rw[0] * f.f[2]);
+    w_t[3 * k + 2] = -(rw[0] * f.f[1] - rw[1] * f.f[0]);
+    const MaterialPair& mp = mats.pair(b.material[i], W.spec.material);
+    if (mp.rolling_friction > 0.0) {
+      const double wa[3] = {b.wx[i], b.wy[i], b.wz[i]};
+      double ta[3] = {0, 0, 0}, tw[3] = {0, 0, 0};
+      addRollingTorque(mp.rolling_friction, e_r[e], f.elastic, c.normal, wa, om.data(), ta, tw);
+      for (int d = 0; d < 3; ++d)
+        st[d] += ta[d], w_t[3 * k + d] += tw[d];
+    }
+  }
+}
+
+// Wall totals, summed in element order (the same for any thread count).
+void Engine::Impl::sumWallLoads() {
+  const std::size_t ne = e_body.size(), nw = walls.size();
+  for (std::size_t w = 0; w < nw; ++w) {
+    std::array<double, 3> F{}, T{};
+    for (std::size_t e = 0; e < ne; ++e) {
+      const std::size_t k = e * nw + w;
+      if (!w_touch[k]) continue;  // holds zeros
+      for (int d = 0; d < 3; ++d)
+        F[d] += w_f[3 * k + d], T[d] += w_t[3 * k + d];
+    }
+    walls[w].force = F;
+    walls[w].torque = T;
+  }
+}
+
+void Engine::Impl::refreshWallFrames() {
+  wall_frames.resize(walls.size());
+  for (std::size_t w = 0; w < walls.size(); ++w)
+    wall_frames[w] = wallFrame(walls[w].spec, walls[w].q);
+}
+
+// Wall forces, per body over its elements in order.
+void Engine::Impl::addWallForces() {
+  if (walls.empty()) return;
+  forEach(b.size(), [&](std::size_t i) {
+    double F[3] = {acc[i].fx, acc[i].fy, acc[i].fz}, T[3] = {acc[i].tx, acc[i].ty, acc[i].tz};
+    const std::int32_t e0 = body_e_first[i], e1 = e0 + body_e_count[i];
+    for (std::int32_t e = e0; e < e1; ++e)
+      elementWallForces(static_cast<std::size_t>(e), F, T);
+    acc[i].fx = F[0], acc[i].fy = F[1], acc[i].fz = F[2];
+    acc[i].tx = T[0], acc[i].ty = T[1], acc[i].tz = T[2];
+  });
+}
+
+void Engine::Impl::moveWalls() {
+  for (auto& W : walls) {
+    for (int k = 0; k < 3; ++k)
+      W.spec.position[k] += dt * W.spec.velocity[k];
+    const auto& w = W.spec.angular_velocity;
+    const double wn = std::sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    if (wn > 0) {
+      const double a = 0.5 * wn * dt, sa = std::sin(a) / wn;
+      const std::array<double, 4> r{std::cos(a), w[0] * sa, w[1] * sa, w[2] * sa};
+      const auto& q = W.q;
+      W.q = {r[0] * q[0] - r[1] * q[1] - r[2] * q[2] - r[3] * q[3],
+             r[0] * q[1] + r[1] * q[0] + r[2] * q[3] - r[3] * q[2],
+             r[0] * q[2] - r[1] * q[3] + r[2] * q[0] + r[3] * q[1],
+             r[0] * q[3] + r[1] * q[2] - r[2] * q[1] + r[3] * q[0]};
+    }
+  }
+}
+
+}  // namespace powderbed::dem
