@@ -11,8 +11,8 @@
 #include <vtkBillboardTextActor3D.h>
 #include <vtkCallbackCommand.h>
 #include <vtkCamera.h>
-#include <vtkCommand.h>
 #include <vtkCellArray.h>
+#include <vtkCommand.h>
 #include <vtkCubeSource.h>
 #include <vtkCylinderSource.h>
 #include <vtkDataSetMapper.h>
@@ -296,7 +296,7 @@ ViewResult drawBedView(const BedProduct& bed, const ViewOptions& o, const std::s
   }
   res.spheres = static_cast<std::size_t>(s.sphere_pts->GetNumberOfPoints());
   if (res.spheres == 0 && o.view != "porosity")
-    throw std::runtime_error("view '" + o.view + "' has nothing to draw (no " +
+    throw NothingToDrawError("view '" + o.view + "' has nothing to draw (no " +
                              (o.view == "fibres" ? "fibres" : "bodies") +
                              (slabbed ? " in the slab)" : ")"));
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <array>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -43,9 +44,17 @@ struct ViewResult {
   std::array<double, 3> centre_um{};  // parallel views: the world point at the image centre
 };
 
+/// The view has nothing to draw (a fibres view of a bed without fibres, a slab with no
+/// body in it): the render module skips such a view instead of failing the run.
+class NothingToDrawError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 /// Renders `bed` into a PNG at `png`. `grids` (optional) carries the porosity grid and the
 /// voids for the "porosity" view. Starts Xvfb if there is no display. Throws
-/// std::runtime_error naming the view or the file.
+/// NothingToDrawError for an empty view, std::runtime_error naming the view or the file
+/// for the rest.
 ViewResult renderBedView(const BedProduct& bed, const ViewOptions& options, const std::string& png,
                          const vdb::BedGrids* grids = nullptr);
 /// The same view in an interactive window (needs a display); returns when it is closed

@@ -70,6 +70,7 @@ class RenderModule final : public Module {
     }
     auto images = std::make_shared<ImagesProduct>();
     const auto dir = ctx.nodeDir();
+    int skipped = 0;
     for (const auto& v : views) {
       if (ctx.stopRequested()) break;
       render::ViewOptions o = c_.opt;
@@ -78,7 +79,15 @@ class RenderModule final : public Module {
         o.title = v + " view, layer " + std::to_string(bed->layer) +
                   ", t = " + std::to_string(bed->time * 1e3).substr(0, 6) + " ms";
       const std::string png = (dir / ("view_" + v + ".png")).string();
-      const auto r = render::renderBedView(*bed, o, png, grids.get());
+      render::ViewResult r;
+      try {
+        r = render::renderBedView(*bed, o, png, grids.get());
+      } catch (const render::NothingToDrawError& e) {
+        // The spec's own w = 0 case has no fibres: a view with nothing in it is no failure.
+        ctx.warn(std::string(e.what()) + "; skipped");
+        ++skipped;
+        continue;
+      }
       images->files.push_back(png);
       ctx.info("rendered " + png + " (" + std::to_string(r.spheres) + " spheres, " +
                std::to_string(r.fibre_segments) + " fibre segments)");
@@ -106,17 +115,18 @@ class RenderModule final : public Module {
       o.view = c_.animation_view;
       o.title = c_.animation_view + " view,";
       Progress progress(ctx.progress(), ctx.nodePath() + " animation", beds.size(), "frames");
-      const auto a = render::animateBeds(beds, o, dir / "frames", "spreading", c_.fps,
-                                         [&](std::size_t done) {
-                                           progress.update(done);
-                                           return !ctx.stopRequested();
-                                         });
+      const auto a =
+          render::animateBeds(beds, o, dir / "frames", "spreading", c_.fps, [&](std::size_t done) {
+            progress.update(done);
+            return !ctx.stopRequested();
+          });
       ctx.info("animation: " + std::to_string(a.frames.size()) + " frames" +
                (a.movie.empty() ? "; " + a.note : ", " + a.movie));
       if (!a.movie.empty()) images->files.push_back(a.movie);
       ctx.metric("animation_frames", static_cast<double>(a.frames.size()), "1");
     }
     ctx.metric("images", static_cast<double>(images->files.size()), "1");
+    ctx.metric("views_skipped", skipped, "1");
     io.setOutput("images", images);
   }
 

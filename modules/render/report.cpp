@@ -167,6 +167,17 @@ std::string writeRunReport(const fs::path& run_dir) {
     << link(run_dir / "config.resolved.yaml", run_dir, "config.resolved.yaml")
     << link(run_dir / "run.log", run_dir, "run.log") << "</p>\n";
 
+  // The run's warnings and errors, as the log has them (a skipped view, an unsettled
+  // pile, a lowered thread count): a reader of the page should not need run.log for them.
+  {
+    std::ifstream log(run_dir / "run.log");
+    std::string line, items;
+    while (std::getline(log, line))
+      if (line.find("] warn ") != std::string::npos || line.find("] error ") != std::string::npos)
+        items += "<li>" + html(line) + "</li>\n";
+    if (!items.empty()) o << "<h2>Warnings</h2>\n<ul>\n" << items << "</ul>\n";
+  }
+
   o << "<h2>Images</h2>\n";
   auto pngs = pngsUnder(run_dir, {run_dir / "report"});
   // Views before charts, each group in path order.

@@ -17,11 +17,14 @@
 #include <vtkUnsignedCharArray.h>
 
 #include "bed_io/bed_io.hpp"
+#include "powderbed/builtin_modules.hpp"
+#include "powderbed/pipeline.hpp"
 #include "render/animation.hpp"
 #include "render/bed_view.hpp"
 #include "render/charts.hpp"
 #include "render/display.hpp"
 #include "render/report.hpp"
+#include "run_node.hpp"
 #include "test_util.hpp"
 
 namespace powderbed::render {
@@ -181,6 +184,34 @@ TEST(Render, EveryViewOfAMixedBedRenders) {
   EXPECT_THROW(renderBedView(bed, bad, (tmp.path() / "x.png").string()), std::runtime_error);
 }
 
+// The spec's w = 0 case: a bed without fibres and a node that asks for the fibres view.
+// The empty view is skipped (a metric and a log line), the others are drawn, the run goes on.
+TEST(Render, AViewWithNothingToDrawIsSkippedNotAFailure) {
+  const testing::TempDir tmp("render_skip");
+  BedProduct bed;
+  bed.bodies.addSphere({0, 0, 20e-6}, 20e-6, 0, 1000);
+  bed.bodies.addSphere({40e-6, 0, 20e-6}, 20e-6, 0, 1000);
+  ViewOptions o;
+  o.view = "fibres";
+  EXPECT_THROW(renderBedView(bed, o, (tmp.path() / "f.png").string()), NothingToDrawError);
+
+  ModuleRegistry reg;
+  initialize(reg);
+  const std::string file =
+      tmp.write("r.yaml",
+                "nodes:\n  render:\n    module: render\n    params:\n"
+                "      views: fibres, 3d\n      width: 320\n      height: 200\n");
+  const PipelineSpec spec = parsePipeline(loadConfigFile(file), file);
+  MaterialTable mats;
+  const auto in = std::make_shared<BedProduct>(bed);
+  const testing::NodeRun run =
+      testing::runNodeByHand(reg, spec, "render", mats, tmp.path(), 1, {{"bed", in}});
+  EXPECT_EQ(run.metrics.at("views_skipped"), 1.0);
+  EXPECT_EQ(run.metrics.at("images"), 1.0);
+  EXPECT_TRUE(fs::exists(tmp.path() / "render" / "view_3d.png"));
+  EXPECT_FALSE(fs::exists(tmp.path() / "render" / "view_fibres.png"));
+}
+
 TEST(Render, AnimationRendersAFramePerSnapshot) {
   const testing::TempDir tmp("render_anim");
   MaterialTable mats;
@@ -310,7 +341,14 @@ TEST(Report, EmbeddedImagesAreStrictBase64ForEverySizeModuloThree) {
       {"foo", "Zm9v"}, {"foob", "Zm9vYg=="}, {"fooba", "Zm9vYmE="}, {"foobar", "Zm9vYmFy"}};
   for (const auto& [bytes, _] : cases)
     std::ofstream(run / "render" / (std::string(bytes) + ".png"), std::ios::binary) << bytes;
+  std::ofstream(run / "run.log")
+      << "[    0.001 s] info  powderbed: version 0.1.0\n"
+      << "[    2.500 s] warn  render: view 'fibres' has nothing to draw (no fibres); skipped\n";
   const std::string page = testing::readFile(writeRunReport(run));
+  // The run's warnings are on the page, its info lines are not.
+  EXPECT_NE(page.find("<h2>Warnings</h2>"), std::string::npos);
+  EXPECT_NE(page.find("view 'fibres' has nothing to draw"), std::string::npos) << page;
+  EXPECT_EQ(page.find("version 0.1.0"), std::string::npos);
   for (const auto& [bytes, encoded] : cases)
     EXPECT_NE(page.find(std::string("base64,") + encoded + "\""), std::string::npos)
         << bytes << " should be embedded as " << encoded;
