@@ -16,6 +16,15 @@ bool isName(const std::string& s) {
   return true;
 }
 
+// A pipeline name becomes a folder name (runs/<name>-<time>): letters, digits, _, - and .
+// as in "binary_e0.5", starting with a letter, digit or _ (no hidden or relative folder).
+bool isPipelineName(const std::string& s) {
+  if (s.empty() || !(std::isalnum((unsigned char)s[0]) || s[0] == '_')) return false;
+  for (unsigned char c : s)
+    if (!(std::isalnum(c) || c == '_' || c == '-' || c == '.')) return false;
+  return true;
+}
+
 const char* const kReserved[] = {"index", "count", "pi"};
 
 struct Parser {
@@ -257,10 +266,12 @@ PipelineSpec parsePipeline(const ConfigNode& root, const std::string& file) {
     } else {
       p.unknownKeys(*meta, {"name", "description", "seed"}, "", "pipeline");
       if (const ConfigNode* n = meta->find("name")) {
-        if (n->isScalar() && isName(n->text())) {
+        if (n->isScalar() && isPipelineName(n->text())) {
           s.name = n->text();
         } else {
-          p.err(n->mark(), "", "pipeline.name", "a name must be letters, digits and _");
+          p.err(n->mark(), "", "pipeline.name",
+                "a pipeline name must be letters, digits, _, - and . (it names the run "
+                "folder), starting with a letter, digit or _");
         }
       }
       if (const ConfigNode* d = meta->find("description"); d && d->isScalar())

@@ -234,3 +234,26 @@ nodes:
   EXPECT_THROW(applyOverride(root, "layers.add", ConfigNode::scalar("1"), {}), ConfigError);
   EXPECT_THROW(parseAssignment("novalue", "--set"), ConfigError);
 }
+
+// A pipeline name names the run folder: dots and dashes as a file system allows them
+// ("binary_e0.5"), but no hidden, relative or nested folder.
+TEST_F(Graph, PipelineNamesMayHoldDotsAndDashesButNoPath) {
+  for (const char* good : {"binary_e0.5", "roller-0.1ms", "_x", "3d_case"}) {
+    const PipelineSpec s = powderbed::testing::pipelineFromText(
+        std::string("pipeline: {name: '") + good + "'}\nnodes:\n  a: {module: t_source}\n",
+        "n.yaml");
+    EXPECT_EQ(s.name, good);
+  }
+  for (const char* bad : {".hidden", "..", "a/b", "-x", "a b", ""}) {
+    try {
+      powderbed::testing::pipelineFromText(
+          std::string("pipeline: {name: '") + bad + "'}\nnodes:\n  a: {module: t_source}\n",
+          "n.yaml");
+      ADD_FAILURE() << "accepted '" << bad << "'";
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("n.yaml:1:"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("a pipeline name must be"), std::string::npos)
+          << e.what();
+    }
+  }
+}
