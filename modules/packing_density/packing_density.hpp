@@ -3,6 +3,8 @@
 // members) and fibres need the voxel analyser.
 #pragma once
 
+#include <array>
+
 #include "powderbed/bodies.hpp"
 #include "powderbed/geometry.hpp"
 #include "powderbed/module.hpp"
@@ -15,8 +17,18 @@ struct PackingResult {
   std::size_t bodies_touching = 0;
 };
 
-/// Exact solid volume of the spheres inside `box`. Throws if a body is not a sphere.
-PackingResult spherePackingDensity(const BodyStore& bodies, const Box& box);
+/// Periodic axes of the bodies' domain: along each, the bodies repeat every
+/// period[k] = hi - lo (a bed's domain_min / domain_max).
+struct Periodicity {
+  std::array<bool, 3> periodic{};
+  std::array<double, 3> period{};
+};
+
+/// Exact solid volume of the spheres inside `box`, every periodic image counted (a sphere
+/// cut by a periodic boundary has its other part on the far side). Throws if a body is
+/// not a sphere.
+PackingResult spherePackingDensity(const BodyStore& bodies, const Box& box,
+                                   const Periodicity& periodicity = {});
 
 void registerPackingDensityModule(ModuleRegistry& registry);
 

@@ -137,8 +137,8 @@ class BedAnalyserModule final : public Module {
       g->insertMeta("units", openvdb::StringMetadata("um"));
       g->insertMeta("layer_index", openvdb::Int32Metadata(bed->layer));
       // World position (um) of the centre of voxel (0, 0, 0): the grid's origin.
-      g->insertMeta("origin_um", openvdb::Vec3DMetadata(g->transform().indexToWorld(
-                                     openvdb::Vec3d(0.0, 0.0, 0.0))));
+      g->insertMeta("origin_um", openvdb::Vec3DMetadata(
+                                     g->transform().indexToWorld(openvdb::Vec3d(0.0, 0.0, 0.0))));
       g->insertMeta("bed_time_s", openvdb::DoubleMetadata(bed->time));
       g->insertMeta("analysis_box_min_um",
                     openvdb::Vec3DMetadata(openvdb::Vec3d(box.lo[0], box.lo[1], box.lo[2])));
@@ -159,8 +159,11 @@ class BedAnalyserModule final : public Module {
       mean_h += z / static_cast<double>(profile.size());
 
     t_rays = lap();
-    // Eq. (19).
-    const auto coord = vdb::coordinationNumber(b, bed->contacts);
+    // Eq. (19) over the particles whose centre is in the analysis box, as every other
+    // metric of this node; the whole bed's as its own metric.
+    const auto coord = vdb::coordinationNumberInBox(b, bed->contacts, box, bed->periodic,
+                                                    bed->domain_min, bed->domain_max);
+    const auto coord_bed = vdb::coordinationNumber(b, bed->contacts);
 
     // Voids, on their own level set with an outer band reaching r_void.
     std::vector<vdb::Void> voids;
@@ -240,6 +243,8 @@ class BedAnalyserModule final : public Module {
     ctx.metric("sa_um", areal[0], "um");
     ctx.metric("sq_um", areal[1], "um");
     ctx.metric("coordination_number", coord.coordination_number, "1");
+    ctx.metric("coordination_number_bed", coord_bed.coordination_number, "1");
+    ctx.metric("particles_in_box", static_cast<double>(coord.particles), "1");
     ctx.metric("porosity_mean", 1.0 - por.packing_density, "1");
     const int layers = c_.use_top ? 1 : bed->layer + 1;
     for (int L = 0; L < layers && !c_.use_top; ++L) {

@@ -317,6 +317,79 @@ Coordination coordinationNumber(const BodyStore& b, const ContactList& contacts)
   return out;
 }
 
+Coordination coordinationNumberInBox(const BodyStore& b, const ContactList& contacts,
+                                     const BoxUm& box, const std::array<bool, 3>& periodic,
+                                     const std::array<double, 3>& domain_lo,
+                                     const std::array<double, 3>& domain_hi) {
+  const std::size_t nb = b.size(), nf = b.fibreCount();
+  auto particle = [&](std::size_t i) -> std::size_t {
+    return b.kind[i] == BodyKind::kFibreNode && b.fibre[i] >= 0
+               ? nb + static_cast<std::size_t>(b.fibre[i])
+               : i;
+  };
+  // Centres (m): bodies as they are; fibres as the mean of their nodes, each taken by the
+  // minimum image from the fibre's first node, wrapped back into the domain.
+  std::vector<std::array<double, 3>> centre(nb + nf), first(nf);
+  std::vector<int> nodes(nf, 0);
+  std::vector<char> alive(nb + nf, 0);
+  for (std::size_t i = 0; i < nb; ++i) {
+    if (b.flags[i] & kBodyRemoved) continue;
+    const std::size_t p = particle(i);
+    alive[p] = 1;
+    const std::array<double, 3> x{b.px[i], b.py[i], b.pz[i]};
+    if (p < nb) {
+      centre[p] = x;
+      continue;
+    }
+    const std::size_t f = p - nb;
+    if (nodes[f] == 0) first[f] = x, centre[p] = {0, 0, 0};
+    for (int k = 0; k < 3; ++k) {
+      double d = x[k] - first[f][k];
+      const double L = domain_hi[k] - domain_lo[k];
+      if (periodic[k] && L > 0) d -= L * std::nearbyint(d / L);
+      centre[p][k] += first[f][k] + d;
+    }
+    ++nodes[f];
+  }
+  for (std::size_t f = 0; f < nf; ++f) {
+    if (!nodes[f]) continue;
+    for (int k = 0; k < 3; ++k) {
+      double& c = centre[nb + f][k];
+      c /= nodes[f];
+      const double L = domain_hi[k] - domain_lo[k];
+      if (periodic[k] && L > 0) c -= L * std::floor((c - domain_lo[k]) / L);
+    }
+  }
+  std::vector<char> in(nb + nf, 0);
+  Coordination out;
+  for (std::size_t p = 0; p < nb + nf; ++p) {
+    if (!alive[p]) continue;
+    bool inside = true;
+    for (int k = 0; k < 3; ++k) {
+      const double c = centre[p][k] * kUm;
+      inside = inside && c >= box.lo[k] && c < box.hi[k];
+    }
+    in[p] = inside;
+    out.particles += inside;
+  }
+  std::size_t ends = 0;
+  for (std::size_t c = 0; c < contacts.size(); ++c) {
+    const auto a = static_cast<std::size_t>(contacts.body_a[c]);
+    const auto d = static_cast<std::size_t>(contacts.body_b[c]);
+    if (a >= nb || d >= nb)
+      throw std::runtime_error("contact " + std::to_string(c) + " names body index " +
+                               std::to_string(std::max(a, d)) + ", but the bed holds " +
+                               std::to_string(nb) + " bodies");
+    const std::size_t pa = particle(a), pd = particle(d);
+    if (pa == pd || !alive[pa] || !alive[pd] || !(in[pa] || in[pd])) continue;
+    ++out.contacts;
+    ends += static_cast<std::size_t>(in[pa]) + static_cast<std::size_t>(in[pd]);
+  }
+  out.coordination_number =
+      out.particles ? static_cast<double>(ends) / static_cast<double>(out.particles) : 0.0;
+  return out;
+}
+
 std::vector<Void> findVoids(const openvdb::FloatGrid& sdf, double h, const BoxUm& box,
                             double r_void, double min_volume, double floor_um) {
   // Voxel centres inside the box.

@@ -84,6 +84,14 @@ struct Coordination {
   std::size_t particles = 0;  // N
 };
 Coordination coordinationNumber(const BodyStore& bodies, const ContactList& contacts);
+/// Eq. (19) over the particles whose centre lies in `box` (um): Z = (their contacts, each
+/// counted for each end in the box) / (their number); over the whole bed this is 2 C / N.
+/// A clump's centre is its body's, a fibre's the mean of its nodes taken by the minimum
+/// image along the periodic axes of the domain [domain_lo, domain_hi) (m).
+Coordination coordinationNumberInBox(const BodyStore& bodies, const ContactList& contacts,
+                                     const BoxUm& box, const std::array<bool, 3>& periodic,
+                                     const std::array<double, 3>& domain_lo,
+                                     const std::array<double, 3>& domain_hi);
 
 /// Voids: empty regions a sphere of radius r_void can occupy (the morphological opening
 /// of the pore space), connected through faces, inside the box. Found on the level set

@@ -45,6 +45,30 @@ TEST(LatticePacking, ExactClippingGivesTheLatticeSolidFractions) {
   }
 }
 
+// A periodic simple cubic lattice whose spheres straddle the periodic faces (centres on
+// x, y = 0, a, 2a, ...): only with the images counted does the box hold pi / 6 (issue 22).
+TEST(LatticePacking, PeriodicImagesAreCountedExactly) {
+  const double r = 25e-6, a = 2 * r;
+  const int n = 6;
+  const double L = n * a;
+  BodyStore b;
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i)
+        b.addSphere({i * a, j * a, r + k * a}, r, 0, 1000.0);
+  const Box box{{0, 0, 0}, {L, L, n * a}};
+  Periodicity per;
+  per.periodic = {true, true, false};
+  per.period = {L, L, 0};
+  EXPECT_NEAR(spherePackingDensity(b, box, per).packing_density, M_PI / 6.0, 1e-12);
+  // Without them: the spheres on x = 0 and y = 0 are cut in half and a quarter.
+  const double plain = spherePackingDensity(b, box).packing_density;
+  EXPECT_NEAR(plain, M_PI / 6.0 * (1.0 - 1.0 / (2 * n)) * (1.0 - 1.0 / (2 * n)), 1e-12);
+  // A box wider than the period counts the repeated material again, as the infinite bed has.
+  const Box wide{{-0.5 * L, 0, 0}, {1.5 * L, L, n * a}};
+  EXPECT_NEAR(spherePackingDensity(b, wide, per).packing_density, M_PI / 6.0, 1e-12);
+}
+
 TEST(LatticePacking, RejectsNonSpheres) {
   BodyStore b;
   b.addClump({0, 0, 0}, {1, 0, 0, 0}, {{{0, 0, 0}, 1e-6}}, {1e-12, {1e-24, 1e-24, 1e-24}}, 0);
@@ -129,15 +153,17 @@ TEST(Quickstart, SpreadsALayerEndToEndThroughTheRealBinary) {
   for (const char* key : {"surface_roughness_um", "sa_um", "sq_um", "coordination_number",
                           "porosity_mean", "void_count", "porosity_layer_0"})
     EXPECT_TRUE(a[key]) << key;
-  EXPECT_NEAR(a["coordination_number"]["value"].as<double>(),
+  // The whole bed's Eq. (19) is the engine's; the node's own is over the analysis box.
+  EXPECT_NEAR(a["coordination_number_bed"]["value"].as<double>(),
               m["coordination_number"]["value"].as<double>(), 1e-12);
-  for (const char* f : {"analyse/height_profile.csv", "analyse/height_map.csv",
-                        "analyse/porosity_profile.csv", "analyse/voids.csv", "export/bed.vdb",
-                        "export/bed_grids.h5", "export/bed_grids.xdmf", "export/bed_grids.vti",
-                        "export/bed_porosity.vti", "export/bed_particles.vtp",
-                        "export/bed.liggghts", "export/bed_particles.csv", "render/view_3d.png",
-                        "render/view_slab.png", "render/chart_recoater_force.png",
-                        "render/chart_height_profile.png", "report.html"})
+  EXPECT_GT(a["particles_in_box"]["value"].as<double>(), 0.0);
+  for (const char* f :
+       {"analyse/height_profile.csv", "analyse/height_map.csv", "analyse/porosity_profile.csv",
+        "analyse/voids.csv", "export/bed.vdb", "export/bed_grids.h5", "export/bed_grids.xdmf",
+        "export/bed_grids.vti", "export/bed_porosity.vti", "export/bed_particles.vtp",
+        "export/bed.liggghts", "export/bed_particles.csv", "render/view_3d.png",
+        "render/view_slab.png", "render/chart_recoater_force.png",
+        "render/chart_height_profile.png", "report.html"})
     EXPECT_TRUE(std::filesystem::exists(out + "/" + f)) << f;
 }
 
@@ -187,6 +213,45 @@ TEST(LatticePacking, JitterIsSeededAndNeverMakesOverlaps) {
     EXPECT_GT(closest, 2 * s.radius);
     EXPECT_GT(moved, 0.1 * (1.3 - 1.0) * 2 * s.radius / std::sqrt(3.0));
   }
+}
+
+// The jitter limit is the real gap: +-5 um on a 60 um simple cubic lattice of 50 um
+// spheres (issue 22), and the closed forms for the nearest neighbours of bcc and fcc.
+TEST(LatticePacking, JitterReachesTheGapBetweenNeighbours) {
+  const double r = 25e-6, a = 60e-6;
+  EXPECT_NEAR(latticeJitterLimit(LatticeType::kSimpleCubic, r, a), 5e-6, 1e-15);
+  const double ab = 1.2 * touchingLatticeConstant(LatticeType::kBodyCentredCubic, r);
+  EXPECT_NEAR(latticeJitterLimit(LatticeType::kBodyCentredCubic, r, ab),
+              (ab * std::sqrt(3.0) / 2 - 2 * r) / (2 * std::sqrt(3.0)), 1e-15);
+  const double af = 1.2 * touchingLatticeConstant(LatticeType::kFaceCentredCubic, r);
+  EXPECT_NEAR(latticeJitterLimit(LatticeType::kFaceCentredCubic, r, af),
+              (af / std::sqrt(2.0) - 2 * r) / (2 * std::sqrt(2.0)), 1e-15);
+  EXPECT_EQ(latticeJitterLimit(LatticeType::kSimpleCubic, r, 2 * r), 0.0);  // touching
+
+  LatticeSpec s;
+  s.type = LatticeType::kSimpleCubic;
+  s.radius = r;
+  s.lattice_constant = a;
+  s.cells = {7, 7, 7};
+  s.jitter = 1.0;
+  std::mt19937_64 rng(9);
+  BodyStore jittered, perfect;
+  buildLattice(s, 0, 1000, jittered, &rng);
+  buildLattice(s, 0, 1000, perfect);
+  double moved = 0, closest = 1e9;
+  for (std::size_t i = 0; i < jittered.size(); ++i) {
+    moved = std::max({moved, std::abs(jittered.px[i] - perfect.px[i]),
+                      std::abs(jittered.py[i] - perfect.py[i]),
+                      std::abs(jittered.pz[i] - perfect.pz[i])});
+    for (std::size_t j = i + 1; j < jittered.size(); ++j) {
+      const double dx = jittered.px[i] - jittered.px[j], dy = jittered.py[i] - jittered.py[j],
+                   dz = jittered.pz[i] - jittered.pz[j];
+      closest = std::min(closest, std::sqrt(dx * dx + dy * dy + dz * dz));
+    }
+  }
+  EXPECT_GT(moved, 4.95e-6);  // 1,029 draws of three shifts each reach the +-5 um limit
+  EXPECT_LE(moved, 5e-6 + 1e-15);
+  EXPECT_GE(closest, 2 * r * (1 - 1e-12));
 }
 
 TEST(BedAnalyser, BadBoxParametersNameTheFileLineAndKey) {
@@ -246,8 +311,8 @@ TEST(Report, SweepThroughTheRealBinaryGetsAComparisonPage) {
                                      "  mode: grid\n"
                                      "  parameters: {r: [20 um, 24 um]}\n");
   const std::string out = (tmp.path() / "run").string();
-  const int rc = std::system(
-      (bin + " run " + file + " --out " + out + " --log-level warn").c_str());
+  const int rc =
+      std::system((bin + " run " + file + " --out " + out + " --log-level warn").c_str());
   ASSERT_EQ(WEXITSTATUS(rc), 0);
   EXPECT_TRUE(std::filesystem::exists(out + "/case_000/report.html"));
   EXPECT_TRUE(std::filesystem::exists(out + "/case_001/pic/view_top.png"));
@@ -272,8 +337,7 @@ TEST(BedAnalyser, NanInTheStateIsOneSentenceNamingTheBody) {
   MaterialTable mats;
   for (const char* node : {"an", "ex"}) {
     try {
-      powderbed::testing::runNodeByHand(reg, spec, node, mats, tmp.path(), 1,
-                                        {{"bed", particles}});
+      powderbed::testing::runNodeByHand(reg, spec, node, mats, tmp.path(), 1, {{"bed", particles}});
       ADD_FAILURE() << node << ": a NaN position was accepted";
     } catch (const std::exception& e) {
       const std::string what = e.what();

@@ -209,6 +209,50 @@ TEST(VdbAnalysis, CoordinationNumberOfHandBuiltCluster) {
   EXPECT_EQ(z2.contacts, 2u);
 }
 
+// Eq. (19) over the analysis box (issue 22): a chain of five spheres along x, contacts
+// between neighbours, and a fibre lying across the periodic face x = 0 whose centre (by
+// the minimum image) is at x = 0.
+TEST(VdbAnalysis, CoordinationNumberCountsTheParticlesInTheBox) {
+  BodyStore b;
+  for (int i = 0; i < 5; ++i)
+    b.addSphere({(20.0 + 10.0 * i) * 1e-6, 5e-6, 5e-6}, 5e-6, 0, 1000);  // x = 20 ... 60 um
+  b.addFibre({{95e-6, 5e-6, 20e-6}, {5e-6, 5e-6, 20e-6}}, 2e-6, 0, {1e-13, 1e-13}, {1e-25, 1e-25});
+  ContactList c;
+  auto add = [&](std::size_t x, std::size_t y) {
+    c.body_a.push_back(static_cast<std::int32_t>(x));
+    c.body_b.push_back(static_cast<std::int32_t>(y));
+    c.point.push_back({});
+    c.normal_force.push_back({});
+    c.tangential_force.push_back({});
+  };
+  for (std::size_t i = 0; i + 1 < 5; ++i)
+    add(i, i + 1);
+  add(6, 0);  // the fibre's second node (x = 5 um) on the first sphere
+  const std::array<bool, 3> per{true, true, false};
+  const std::array<double, 3> lo{0, 0, 0}, hi{100e-6, 10e-6, 0};
+  // Whole bed: 5 contacts, 6 particles.
+  EXPECT_DOUBLE_EQ(coordinationNumber(b, c).coordination_number, 10.0 / 6.0);
+  // Box x in [35, 55) um: spheres at 40 and 50 um, 2 contacts each.
+  BoxUm mid{{35, 0, 0}, {55, 10, 100}};
+  auto z = coordinationNumberInBox(b, c, mid, per, lo, hi);
+  EXPECT_EQ(z.particles, 2u);
+  EXPECT_EQ(z.contacts, 3u);  // 30-40, 40-50, 50-60
+  EXPECT_DOUBLE_EQ(z.coordination_number, 2.0);
+  // Box x in [0, 25) um: the sphere at 20 um (2 contacts) and the fibre (centre x = 0 by
+  // the minimum image, wrapped to 0; 1 contact).
+  BoxUm left{{0, 0, 0}, {25, 10, 100}};
+  z = coordinationNumberInBox(b, c, left, per, lo, hi);
+  EXPECT_EQ(z.particles, 2u);
+  EXPECT_DOUBLE_EQ(z.coordination_number, 3.0 / 2.0);
+  // Without periodicity the fibre's centre is at x = 50 um, out of that box.
+  z = coordinationNumberInBox(b, c, left, {false, false, false}, lo, hi);
+  EXPECT_EQ(z.particles, 1u);
+  EXPECT_DOUBLE_EQ(z.coordination_number, 2.0);
+  // A box over everything gives the whole bed's 2 C / N.
+  BoxUm all{{-1000, -1000, -1000}, {1000, 1000, 1000}};
+  EXPECT_DOUBLE_EQ(coordinationNumberInBox(b, c, all, per, lo, hi).coordination_number, 10.0 / 6.0);
+}
+
 TEST(VdbAnalysis, PeriodicSphereIsCountedOnce) {
   BodyStore b;
   b.addSphere({10e-6, 1e-6, 50e-6}, 8e-6, 0, 1000);  // crosses y = 0
