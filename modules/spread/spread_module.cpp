@@ -153,10 +153,20 @@ class SpreadModule final : public Module {
 
     const auto dir = ctx.nodeDir();
     const auto series = std::make_shared<TimeSeriesProduct>();
-    series->names = {
-        "time",  "phase",    "recoater_travel", "recoater_x",          "force_x",  "force_z",
-        "force", "torque_y", "kinetic_energy",  "coordination_number", "contacts", "left_domain"};
-    series->units = {"s", "1", "m", "m", "N", "N", "N", "N m", "J", "1", "1", "1"};
+    series->names = {"time",
+                     "phase",
+                     "recoater_travel",
+                     "recoater_x",
+                     "force_x",
+                     "force_y",
+                     "force_z",
+                     "force",
+                     "torque_y",
+                     "kinetic_energy",
+                     "coordination_number",
+                     "contacts",
+                     "left_domain"};
+    series->units = {"s", "1", "m", "m", "N", "N", "N", "N", "N m", "J", "1", "1", "1"};
     series->columns.assign(series->names.size(), {});
     std::ofstream csv(dir / "timeseries.csv");
     csv << "# phase: 0 settling the pile, 1 spreading, 2 settling the layer\n";
@@ -194,6 +204,7 @@ class SpreadModule final : public Module {
                                        x - start,
                                        x,
                                        F[0],
+                                       F[1],
                                        F[2],
                                        mag,
                                        T[1],

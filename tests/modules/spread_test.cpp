@@ -157,6 +157,11 @@ TEST(Spread, RollerKinematicsGapConservationAndTheLayer) {
       ++rows;
     }
   EXPECT_GT(rows, 10);
+  // The recoater force has all three components: |F| is their norm in every row.
+  const auto &fx = S.columns[column(S, "force_x")], &fy = S.columns[column(S, "force_y")],
+             &fz = S.columns[column(S, "force_z")], &f = S.columns[column(S, "force")];
+  for (std::size_t k = 0; k < t.size(); ++k)
+    EXPECT_NEAR(f[k], std::sqrt(fx[k] * fx[k] + fy[k] * fy[k] + fz[k] * fz[k]), 1e-12 * f[k]);
   EXPECT_DOUBLE_EQ(r.metrics.at("recoater_lowest_z"), H);
   // The roller did touch the powder.
   EXPECT_GT(r.metrics.at("recoater_force_peak"), 0.0);
