@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <vector>
 
 namespace powderbed {
@@ -36,15 +37,31 @@ double latticeSolidFraction(LatticeType t, double r, double a) {
   return static_cast<double>(basis(t).size()) * 4.0 / 3.0 * M_PI * r * r * r / (a * a * a);
 }
 
+double latticeJitterLimit(LatticeType t, double r, double a) {
+  const auto b = basis(t);
+  double limit = std::numeric_limits<double>::infinity();
+  // Every vector between two sites within two cells: farther ones allow more.
+  for (const auto& p : b)
+    for (const auto& q : b)
+      for (int i = -2; i <= 2; ++i)
+        for (int j = -2; j <= 2; ++j)
+          for (int k = -2; k <= 2; ++k) {
+            const double v[3] = {(q[0] - p[0] + i) * a, (q[1] - p[1] + j) * a,
+                                 (q[2] - p[2] + k) * a};
+            const double d = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+            if (d < 1e-9 * a) continue;
+            const double l1 = (std::abs(v[0]) + std::abs(v[1]) + std::abs(v[2])) / d;
+            limit = std::min(limit, (d - 2.0 * r) / (2.0 * l1));
+          }
+  return std::max(0.0, limit);
+}
+
 void buildLattice(const LatticeSpec& s, std::int32_t material, double density, BodyStore& bodies,
                   std::mt19937_64* rng) {
   const double a =
       s.lattice_constant > 0 ? s.lattice_constant : touchingLatticeConstant(s.type, s.radius);
   const auto b = basis(s.type);
-  // Each sphere may move up to half the free gap to its nearest neighbour along each
-  // axis' share of it, so two neighbours together never close the gap.
-  const double gap = 2.0 * a / touchingLatticeConstant(s.type, 1.0) - 2.0 * s.radius;
-  const double amplitude = 0.5 * s.jitter * gap / std::sqrt(3.0);
+  const double amplitude = s.jitter * latticeJitterLimit(s.type, s.radius, a);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   auto shake = [&]() { return (rng && amplitude > 0) ? amplitude * u(*rng) : 0.0; };
   // Sites are offset by half a spacing so that the first sphere sits on the origin
@@ -121,7 +138,9 @@ void registerLatticeModule(ModuleRegistry& registry) {
       param::string("material", "material name (a Table 1 preset or one from 'materials')")
           .def("PA12"),
       param::real("jitter", UnitKind::kFraction,
-                  "random shift of every sphere, as a fraction of the free gap (seeded)")
+                  "random shift of every sphere along each axis (seeded), as a fraction of the "
+                  "largest that cannot make two spheres overlap (simple cubic: half the gap "
+                  "between neighbours)")
           .def("0 %")
           .min(0)
           .max(1),

@@ -20,13 +20,19 @@ struct LatticeSpec {
   double lattice_constant = 0.0;  // 0: spheres touch
   std::array<long long, 3> cells{4, 4, 4};
   std::array<double, 3> origin{};
-  /// Random displacement of every site, as a fraction of the free gap between
-  /// neighbours (0: a perfect lattice; below 1 the spheres never overlap).
+  /// Random displacement of every site along each axis, as a fraction of
+  /// latticeJitterLimit() (0: a perfect lattice; up to 1 the spheres never overlap).
   double jitter = 0.0;
 };
 
 /// Lattice constant at which nearest neighbours touch.
 double touchingLatticeConstant(LatticeType type, double radius);
+/// The largest displacement along each axis that every sphere may get independently
+/// without any two overlapping: min over lattice vectors s of (|s| - 2 r) / (2 |s^|_1),
+/// since two spheres' relative shift along s is at most 2 A |s^|_1 for shifts within
+/// [-A, A]^3. Simple cubic: half the gap between axis neighbours (5 um for 50 um spheres
+/// 60 um apart).
+double latticeJitterLimit(LatticeType type, double radius, double lattice_constant);
 /// Solid fraction of the infinite lattice with this lattice constant.
 double latticeSolidFraction(LatticeType type, double radius, double lattice_constant);
 /// Appends the lattice's spheres to `bodies` with the given material and density.
