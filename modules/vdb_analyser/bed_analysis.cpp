@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
+#include <limits>
 #include <numeric>
 
 #include <openvdb/math/Ray.h>
@@ -287,34 +288,10 @@ std::array<double, 2> arealRoughness(const std::vector<double>& z) {
 }
 
 Coordination coordinationNumber(const BodyStore& b, const ContactList& contacts) {
-  // Particle of each body: its own index, or (for fibre nodes) one past the bodies plus
-  // the fibre index.
-  const std::size_t nb = b.size();
-  auto particle = [&](std::size_t i) -> std::size_t {
-    return b.kind[i] == BodyKind::kFibreNode && b.fibre[i] >= 0
-               ? nb + static_cast<std::size_t>(b.fibre[i])
-               : i;
-  };
-  std::vector<char> alive(nb + b.fibreCount(), 0);
-  for (std::size_t i = 0; i < nb; ++i)
-    if (!(b.flags[i] & kBodyRemoved)) alive[particle(i)] = 1;
-  Coordination out;
-  out.particles = static_cast<std::size_t>(std::count(alive.begin(), alive.end(), 1));
-  for (std::size_t c = 0; c < contacts.size(); ++c) {
-    const auto a = static_cast<std::size_t>(contacts.body_a[c]);
-    const auto d = static_cast<std::size_t>(contacts.body_b[c]);
-    if (a >= nb || d >= nb)
-      throw std::runtime_error("contact " + std::to_string(c) + " names body index " +
-                               std::to_string(std::max(a, d)) + ", but the bed holds " +
-                               std::to_string(nb) + " bodies");
-    const std::size_t pa = particle(a), pd = particle(d);
-    if (pa == pd || !alive[pa] || !alive[pd]) continue;
-    ++out.contacts;
-  }
-  out.coordination_number =
-      out.particles ? 2.0 * static_cast<double>(out.contacts) / static_cast<double>(out.particles)
-                    : 0.0;
-  return out;
+  // Every particle is in an unbounded box: Z = 2 C / N (2 C is exact in a double).
+  const double inf = std::numeric_limits<double>::infinity();
+  return coordinationNumberInBox(b, contacts, BoxUm{{-inf, -inf, -inf}, {inf, inf, inf}}, {}, {},
+                                 {});
 }
 
 Coordination coordinationNumberInBox(const BodyStore& b, const ContactList& contacts,
