@@ -92,6 +92,7 @@ struct AorConfig {
   double tube_radius = 0, plate_radius = 0, lift_speed = 0, lift_height = 0;
   bool lift_auto = true;
   double settle_ke = 1e-12, settle_min = 1e-3, settle_max = 50e-3;
+  bool settle_translational = false;  // settle_energy: translational
   double output_interval = 0.5e-3;
   double bin = 0;  // auto: 0
   int sectors = 8;
@@ -204,7 +205,8 @@ class AorModule final : public Module {
       while (eng.time() - t0 < c_.settle_max) {
         advance(per_output);
         record();
-        if (eng.time() - t0 >= wait && eng.kineticEnergy() < c_.settle_ke) return;
+        if (eng.time() - t0 >= wait && eng.kineticEnergy(c_.settle_translational) < c_.settle_ke)
+          return;
       }
       ctx.warn(std::string(what) + " not settled after " +
                formatQuantity(c_.settle_max, UnitKind::kTime));
@@ -292,6 +294,10 @@ void registerAorModule(ModuleRegistry& registry) {
       param::real("settle_ke", UnitKind::kEnergy, "settled below this kinetic energy")
           .def("1e-12 J")
           .nonNegative(),
+      param::choice("settle_energy", {"total", "translational"},
+                    "the kinetic energy settle_ke bounds: translational + rotational, or "
+                    "translational only (LIGGGHTS' ke; rolling spheres keep spinning)")
+          .def("total"),
       param::real("settle_min", UnitKind::kTime, "settle at least").def("1 ms").nonNegative(),
       param::real("settle_max", UnitKind::kTime, "settle at most").def("50 ms").positive(),
       param::real("output_interval", UnitKind::kTime, "time between series rows")
@@ -317,6 +323,7 @@ void registerAorModule(ModuleRegistry& registry) {
       throw ParamError("plate_radius", "the plate must be wider than the tube");
     c.lift_speed = p.real("lift_speed");
     c.settle_ke = p.real("settle_ke");
+    c.settle_translational = p.string("settle_energy") == "translational";
     c.settle_min = p.real("settle_min");
     c.settle_max = p.real("settle_max");
     c.output_interval = p.real("output_interval");

@@ -46,6 +46,7 @@ struct DemConfig {
   EngineSettings engine;
   std::vector<Params> walls;
   double duration = 0.0, output_interval = 0.0, ke_threshold = -1.0, min_duration = 0.0;
+  bool ke_translational = false;  // ke_energy: translational
   bool snapshots = true;
 };
 
@@ -138,7 +139,7 @@ class DemModule final : public Module {
         }
         record();
         if (c_.ke_threshold >= 0 && eng.time() >= c_.min_duration &&
-            eng.kineticEnergy() < c_.ke_threshold) {
+            eng.kineticEnergy(c_.ke_translational) < c_.ke_threshold) {
           why_stopped = "kinetic energy below the threshold";
           break;
         }
@@ -229,6 +230,10 @@ void registerDemModule(ModuleRegistry& registry) {
                   "stop early once the kinetic energy is below this (checked at outputs)")
           .optional()
           .nonNegative(),
+      param::choice("ke_energy", {"total", "translational"},
+                    "the kinetic energy ke_threshold bounds: translational + rotational, or "
+                    "translational only (LIGGGHTS' ke; rolling spheres keep spinning)")
+          .def("total"),
       param::real("min_duration", UnitKind::kTime,
                   "run at least this long before ke_threshold applies")
           .def("0 s")
@@ -276,6 +281,7 @@ void registerDemModule(ModuleRegistry& registry) {
     c.duration = p.real("duration");
     c.output_interval = p.real("output_interval");
     if (p.isSet("ke_threshold")) c.ke_threshold = p.real("ke_threshold");
+    c.ke_translational = p.string("ke_energy") == "translational";
     c.min_duration = p.real("min_duration");
     c.snapshots = p.boolean("snapshots");
     c.walls = p.sections("walls");

@@ -132,6 +132,13 @@ class Engine {
   std::array<double, 3> wallTorque(std::size_t i) const;
 
   double kineticEnergy() const;  // translational + rotational, J
+  /// Translational only, sum of m v^2 / 2, J (LIGGGHTS' `ke`): spheres rolling on a plate
+  /// keep rotational energy long after they have stopped moving.
+  double translationalKineticEnergy() const;
+  /// kineticEnergy() or, with `translational`, translationalKineticEnergy().
+  double kineticEnergy(bool translational) const {
+    return translational ? translationalKineticEnergy() : kineticEnergy();
+  }
   /// Touching pairs of contact primitives: spheres, clump members and fibre segments
   /// (clump members count separately, as Eq. 19 wants). Fibre bonds are not contacts.
   std::size_t contactCount() const;

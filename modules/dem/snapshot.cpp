@@ -23,6 +23,14 @@ double Engine::kineticEnergy() const {
   return e;
 }
 
+double Engine::translationalKineticEnergy() const {
+  const BodyStore& b = impl_->b;
+  double e = 0.0;
+  for (std::size_t i = 0; i < b.size(); ++i)
+    e += 0.5 * b.mass[i] * (b.vx[i] * b.vx[i] + b.vy[i] * b.vy[i] + b.vz[i] * b.vz[i]);
+  return e;
+}
+
 std::size_t Engine::contactCount() const {
   std::size_t c = 0;
   for (const auto& P : impl_->pairs)

@@ -29,6 +29,7 @@ struct SpreadConfig {
   bool start_auto = true, end_auto = true;
   double start_x = 0, end_x = 0;
   double settle_ke = 1e-12, settle_min = 1e-3, settle_max = 50e-3;
+  bool settle_translational = false;  // settle_energy: translational
   bool settle_before = true;
   bool freeze_auto = true;
   double freeze_depth = 0;
@@ -264,7 +265,7 @@ class SpreadModule final : public Module {
       while (eng.time() - t0 < c_.settle_max) {
         advance(per_output);
         record();
-        if (eng.time() - t0 >= wait && eng.kineticEnergy() < c_.settle_ke) {
+        if (eng.time() - t0 >= wait && eng.kineticEnergy(c_.settle_translational) < c_.settle_ke) {
           ctx.info(std::string(what) + " settled in " +
                    formatQuantity(eng.time() - t0, UnitKind::kTime));
           return;
@@ -272,7 +273,7 @@ class SpreadModule final : public Module {
       }
       ctx.warn(std::string(what) + " not settled after " +
                formatQuantity(c_.settle_max, UnitKind::kTime) + " (kinetic energy " +
-               formatQuantity(eng.kineticEnergy(), UnitKind::kEnergy) + ")");
+               formatQuantity(eng.kineticEnergy(c_.settle_translational), UnitKind::kEnergy) + ")");
     };
     try {
       record();
@@ -441,6 +442,10 @@ void registerSpreadModule(ModuleRegistry& registry) {
       param::real("settle_ke", UnitKind::kEnergy, "settled when the kinetic energy is below")
           .def("1e-12 J")
           .nonNegative(),
+      param::choice("settle_energy", {"total", "translational"},
+                    "the kinetic energy settle_ke bounds: translational + rotational, or "
+                    "translational only (LIGGGHTS' ke; rolling spheres keep spinning)")
+          .def("total"),
       param::real("settle_min", UnitKind::kTime, "settle at least this long")
           .def("1 ms")
           .nonNegative(),
@@ -490,6 +495,7 @@ void registerSpreadModule(ModuleRegistry& registry) {
     if (!c.end_auto) c.end_x = p.real("end_x");
     c.settle_before = p.boolean("settle_pile");
     c.settle_ke = p.real("settle_ke");
+    c.settle_translational = p.string("settle_energy") == "translational";
     c.settle_min = p.real("settle_min");
     c.settle_max = p.real("settle_max");
     c.freeze_auto = p.isAuto("freeze_depth");

@@ -174,6 +174,36 @@ TEST_F(DemModule, RestartFromASavedBedContinues) {
   EXPECT_LT(metric(r, "more", "kinetic_energy"), 1e-15);
 }
 
+// A sphere spinning in place without gravity keeps all its energy as rotation: the
+// translational criterion (LIGGGHTS' ke) calls it settled at min_duration, the total one
+// runs the whole duration (issue 22, item 5).
+TEST_F(DemModule, TranslationalEnergyCriterionIgnoresSpin) {
+  MaterialTable mats;
+  BedProduct bed;
+  const double r = 20e-6, m = 1020.0 * 4.0 / 3.0 * M_PI * r * r * r;
+  bed.bodies.addSphere({0, 0, 0}, r, mats.find("PA12"), 1020.0);
+  bed.bodies.wz[0] = 100.0;
+  bed.bodies.vx[0] = 1e-9;  // all but still: 1/2 m v^2 = 1.7e-29 J
+  const std::string file = (tmp.path() / "spin.h5").string();
+  writeBedFile(bed, mats, file);
+  auto yaml = [&](const char* kind) {
+    return "nodes:\n  old: {module: load_bed, params: {file: " + file +
+           "}}\n  spin:\n    module: dem\n    inputs: {particles: old.bed}\n"
+           "    params: {duration: 4 ms, output_interval: 1 ms, gravity: [0, 0, 0],\n"
+           "             ke_threshold: 1e-25 J, min_duration: 1 ms, ke_energy: " +
+           std::string(kind) + "}\n";
+  };
+  const RunResult trans = run(yaml("translational"), tmp.path() / "trans");
+  ASSERT_EQ(trans.status, RunResult::Status::kOk) << trans.message;
+  EXPECT_NEAR(metric(trans, "spin", "simulated_time"), 1e-3, 1e-6);
+  const RunResult total = run(yaml("total"), tmp.path() / "total");
+  ASSERT_EQ(total.status, RunResult::Status::kOk) << total.message;
+  EXPECT_NEAR(metric(total, "spin", "simulated_time"), 4e-3, 1e-6);
+  // The spin's energy, 1/2 (2/5 m r^2) w^2, is what the total criterion saw.
+  EXPECT_NEAR(metric(total, "spin", "kinetic_energy"), 0.2 * m * r * r * 1e4,
+              1e-9 * 0.2 * m * r * r * 1e4);
+}
+
 TEST_F(DemModule, BadConfigurationsAreCaughtBeforeOrDuringTheRun) {
   const PipelineSpec s = powderbed::testing::pipelineFromText(R"(
 nodes:
