@@ -34,6 +34,12 @@ struct Machine {
     ++steps;
     team.afterStep(wall, cpu);
   }
+  // n steps; the team's first window starts with the machine's first step.
+  void run(ThreadTeam& team, int n) {
+    if (steps == 0) team.restart(wall, cpu);
+    for (int k = 0; k < n; ++k)
+      step(team);
+  }
 };
 
 }  // namespace
@@ -41,9 +47,7 @@ struct Machine {
 TEST(ThreadTeam, KeepsEveryThreadOnAnIdleMachine) {
   ThreadTeam team(2);
   Machine m;
-  team.restart(m.wall, m.cpu);
-  for (int k = 0; k < 20000; ++k)
-    m.step(team);
+  m.run(team, 20000);
   EXPECT_EQ(team.size(), 2);
   EXPECT_EQ(m.full_steps, m.steps);
   EXPECT_GT(team.windows(), 300);
@@ -55,9 +59,7 @@ TEST(ThreadTeam, DropsToOneThreadWhileACoreIsBusyAndProbesRarely) {
   ThreadTeam team(2);
   Machine m;
   m.busy = true;
-  team.restart(m.wall, m.cpu);
-  for (int k = 0; k < 200000; ++k)
-    m.step(team);
+  m.run(team, 200000);
   EXPECT_EQ(team.size(), 1);
   EXPECT_TRUE(team.contended());
   // Wall time spent on the slow full team (probes): a few per cent of the run, with the
@@ -72,9 +74,7 @@ TEST(ThreadTeam, ReturnsToTheFullTeamWhenTheCoreIsFreeAgain) {
   ThreadTeam team(2);
   Machine m;
   m.busy = true;
-  team.restart(m.wall, m.cpu);
-  for (int k = 0; k < 50000; ++k)
-    m.step(team);
+  m.run(team, 50000);
   ASSERT_EQ(team.size(), 1);
   m.busy = false;
   // The next probe comes within the longest hold (256 windows of 50 ms: 12.8 s).
@@ -83,8 +83,7 @@ TEST(ThreadTeam, ReturnsToTheFullTeamWhenTheCoreIsFreeAgain) {
     m.step(team);
   EXPECT_EQ(team.size(), 2);
   EXPECT_LT(m.wall - t_free, 12.8 + 0.2);
-  for (int k = 0; k < 5000; ++k)
-    m.step(team);
+  m.run(team, 5000);
   EXPECT_EQ(team.size(), 2);
   EXPECT_FALSE(team.contended());
 }
@@ -94,9 +93,7 @@ TEST(ThreadTeam, KeepsTheFullTeamWhenItIsFasterEvenWhenContended) {
   Machine m;
   m.busy = true;
   m.contended_full_step_s = 1.2e-3;  // still faster than one thread (1.6e-3)
-  team.restart(m.wall, m.cpu);
-  for (int k = 0; k < 100000; ++k)
-    m.step(team);
+  m.run(team, 100000);
   EXPECT_EQ(team.size(), 2);
   EXPECT_GT(static_cast<double>(m.full_steps) / static_cast<double>(m.steps), 0.9);
 }
@@ -111,8 +108,8 @@ TEST(ThreadTeam, ADriftingIdleMachineKeepsTheFullTeam) {
   long long full_steps = 0, steps = 0;
   team.restart(wall, cpu);
   for (int k = 0; k < 400000; ++k) {
-    if (k % 50 == 0) drift = 0.85 + 0.3 * u(rng);             // a new window's speed
-    const bool stolen = k % 50 < 50 && (k / 50) % 23 == 7;     // one window in 23
+    if (k % 50 == 0) drift = 0.85 + 0.3 * u(rng);           // a new window's speed
+    const bool stolen = k % 50 < 50 && (k / 50) % 23 == 7;  // one window in 23
     const double dt = drift * (team.size() > 1 ? 1e-3 : 1.6e-3);
     wall += dt;
     cpu += (stolen ? 0.7 : 1.0) * dt;
@@ -128,9 +125,7 @@ TEST(ThreadTeam, OneThreadNeverChanges) {
   ThreadTeam team(1);
   Machine m;
   m.busy = true;
-  team.restart(m.wall, m.cpu);
-  for (int k = 0; k < 1000; ++k)
-    m.step(team);
+  m.run(team, 1000);
   EXPECT_EQ(team.size(), 1);
   EXPECT_EQ(team.windows(), 0);
   EXPECT_FALSE(team.contended());
