@@ -37,7 +37,6 @@ nodes:
       plate_radius: 3 * tube
       lift_speed: 10 mm/s
       settle_max: 50 ms
-      settle_ke: 1e-12 J
 
   # The pile from the side and above (Figure 5); the sweep's report.html charts
   # angle_of_repose_deg against the fibre fraction.

@@ -42,7 +42,6 @@ nodes:
       plate_radius: 2 mm
       lift_speed: 50 mm/s
       settle_max: 40 ms
-      settle_ke: 1e-13 J
 
   render:
     module: render

@@ -39,7 +39,6 @@ nodes:
           width: width
           freeze_depth: 2 * H
           settle_max: 20 ms
-          settle_ke: 1e-11 J
       analyse:
         module: bed_analyser
         inputs:

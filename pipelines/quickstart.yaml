@@ -53,7 +53,6 @@ nodes:
       width: width
       settle_max: 3 ms
       settle_min: 1 ms
-      settle_ke: 1e-12 J
       output_interval: 0.5 ms
 
   # 3. analyse: Eqs. (17)-(19) and the porosity on OpenVDB grids, over the substrate

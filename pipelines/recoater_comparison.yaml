@@ -41,7 +41,6 @@ nodes:
       end_x: 3000 um
       settle_max: 8 ms
       settle_min: 1 ms
-      settle_ke: 1e-12 J
       output_interval: 0.5 ms
 
   analyse:

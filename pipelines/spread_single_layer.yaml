@@ -38,7 +38,6 @@ nodes:
       domain_x: [0 um, 5000 um]
       width: width
       settle_max: 30 ms
-      settle_ke: 1e-11 J
       output_interval: 0.1 ms
 
   # The bed behind the pile's start, as the spec measures it (Eqs. 17-19, Figure 11),

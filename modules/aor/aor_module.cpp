@@ -7,6 +7,8 @@
 #include "bed_io/bed_io.hpp"
 #include "dem/contention_watch.hpp"
 #include "dem/engine.hpp"
+#include "dem/settle_rule.hpp"
+#include "dem/time_step_params.hpp"
 #include "generator/placement.hpp"
 #include "powderbed/interrupt.hpp"
 
@@ -91,8 +93,7 @@ using dem::WallSpec;
 struct AorConfig {
   double tube_radius = 0, plate_radius = 0, lift_speed = 0, lift_height = 0;
   bool lift_auto = true;
-  double settle_ke = 1e-12, settle_min = 1e-3, settle_max = 50e-3;
-  bool settle_translational = false;  // settle_energy: translational
+  dem::SettleRule settle;
   double output_interval = 0.5e-3;
   double bin = 0;  // auto: 0
   int sectors = 8;
@@ -175,7 +176,7 @@ class AorModule final : public Module {
         std::max(1LL, static_cast<long long>(std::llround(c_.output_interval / eng.dt())));
     const double lift = c_.lift_auto ? tube_len + 2 * mean_r : c_.lift_height;
     const long long lift_steps = static_cast<long long>(std::ceil(lift / c_.lift_speed / eng.dt()));
-    const long long settle_steps = static_cast<long long>(c_.settle_max / eng.dt());
+    const long long settle_steps = static_cast<long long>(c_.settle.max_time / eng.dt());
     // At most: two full settlings and the lift; revised when the first settling ends.
     Progress progress(ctx.progress(), ctx.nodePath(),
                       static_cast<std::uint64_t>(2 * settle_steps + lift_steps));
@@ -200,20 +201,26 @@ class AorModule final : public Module {
     // at least until its highest body could have fallen to the plate (1.5 x the free-fall
     // time), as the spread module does for its pile.
     const double fall_wait = dem::fallWaitTime(top, c_.engine.gravity);
+    const dem::SettleRule& rule = c_.settle;
     auto settle = [&](const char* what, double wait) {
       const double t0 = eng.time();
-      while (eng.time() - t0 < c_.settle_max) {
+      while (eng.time() - t0 < rule.max_time) {
         advance(per_output);
         record();
-        if (eng.time() - t0 >= wait && eng.kineticEnergy(c_.settle_translational) < c_.settle_ke)
+        if (eng.time() - t0 >= wait && rule.met(eng)) {
+          ctx.info(std::string(what) + " settled in " +
+                   formatQuantity(eng.time() - t0, UnitKind::kTime) + " (" +
+                   rule.describe(rule.value(eng)) + ")");
           return;
+        }
       }
       ctx.warn(std::string(what) + " not settled after " +
-               formatQuantity(c_.settle_max, UnitKind::kTime));
+               formatQuantity(rule.max_time, UnitKind::kTime) + " (" +
+               rule.describe(rule.value(eng)) + ")");
     };
     try {
       record();
-      settle("filled tube", std::min(c_.settle_max, std::max(c_.settle_min, fall_wait)));
+      settle("filled tube", std::min(rule.max_time, std::max(rule.min_time, fall_wait)));
       progress.setTotal(static_cast<std::uint64_t>(done_steps + lift_steps + settle_steps));
       phase = 1;
       eng.setWallMotion(2, {0, 0, c_.lift_speed}, {0, 0, 0});
@@ -227,9 +234,13 @@ class AorModule final : public Module {
       // Take the tube away entirely: it is above the pile now.
       eng.setWallPosition(2, {0, 0, 1.0});
       phase = 2;
-      settle("pile", c_.settle_min);
+      settle("pile", rule.min_time);
     } catch (const dem::EngineError& e) {
-      throw std::runtime_error(e.what());
+      const std::string saved = (dir / "last_good.h5").string();
+      BedProduct last;
+      last.bodies = eng.lastGoodState();
+      writeBedFile(last, mats, saved);
+      throw std::runtime_error(std::string(e.what()) + " Saved to " + saved + ".");
     }
     BedProduct snap = eng.snapshot();
     std::vector<char> keep(snap.bodies.size());
@@ -285,21 +296,13 @@ void registerAorModule(ModuleRegistry& registry) {
                true,
                "the powder, inside the tube (axis: the z axis, from z = 0 up)"}};
   m.outputs = {{"bed", {product::kBed}, true, "the pile"}};
+  const auto settle = dem::settleParams("50 ms"), step = dem::timeStepParams();
   m.params = {
       param::real("tube_radius", UnitKind::kLength, "inner radius of the tube").positive(),
       param::real("plate_radius", UnitKind::kLength, "radius of the circular plate").positive(),
       param::real("lift_speed", UnitKind::kVelocity, "speed the tube is lifted at")
           .def("10 mm/s")
           .positive(),
-      param::real("settle_ke", UnitKind::kEnergy, "settled below this kinetic energy")
-          .def("1e-12 J")
-          .nonNegative(),
-      param::choice("settle_energy", {"total", "translational"},
-                    "the kinetic energy settle_ke bounds: translational + rotational, or "
-                    "translational only (LIGGGHTS' ke; rolling spheres keep spinning)")
-          .def("total"),
-      param::real("settle_min", UnitKind::kTime, "settle at least").def("1 ms").nonNegative(),
-      param::real("settle_max", UnitKind::kTime, "settle at most").def("50 ms").positive(),
       param::real("output_interval", UnitKind::kTime, "time between series rows")
           .def("0.5 ms")
           .positive(),
@@ -315,6 +318,8 @@ void registerAorModule(ModuleRegistry& registry) {
       param::string("material", "tube and plate material").def("steel_316L"),
       param::boolean("cohesion", "DMT cohesion (Eq. 6)").def("true"),
   };
+  for (auto* group : {&settle, &step})
+    m.params.insert(m.params.end(), group->begin(), group->end());
   m.make = [](const Params& p) -> std::unique_ptr<Module> {
     AorConfig c;
     c.tube_radius = p.real("tube_radius");
@@ -322,10 +327,8 @@ void registerAorModule(ModuleRegistry& registry) {
     if (c.plate_radius <= c.tube_radius)
       throw ParamError("plate_radius", "the plate must be wider than the tube");
     c.lift_speed = p.real("lift_speed");
-    c.settle_ke = p.real("settle_ke");
-    c.settle_translational = p.string("settle_energy") == "translational";
-    c.settle_min = p.real("settle_min");
-    c.settle_max = p.real("settle_max");
+    c.settle = dem::readSettleRule(p);
+    dem::readTimeStep(p, c.engine);
     c.output_interval = p.real("output_interval");
     c.sectors = static_cast<int>(p.integer("sectors"));
     c.fit_lo = p.real("fit_from");

@@ -6,8 +6,10 @@ add_library(powderbed_dem_engine
   neighbour_list.cpp
   pair_contacts.cpp
   snapshot.cpp
+  settle_rule.cpp
   state_check.cpp
   thread_team.cpp
+  time_step_params.cpp
   walls.cpp)
 add_library(powderbed::dem_engine ALIAS powderbed_dem_engine)
 target_include_directories(powderbed_dem_engine PUBLIC ${PROJECT_SOURCE_DIR}/modules)

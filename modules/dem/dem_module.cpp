@@ -1,5 +1,5 @@
 // The `dem` module: runs the engine on a pipeline's particles or bed until a time or a
-// kinetic-energy threshold, writing bed snapshots (HDF5) and a time series (CSV).
+// kinetic-energy or particle-speed threshold, writing bed snapshots (HDF5) and a time series (CSV).
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -8,6 +8,7 @@
 #include "dem/contention_watch.hpp"
 #include "dem/dem_module.hpp"
 #include "dem/engine.hpp"
+#include "dem/time_step_params.hpp"
 #include "powderbed/interrupt.hpp"
 
 namespace powderbed {
@@ -47,6 +48,8 @@ struct DemConfig {
   std::vector<Params> walls;
   double duration = 0.0, output_interval = 0.0, ke_threshold = -1.0, min_duration = 0.0;
   bool ke_translational = false;  // ke_energy: translational
+  double speed_threshold = -1.0;
+  bool speed_mean = false;  // speed_measure: mean
   bool snapshots = true;
 };
 
@@ -70,9 +73,10 @@ class DemModule final : public Module {
     }
     Engine& eng = *engine;
     ctx.info("dt " + formatQuantity(eng.dt(), UnitKind::kTime) + " (stable estimate " +
-             formatQuantity(dem::stableTimeStep(eng.bodies(), mats), UnitKind::kTime) + "), " +
-             std::to_string(eng.bodies().size()) + " bodies, " + std::to_string(eng.wallCount()) +
-             " walls");
+             formatQuantity(dem::ruleTimeStep(eng.bodies(), mats, s.dt_rule, s.dt_fraction),
+                            UnitKind::kTime) +
+             "), " + std::to_string(eng.bodies().size()) + " bodies, " +
+             std::to_string(eng.wallCount()) + " walls");
 
     // The time series: one row per output interval.
     const auto series = std::make_shared<TimeSeriesProduct>();
@@ -138,10 +142,18 @@ class DemModule final : public Module {
           }
         }
         record();
-        if (c_.ke_threshold >= 0 && eng.time() >= c_.min_duration &&
+        if (eng.time() >= c_.min_duration && c_.ke_threshold >= 0 &&
             eng.kineticEnergy(c_.ke_translational) < c_.ke_threshold) {
           why_stopped = "kinetic energy below the threshold";
           break;
+        }
+        if (eng.time() >= c_.min_duration && c_.speed_threshold > 0) {
+          const auto v = eng.particleSpeeds();
+          if ((c_.speed_mean ? v.mean : v.max) < c_.speed_threshold) {
+            why_stopped = std::string(c_.speed_mean ? "mean" : "largest") +
+                          " particle speed below the threshold";
+            break;
+          }
         }
       }
     } catch (const dem::EngineError& e) {
@@ -214,12 +226,6 @@ void registerDemModule(ModuleRegistry& registry) {
                 true,
                 "kinetic energy, coordination number, contacts and wall loads per output"}};
   m.params = {
-      param::real("dt", UnitKind::kTime,
-                  "time step; auto: Eq. (15), and 0.25 x Eq. (16) with fibres")
-          .def("auto")
-          .allowAuto()
-          .positive(),
-      param::boolean("force_dt", "accept a dt above the stable estimate").def("false"),
       param::vector3("gravity", UnitKind::kAcceleration, "gravitational acceleration")
           .def("[0 m/s^2, 0 m/s^2, -9.81 m/s^2]"),
       param::real("duration", UnitKind::kTime, "simulated time to run (at most)").positive(),
@@ -234,8 +240,15 @@ void registerDemModule(ModuleRegistry& registry) {
                     "the kinetic energy ke_threshold bounds: translational + rotational, or "
                     "translational only (LIGGGHTS' ke; rolling spheres keep spinning)")
           .def("total"),
+      param::real("speed_threshold", UnitKind::kVelocity,
+                  "stop early once the largest (or mean, speed_measure) particle speed is "
+                  "below this (checked at outputs; a fibre moves at its centre of mass's speed)")
+          .optional()
+          .positive(),
+      param::choice("speed_measure", {"max", "mean"}, "the speed speed_threshold bounds")
+          .def("max"),
       param::real("min_duration", UnitKind::kTime,
-                  "run at least this long before ke_threshold applies")
+                  "run at least this long before ke_threshold or speed_threshold applies")
           .def("0 s")
           .nonNegative(),
       param::boolean("periodic_x", "periodic along x").def("false"),
@@ -262,10 +275,11 @@ void registerDemModule(ModuleRegistry& registry) {
       param::sectionList("walls", wallFields(), "walls: planes, boxes and cylinders with motion")
           .def("[]"),
   };
+  const auto step = dem::timeStepParams();
+  m.params.insert(m.params.begin(), step.begin(), step.end());
   m.make = [](const Params& p) -> std::unique_ptr<Module> {
     DemConfig c;
-    c.engine.dt = p.isAuto("dt") ? 0.0 : p.real("dt");
-    c.engine.force_dt = p.boolean("force_dt");
+    dem::readTimeStep(p, c.engine);
     c.engine.gravity = p.vector3("gravity");
     c.engine.periodic = {p.boolean("periodic_x"), p.boolean("periodic_y"), p.boolean("periodic_z")};
     c.engine.periodic_lo = p.vector3("domain_min");
@@ -282,6 +296,8 @@ void registerDemModule(ModuleRegistry& registry) {
     c.output_interval = p.real("output_interval");
     if (p.isSet("ke_threshold")) c.ke_threshold = p.real("ke_threshold");
     c.ke_translational = p.string("ke_energy") == "translational";
+    if (p.isSet("speed_threshold")) c.speed_threshold = p.real("speed_threshold");
+    c.speed_mean = p.string("speed_measure") == "mean";
     c.min_duration = p.real("min_duration");
     c.snapshots = p.boolean("snapshots");
     c.walls = p.sections("walls");

@@ -44,6 +44,42 @@ double stableTimeStep(const BodyStore& b, const MaterialTable& mats) {
   return dt;
 }
 
+double rayleighTime(double radius, const Material& mat) {
+  return M_PI * radius * std::sqrt(mat.density / mat.shearModulus()) /
+         (0.1631 * mat.poisson_ratio + 0.8766);
+}
+
+double bondPeriod(const BodyStore& b, const MaterialTable& mats) {
+  double omega2 = 0.0;
+  for (std::size_t k = 0; k < b.bondCount(); ++k) {
+    const auto i = static_cast<std::size_t>(b.bond_a[k]), j = static_cast<std::size_t>(b.bond_b[k]);
+    const Material& mat = mats[b.material[i]];
+    const double l = b.bond_rest_length[k];
+    const BondStiffness st =
+        bondStiffness(mat.youngs_modulus, mat.shearModulus(), b.radius[i], l, 0.0, 0.0, 0.0);
+    const double m = std::min(b.mass[i], b.mass[j]);
+    const double J = std::min({b.ix[i], b.iy[i], b.iz[i], b.ix[j], b.iy[j], b.iz[j]});
+    omega2 = std::max({omega2, 4.0 * st.kn / m, 4.0 * st.ks / m,
+                       4.0 * (st.kb + 0.25 * st.ks * l * l) / J, 4.0 * st.kt / J});
+  }
+  return omega2 > 0 ? 2.0 * M_PI / std::sqrt(omega2) : std::numeric_limits<double>::infinity();
+}
+
+double ruleTimeStep(const BodyStore& b, const MaterialTable& mats, DtRule rule, double fraction) {
+  if (rule == DtRule::kSpec) return stableTimeStep(b, mats);
+  double t = bondPeriod(b, mats);
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    const Material& mat = mats[b.material[i]];
+    if (b.kind[i] == BodyKind::kClump) {
+      for (int k = b.member_first[i]; k < b.member_first[i] + b.member_count[i]; ++k)
+        t = std::min(t, rayleighTime(b.member_r[static_cast<std::size_t>(k)], mat));
+    } else {
+      t = std::min(t, rayleighTime(b.radius[i], mat));
+    }
+  }
+  return fraction * t;
+}
+
 // The forces of a step, in the order that makes every thread count give the same bits:
 // body sums start from gravity and external loads, then pairs (each body in pair order),
 // fibre segments and bonds, then walls (each body over its elements in order).
@@ -79,15 +115,21 @@ Engine::Engine(BodyStore bodies, const MaterialTable& materials, EngineSettings 
     if (m.b.material[i] < 0 || static_cast<std::size_t>(m.b.material[i]) >= m.mats.size())
       throw std::invalid_argument("body id " + std::to_string(m.b.id[i]) +
                                   " has an unknown material");
-  const double stable = stableTimeStep(m.b, m.mats);
+  if (settings.dt_rule == DtRule::kRayleigh && !(settings.dt_fraction > 0))
+    throw std::invalid_argument("dt_fraction must be positive");
+  const double stable = ruleTimeStep(m.b, m.mats, settings.dt_rule, settings.dt_fraction);
   if (settings.dt <= 0.0) {
     m.dt = stable;
   } else {
     if (settings.dt > stable && !settings.force_dt) {
       std::ostringstream msg;
-      msg << "time step " << settings.dt << " s is above the stable estimate " << stable
-          << " s (Eq. 15" << (m.b.fibreCount() ? ", 0.25 x Eq. 16" : "")
-          << "); lower dt, use dt: auto, or set force_dt: true";
+      msg << "time step " << settings.dt << " s is above the stable estimate " << stable << " s (";
+      if (settings.dt_rule == DtRule::kSpec)
+        msg << "Eq. 15" << (m.b.fibreCount() ? ", 0.25 x Eq. 16" : "");
+      else
+        msg << settings.dt_fraction << " x the Rayleigh time"
+            << (m.b.fibreCount() ? " and the bond period" : "");
+      msg << "); lower dt, use dt: auto, or set force_dt: true";
       throw std::invalid_argument(msg.str());
     }
     m.dt = settings.dt;

@@ -36,9 +36,15 @@ struct WallSpec {
   std::array<double, 3> velocity{}, angular_velocity{};
 };
 
+/// How the automatic time step is chosen: the spec's Eqs. (15)-(16), or a fraction of
+/// the Rayleigh time (and of the fibre bonds' fastest period, bondPeriod()).
+enum class DtRule { kSpec, kRayleigh };
+
 struct EngineSettings {
-  double dt = 0.0;  // 0: the stable estimate of Eqs. (15)-(16)
+  double dt = 0.0;  // 0: the estimate of dt_rule
   bool force_dt = false;
+  DtRule dt_rule = DtRule::kSpec;
+  double dt_fraction = 0.2;  // dt_rule kRayleigh: dt = dt_fraction x min(T_R, T_bond)
   std::array<double, 3> gravity{0, 0, -9.81};
   std::array<bool, 3> periodic{};
   std::array<double, 3> periodic_lo{}, periodic_hi{};
@@ -82,6 +88,24 @@ class EngineError : public std::runtime_error {
 /// and 0.25 x l_min sqrt(rho / E) for bonds shorter than the diameter (their axial
 /// mode, 2 c / l, is then faster than Eq. 16 assumes).
 double stableTimeStep(const BodyStore& bodies, const MaterialTable& materials);
+
+/// The Rayleigh time of a contact sphere of radius r: pi r sqrt(rho / G) /
+/// (0.1631 nu + 0.8766), the time a Rayleigh wave takes across it (the usual DEM bound;
+/// steps of 0.1-0.3 of it are the common choice).
+double rayleighTime(double radius, const Material& material);
+
+/// The period 2 pi / omega of the fastest mode of a fibre's bonds, over all bonds: a
+/// node between two bonds of axial stiffness k_n vibrates at omega^2 = 4 k_n / m; the
+/// shear springs and bending moments turn a node at omega^2 = 4 (k_b + k_s l^2 / 4) / J
+/// (the Euler-Bernoulli element's 4 E I / l), twisting at 4 k_t / J. Infinity without
+/// bonds. Central differences are stable below 2 / omega: 0.32 of this period.
+double bondPeriod(const BodyStore& bodies, const MaterialTable& materials);
+
+/// The automatic time step under `rule`: stableTimeStep() for kSpec; for kRayleigh,
+/// `fraction` x the smaller of the smallest Rayleigh time over every contact sphere and
+/// bondPeriod().
+double ruleTimeStep(const BodyStore& bodies, const MaterialTable& materials, DtRule rule,
+                    double fraction);
 
 class Engine {
  public:
@@ -139,6 +163,14 @@ class Engine {
   double kineticEnergy(bool translational) const {
     return translational ? translationalKineticEnergy() : kineticEnergy();
   }
+  /// Particle speeds over the particles still in motion (not removed, not frozen): a
+  /// clump or sphere is one particle, a fibre is one particle moving at its centre of
+  /// mass's velocity. A settle criterion that does not grow with the number of bodies.
+  struct Speeds {
+    double max = 0.0, mean = 0.0;  // m/s
+    std::size_t particles = 0;
+  };
+  Speeds particleSpeeds() const;
   /// Touching pairs of contact primitives: spheres, clump members and fibre segments
   /// (clump members count separately, as Eq. 19 wants). Fibre bonds are not contacts.
   std::size_t contactCount() const;

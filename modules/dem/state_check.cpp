@@ -44,7 +44,8 @@ void Engine::Impl::checkState() {
   else
     msg << "its speed " << v << " m/s exceeds max_speed " << s.max_speed << " m/s";
   msg << ". Likely cause: the time step (" << dt << " s; stable estimate "
-      << stableTimeStep(b, mats) << " s) is too large for the contact stiffness";
+      << ruleTimeStep(b, mats, s.dt_rule, s.dt_fraction)
+      << " s) is too large for the contact stiffness";
   if (max_initial_overlap > 0.05)
     msg << ", or particles were created overlapping (largest initial overlap "
         << 100 * max_initial_overlap << " % of a radius)";

@@ -7,6 +7,8 @@
 #include "bed_io/bed_io.hpp"
 #include "dem/contention_watch.hpp"
 #include "dem/engine.hpp"
+#include "dem/settle_rule.hpp"
+#include "dem/time_step_params.hpp"
 #include "powderbed/interrupt.hpp"
 #include "spread/spread.hpp"
 
@@ -28,14 +30,19 @@ struct SpreadConfig {
   double speed = 0.1;
   bool start_auto = true, end_auto = true;
   double start_x = 0, end_x = 0;
-  double settle_ke = 1e-12, settle_min = 1e-3, settle_max = 50e-3;
-  bool settle_translational = false;  // settle_energy: translational
+  dem::SettleRule settle;
   bool settle_before = true;
   bool freeze_auto = true;
   double freeze_depth = 0;
   double output_interval = 0.2e-3;
   bool snapshots = false;
   std::string recoater_material = "steel_316L", substrate_material = "steel_316L";
+  // The back wall (feed side): none, a plane facing +x, or a box whose +x face is at
+  // back_x; auto x: just behind the powder's rearmost point.
+  enum class BackWall { kNone, kPlane, kBox } back_wall = BackWall::kNone;
+  bool back_auto = true;
+  double back_x = 0, back_height = 2e-3, back_thickness = 100e-6;
+  std::string back_material = "steel_316L";
   dem::EngineSettings engine;
 };
 
@@ -54,7 +61,8 @@ class SpreadModule final : public Module {
     const double lowest =
         c_.substrate_z + static_cast<double>(c_.layer_index + 1) * c_.layer_thickness;
     const double R = c_.blade ? c_.blade_edge_radius : c_.roller_radius;
-    const double end = c_.end_auto ? c_.x1 + 0.25 * (c_.x1 - c_.x0) : c_.end_x;
+    // The pass ends where the recoater's lowest point leaves the substrate.
+    const double end = c_.end_auto ? c_.x1 : c_.end_x;
     // Until the pile has settled the recoater waits out of reach, high above.
     const double parked_z = lowest + (c_.blade ? 0.0 : R) + 1.0;
     // Deep layers frozen: tops more than freeze_depth below the previous layer's top.
@@ -87,6 +95,42 @@ class SpreadModule final : public Module {
       k.material = s.material;
       k.position = {0, 0, c_.substrate_z - 2e-3};
       walls.push_back(k);
+    }
+    double back_x = c_.back_x;
+    if (c_.back_wall != SpreadConfig::BackWall::kNone) {
+      if (c_.back_auto) {
+        // Just behind the rearmost point of the powder that is not frozen (1 um clear).
+        back_x = 1e300;
+        for (std::size_t i = 0; i < bodies.size(); ++i)
+          if (!(bodies.flags[i] & kBodyFrozen))
+            back_x = std::min(back_x, bodies.px[i] - bodies.radius[i] - 1e-6);
+        if (back_x == 1e300) back_x = c_.x0;
+      }
+      if (back_x < c_.x0 || back_x >= c_.x1)
+        throw std::runtime_error(
+            "the back wall at x = " + formatQuantity(back_x, UnitKind::kLength) +
+            " is not on the substrate [" + formatQuantity(c_.x0, UnitKind::kLength) + ", " +
+            formatQuantity(c_.x1, UnitKind::kLength) + ")");
+      for (std::size_t i = 0; i < bodies.size(); ++i)
+        if (!(bodies.flags[i] & kBodyFrozen) && bodies.px[i] - bodies.radius[i] < back_x - 1e-9)
+          throw std::runtime_error(
+              "body id " + std::to_string(bodies.id[i]) +
+              " at x = " + formatQuantity(bodies.px[i], UnitKind::kLength) +
+              " reaches behind the back wall at x = " + formatQuantity(back_x, UnitKind::kLength));
+      WallSpec bw;
+      bw.name = "back_wall";
+      bw.material = mats.find(c_.back_material);
+      if (c_.back_wall == SpreadConfig::BackWall::kPlane) {
+        bw.shape = WallSpec::Shape::kPlane;
+        bw.position = {back_x, 0.5 * c_.width, c_.substrate_z};
+        bw.direction = {1, 0, 0};
+      } else {
+        bw.shape = WallSpec::Shape::kBox;
+        bw.position = {back_x - 0.5 * c_.back_thickness, 0.5 * c_.width,
+                       c_.substrate_z + 0.5 * c_.back_height};
+        bw.half_extent = {0.5 * c_.back_thickness, 10 * c_.width + 1e-3, 0.5 * c_.back_height};
+      }
+      walls.push_back(bw);
     }
     const int rec = static_cast<int>(walls.size());
     const double omega = c_.rotation == "counter"   ? -c_.speed / std::max(R, 1e-12)
@@ -121,7 +165,8 @@ class SpreadModule final : public Module {
       }
     }
     for (const auto& w : walls)
-      if (w.material < 0) throw std::runtime_error("unknown wall material");
+      if (w.material < 0)
+        throw std::runtime_error("the " + w.name + "'s material is not in the material table");
 
     dem::EngineSettings s = c_.engine;
     s.threads = ctx.threads();
@@ -164,10 +209,13 @@ class SpreadModule final : public Module {
                      "force",
                      "torque_y",
                      "kinetic_energy",
+                     "max_speed",
+                     "mean_speed",
                      "coordination_number",
                      "contacts",
                      "left_domain"};
-    series->units = {"s", "1", "m", "m", "N", "N", "N", "N", "N m", "J", "1", "1", "1"};
+    series->units = {"s",   "1", "m",   "m",   "N", "N", "N", "N",
+                     "N m", "J", "m/s", "m/s", "1", "1", "1"};
     series->columns.assign(series->names.size(), {});
     std::ofstream csv(dir / "timeseries.csv");
     csv << "# phase: 0 settling the pile, 1 spreading, 2 settling the layer\n";
@@ -176,10 +224,13 @@ class SpreadModule final : public Module {
     csv << "\n";
     // Bodies past the substrate's end or below it have left the domain: they are taken
     // out of the simulation where they are (no motion, no contacts) and counted.
-    std::size_t gone_count = 0;
+    std::size_t gone_count = 0, lost_behind = 0;  // lost_behind: over the rear edge, x < x0
     auto leftDomain = [&]() {
       gone_count = eng.removeBodiesWhere([&](const BodyStore& b, std::size_t i) {
-        return b.px[i] > c_.x1 || b.px[i] < c_.x0 || b.pz[i] < c_.substrate_z - 100e-6;
+        const bool behind = b.px[i] < c_.x0;
+        const bool gone = b.px[i] > c_.x1 || behind || b.pz[i] < c_.substrate_z - 100e-6;
+        lost_behind += gone && behind;
+        return gone;
       });
       return gone_count;
     };
@@ -195,6 +246,8 @@ class SpreadModule final : public Module {
           F[k] += f[k], T[k] += t[k];
       }
       const double mag = std::sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2]);
+      const double gone = static_cast<double>(leftDomain());  // before the speeds
+      const auto speeds = eng.particleSpeeds();
       if (phase == 1) {
         peak = std::max(peak, mag);
         force_sum += mag;
@@ -210,9 +263,11 @@ class SpreadModule final : public Module {
                                        mag,
                                        T[1],
                                        eng.kineticEnergy(),
+                                       speeds.max,
+                                       speeds.mean,
                                        eng.coordinationNumber(),
                                        static_cast<double>(eng.contactCount()),
-                                       static_cast<double>(leftDomain())};
+                                       gone};
       char buf[32];
       for (std::size_t k = 0; k < row.size(); ++k) {
         series->columns[k].push_back(row[k]);
@@ -228,9 +283,10 @@ class SpreadModule final : public Module {
     };
     const long long per_output =
         std::max(1LL, static_cast<long long>(std::llround(c_.output_interval / eng.dt())));
-    const long long expected = static_cast<long long>(
-        ((c_.settle_before ? c_.settle_max : 0.0) + (end - c_.x0) / c_.speed + c_.settle_max) /
-        eng.dt());
+    const long long expected =
+        static_cast<long long>(((c_.settle_before ? c_.settle.max_time : 0.0) +
+                                (end - c_.x0) / c_.speed + c_.settle.max_time) /
+                               eng.dt());
     Progress progress(ctx.progress(), ctx.nodePath(), static_cast<std::uint64_t>(expected));
     dem::ContentionWatch watchContention;
     long long done_steps = 0;
@@ -258,22 +314,24 @@ class SpreadModule final : public Module {
       for (std::size_t i = 0; i < eng.bodies().size(); ++i)
         if (!(eng.bodies().flags[i] & kBodyFrozen))
           high = std::max(high, eng.bodies().pz[i] - c_.substrate_z);
+      const dem::SettleRule& rule = c_.settle;
       const double wait =
-          from_rest ? std::min(c_.settle_max,
-                               std::max(c_.settle_min, dem::fallWaitTime(high, c_.engine.gravity)))
-                    : c_.settle_min;
-      while (eng.time() - t0 < c_.settle_max) {
+          from_rest ? std::min(rule.max_time,
+                               std::max(rule.min_time, dem::fallWaitTime(high, c_.engine.gravity)))
+                    : rule.min_time;
+      while (eng.time() - t0 < rule.max_time) {
         advance(per_output);
         record();
-        if (eng.time() - t0 >= wait && eng.kineticEnergy(c_.settle_translational) < c_.settle_ke) {
+        if (eng.time() - t0 >= wait && rule.met(eng)) {
           ctx.info(std::string(what) + " settled in " +
-                   formatQuantity(eng.time() - t0, UnitKind::kTime));
+                   formatQuantity(eng.time() - t0, UnitKind::kTime) + " (" +
+                   rule.describe(rule.value(eng)) + ")");
           return;
         }
       }
       ctx.warn(std::string(what) + " not settled after " +
-               formatQuantity(c_.settle_max, UnitKind::kTime) + " (kinetic energy " +
-               formatQuantity(eng.kineticEnergy(c_.settle_translational), UnitKind::kEnergy) + ")");
+               formatQuantity(rule.max_time, UnitKind::kTime) + " (" +
+               rule.describe(rule.value(eng)) + ")");
     };
     try {
       record();
@@ -310,7 +368,7 @@ class SpreadModule final : public Module {
           static_cast<long long>(std::ceil((end - start) / c_.speed / eng.dt()));
       // The estimate made before the start was known assumed a start at x0.
       progress.setTotal(static_cast<std::uint64_t>(
-          done_steps + travel_steps + static_cast<long long>(c_.settle_max / eng.dt())));
+          done_steps + travel_steps + static_cast<long long>(c_.settle.max_time / eng.dt())));
       for (long long k = 0; k < travel_steps;) {
         const long long chunk = std::min(per_output, travel_steps - k);
         advance(chunk);
@@ -368,10 +426,13 @@ class SpreadModule final : public Module {
     ctx.metric("bodies_in", static_cast<double>(generated), "1");
     ctx.metric("bodies_in_bed", static_cast<double>(bed->bodies.size()), "1");
     ctx.metric("bodies_left_domain", static_cast<double>(left), "1");
+    // Of those, the ones that went over the substrate's rear edge (x < x0).
+    ctx.metric("bodies_lost_behind", static_cast<double>(lost_behind), "1");
     ctx.metric("frozen_bodies", static_cast<double>(frozen), "1");
     ctx.metric("recoater_force_peak", peak, "N");
     ctx.metric("recoater_force_mean", force_samples ? force_sum / force_samples : 0.0, "N");
     ctx.metric("recoater_start_x", start, "m");
+    if (c_.back_wall != SpreadConfig::BackWall::kNone) ctx.metric("back_wall_x", back_x, "m");
     ctx.metric("recoater_lowest_z", lowest, "m");
     ctx.metric("coordination_number", eng.coordinationNumber(), "1");
     ctx.metric("simulated_time", eng.time(), "s");
@@ -401,6 +462,7 @@ void registerSpreadModule(ModuleRegistry& registry) {
                 {product::kTimeSeries},
                 true,
                 "recoater force, coordination number, kinetic energy against travel"}};
+  const auto settle = dem::settleParams("50 ms"), step = dem::timeStepParams();
   m.params = {
       param::choice("recoater", {"roller", "blade"}, "what spreads").def("roller"),
       param::real("roller_radius", UnitKind::kLength, "roller radius R").def("10 mm").positive(),
@@ -435,23 +497,11 @@ void registerSpreadModule(ModuleRegistry& registry) {
                   "recoater's start (its lowest point's x); auto: just behind the powder")
           .def("auto")
           .allowAuto(),
-      param::real("end_x", UnitKind::kLength, "where it stops; auto: x1 + (x1 - x0) / 4")
+      param::real("end_x", UnitKind::kLength,
+                  "where it stops; auto: x1, where its lowest point leaves the substrate")
           .def("auto")
           .allowAuto(),
       param::boolean("settle_pile", "let the powder fall and settle before spreading").def("true"),
-      param::real("settle_ke", UnitKind::kEnergy, "settled when the kinetic energy is below")
-          .def("1e-12 J")
-          .nonNegative(),
-      param::choice("settle_energy", {"total", "translational"},
-                    "the kinetic energy settle_ke bounds: translational + rotational, or "
-                    "translational only (LIGGGHTS' ke; rolling spheres keep spinning)")
-          .def("total"),
-      param::real("settle_min", UnitKind::kTime, "settle at least this long")
-          .def("1 ms")
-          .nonNegative(),
-      param::real("settle_max", UnitKind::kTime, "settle at most this long")
-          .def("50 ms")
-          .positive(),
       param::real("freeze_depth", UnitKind::kLength,
                   "bodies whose top lies more than this below the previous layer's top are "
                   "frozen; auto: none")
@@ -462,17 +512,32 @@ void registerSpreadModule(ModuleRegistry& registry) {
           .def("0.2 ms")
           .positive(),
       param::boolean("snapshots", "write a bed file at every output").def("false"),
+      param::choice("back_wall", {"none", "plane", "box"},
+                    "a wall on the feed side that holds the pile's rear while it settles and "
+                    "during the pass: none, a plane facing +x (infinitely high), or a box "
+                    "standing on the substrate")
+          .def("none"),
+      param::real("back_wall_x", UnitKind::kLength,
+                  "the back wall's face (on the substrate); auto: just behind the powder")
+          .def("auto")
+          .allowAuto(),
+      param::real("back_wall_height", UnitKind::kLength,
+                  "box back wall: height above the substrate")
+          .def("2 mm")
+          .positive(),
+      param::real("back_wall_thickness", UnitKind::kLength, "box back wall: thickness along x")
+          .def("100 um")
+          .positive(),
+      param::string("back_wall_material", "back wall material").def("steel_316L"),
       param::string("recoater_material", "recoater material").def("steel_316L"),
       param::string("substrate_material", "substrate material").def("steel_316L"),
-      param::real("dt", UnitKind::kTime, "time step; auto: Eqs. (15)-(16)")
-          .def("auto")
-          .allowAuto()
-          .positive(),
       param::boolean("cohesion", "DMT cohesion (Eq. 6)").def("true"),
       param::real("bond_damping", UnitKind::kDimensionless, "beta_b of Eq. (12)")
           .def("0.03")
           .nonNegative(),
   };
+  for (auto* group : {&settle, &step})
+    m.params.insert(m.params.end(), group->begin(), group->end());
   m.make = [](const Params& p) -> std::unique_ptr<Module> {
     SpreadConfig c;
     c.blade = p.string("recoater") == "blade";
@@ -494,21 +559,28 @@ void registerSpreadModule(ModuleRegistry& registry) {
     c.end_auto = p.isAuto("end_x");
     if (!c.end_auto) c.end_x = p.real("end_x");
     c.settle_before = p.boolean("settle_pile");
-    c.settle_ke = p.real("settle_ke");
-    c.settle_translational = p.string("settle_energy") == "translational";
-    c.settle_min = p.real("settle_min");
-    c.settle_max = p.real("settle_max");
+    c.settle = dem::readSettleRule(p);
     c.freeze_auto = p.isAuto("freeze_depth");
     if (!c.freeze_auto) c.freeze_depth = p.real("freeze_depth");
     c.output_interval = p.real("output_interval");
     c.snapshots = p.boolean("snapshots");
     c.recoater_material = p.string("recoater_material");
     c.substrate_material = p.string("substrate_material");
-    c.engine.dt = p.isAuto("dt") ? 0.0 : p.real("dt");
+    const std::string& back = p.string("back_wall");
+    c.back_wall = back == "plane" ? SpreadConfig::BackWall::kPlane
+                  : back == "box" ? SpreadConfig::BackWall::kBox
+                                  : SpreadConfig::BackWall::kNone;
+    c.back_auto = p.isAuto("back_wall_x");
+    if (!c.back_auto) c.back_x = p.real("back_wall_x");
+    c.back_height = p.real("back_wall_height");
+    c.back_thickness = p.real("back_wall_thickness");
+    c.back_material = p.string("back_wall_material");
+    if (c.back_wall != SpreadConfig::BackWall::kNone && !c.back_auto &&
+        !(c.back_x >= c.x0 && c.back_x < c.x1))
+      throw ParamError("back_wall_x", "back_wall_x must lie on the substrate, in domain_x");
+    dem::readTimeStep(p, c.engine);
     c.engine.cohesion = p.boolean("cohesion");
     c.engine.bond_damping = p.real("bond_damping");
-    if (c.settle_min > c.settle_max)
-      throw ParamError("settle_min", "settle_min is longer than settle_max");
     return std::make_unique<SpreadModule>(std::move(c));
   };
   registry.add(std::move(m));

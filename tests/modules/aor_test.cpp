@@ -54,6 +54,7 @@ nodes:
       plate_radius: 900 um
       lift_speed: 20 mm/s
       settle_max: 5 ms
+      settle_on: kinetic_energy
       settle_ke: 1e-12 J
 )");
   const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";

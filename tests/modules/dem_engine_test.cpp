@@ -162,6 +162,74 @@ TEST(DemEngine, TimeStepAboveTheStableLimitIsRefused) {
   EXPECT_NEAR(stableTimeStep(f, t), std::min(node, bond), 1e-20);
 }
 
+// dt_rule rayleigh: 0.2 x the Rayleigh time of the smallest contact sphere, or of the
+// fibre bonds' fastest period, whichever is shorter; an explicit dt above it is refused.
+TEST(DemEngine, RayleighRuleTimeStep) {
+  MaterialTable t;
+  const Material& pa = t[t.find("PA12")];
+  BodyStore b;
+  b.addSphere({0, 0, 0}, 10e-6, t.find("PA12"), pa.density);
+  b.addSphere({100e-6, 0, 0}, 25e-6, t.find("PA12"), pa.density);
+  const double G = pa.youngs_modulus / (2 * (1 + pa.poisson_ratio));
+  const double tr = M_PI * 10e-6 * std::sqrt(pa.density / G) / (0.1631 * pa.poisson_ratio + 0.8766);
+  EXPECT_NEAR(ruleTimeStep(b, t, DtRule::kRayleigh, 0.2), 0.2 * tr, 1e-12 * tr);
+  EXPECT_DOUBLE_EQ(ruleTimeStep(b, t, DtRule::kSpec, 0.2), stableTimeStep(b, t));
+  EngineSettings rs = settings(0);
+  rs.dt_rule = DtRule::kRayleigh;
+  rs.dt_fraction = 0.25;
+  EXPECT_NEAR(Engine(b, t, rs).dt(), 0.25 * tr, 1e-12 * tr);
+  rs.dt = 0.3 * tr;
+  try {
+    Engine eng(b, t, rs);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("0.25 x the Rayleigh time"), std::string::npos)
+        << e.what();
+  }
+  // A fibre of one bond: nodes of m = 1e-12 kg and J = 1e-24 kg m^2, l = 100 um, r = 4 um.
+  const Material& gl = t[t.find("glass_fibre")];
+  BodyStore f;
+  f.addFibre({{0, 0, 0}, {100e-6, 0, 0}}, 4e-6, t.find("glass_fibre"), {1e-12, 1e-12},
+             {1e-24, 1e-24});
+  const double r = 4e-6, l = 100e-6, E = gl.youngs_modulus, Gf = E / (2 * (1 + gl.poisson_ratio));
+  const double I = M_PI * r * r * r * r / 4;
+  const double kn = E * M_PI * r * r / l, ks = 12 * E * I / (l * l * l), kb = E * I / l,
+               kt = Gf * 2 * I / l;
+  const double w2 =
+      std::max({4 * kn / 1e-12, 4 * ks / 1e-12, 4 * (kb + ks * l * l / 4) / 1e-24, 4 * kt / 1e-24});
+  const double period = 2 * M_PI / std::sqrt(w2);
+  EXPECT_NEAR(bondPeriod(f, t), period, 1e-9 * period);
+  const double node = M_PI * r * std::sqrt(gl.density / Gf) / (0.1631 * gl.poisson_ratio + 0.8766);
+  EXPECT_NEAR(ruleTimeStep(f, t, DtRule::kRayleigh, 0.2), 0.2 * std::min(node, period),
+              1e-9 * period);
+  EXPECT_EQ(bondPeriod(b, t), std::numeric_limits<double>::infinity());
+}
+
+// Particle speeds: a clump or sphere is one particle, a fibre one particle at its centre
+// of mass's velocity; frozen and removed bodies are not in motion.
+TEST(DemEngine, ParticleSpeedsCountAFibreOnceAtItsCentreOfMass) {
+  MaterialTable t;
+  const auto pa = t.find("PA12");
+  BodyStore b;
+  b.addSphere({0, 0, 0}, 10e-6, pa, 1020.0);
+  b.vx[0] = 3e-3, b.vy[0] = 4e-3;  // 5 mm/s
+  b.addSphere({100e-6, 0, 0}, 10e-6, pa, 1020.0);
+  b.vz[1] = -1e-3;
+  b.wx[1] = 50.0;  // spin is not speed
+  b.addSphere({200e-6, 0, 0}, 10e-6, pa, 1020.0);
+  b.vx[2] = 9e-3;
+  b.flags[2] |= kBodyFrozen;
+  // Nodes of 1 and 3 pg moving at 8 and 0 mm/s: the centre of mass moves at 2 mm/s.
+  b.addFibre({{0, 100e-6, 0}, {100e-6, 100e-6, 0}}, 4e-6, t.find("glass_fibre"), {1e-15, 3e-15},
+             {1e-27, 1e-27});
+  b.vx[3] = 8e-3;
+  Engine eng(b, t, settings(0));
+  const Engine::Speeds v = eng.particleSpeeds();
+  EXPECT_EQ(v.particles, 3u);
+  EXPECT_DOUBLE_EQ(v.max, 5e-3);
+  EXPECT_NEAR(v.mean, (5e-3 + 1e-3 + 2e-3) / 3, 1e-18);
+}
+
 TEST(DemEngine, NanStopsWithTheBodyStepAndCause) {
   MaterialTable t;
   const auto mat = t.find("PA12");

@@ -204,6 +204,33 @@ TEST_F(DemModule, TranslationalEnergyCriterionIgnoresSpin) {
               1e-9 * 0.2 * m * r * r * 1e4);
 }
 
+// A sphere sliding without gravity or friction keeps its speed: speed_threshold above
+// it stops the run at min_duration, below it the run goes the whole duration; mean and
+// max agree for one particle (issue 15, item 4).
+TEST_F(DemModule, SpeedCriterionStopsOnTheParticleSpeed) {
+  MaterialTable mats;
+  BedProduct bed;
+  bed.bodies.addSphere({0, 0, 0}, 20e-6, mats.find("PA12"), 1020.0);
+  bed.bodies.vx[0] = 3e-3;
+  const std::string file = (tmp.path() / "slide.h5").string();
+  writeBedFile(bed, mats, file);
+  auto yaml = [&](const char* threshold, const char* measure) {
+    return "nodes:\n  old: {module: load_bed, params: {file: " + file +
+           "}}\n  slide:\n    module: dem\n    inputs: {particles: old.bed}\n"
+           "    params: {duration: 4 ms, output_interval: 1 ms, gravity: [0, 0, 0],\n"
+           "             speed_threshold: " +
+           std::string(threshold) + ", speed_measure: " + measure + ", min_duration: 2 ms}\n";
+  };
+  for (const char* measure : {"max", "mean"}) {
+    const RunResult above = run(yaml("4 mm/s", measure), tmp.path() / "above" / measure);
+    ASSERT_EQ(above.status, RunResult::Status::kOk) << above.message;
+    EXPECT_NEAR(metric(above, "slide", "simulated_time"), 2e-3, 1e-6);
+    const RunResult below = run(yaml("2 mm/s", measure), tmp.path() / "below" / measure);
+    ASSERT_EQ(below.status, RunResult::Status::kOk) << below.message;
+    EXPECT_NEAR(metric(below, "slide", "simulated_time"), 4e-3, 1e-6);
+  }
+}
+
 TEST_F(DemModule, BadConfigurationsAreCaughtBeforeOrDuringTheRun) {
   const PipelineSpec s = powderbed::testing::pipelineFromText(R"(
 nodes:

@@ -45,6 +45,7 @@ nodes:
       width: 300 um
       settle_max: 3 ms
       settle_min: 1 ms
+      settle_on: kinetic_energy
       settle_ke: 1e-12 J
       output_interval: 0.5 ms
 )";
@@ -220,6 +221,7 @@ nodes:
       width: 200 um
       settle_max: 12 ms
       settle_min: 1 ms
+      settle_on: kinetic_energy
       settle_ke: 1e-12 J
       output_interval: 0.5 ms
 )";
@@ -276,6 +278,57 @@ TEST(Spread, SteadyRollerLeavesAContinuousLayerWithinOneRowOfTheGap) {
   EXPECT_LT(counter.profile_mean, forward.profile_mean);
 }
 
+// The back wall (issue 22, item 3): placed just behind the pile (auto), it holds the
+// pile's rear while it settles and through the pass: nothing goes over the substrate's
+// rear edge, and no contact sphere of the layer lies behind the wall by more than an
+// elastic overlap. The pile settles on the largest particle speed here (issue 15).
+TEST(Spread, BackWallHoldsThePileAndNothingEndsBehindIt) {
+  TempDir tmp("backwall");
+  for (const char* shape : {"plane", "box"}) {
+    // The plane's pile settles on the largest particle speed, given time to (its highest
+    // body needs 1.5 x 8.6 ms to fall); the box's keeps the short settle.
+    const bool plane = std::string(shape) == "plane";
+    const std::string extra = std::string("      back_wall: ") + shape +
+                              "\n      settle_on: max_speed\n      settle_speed: 40 mm/s\n";
+    std::string yaml = kSmall;
+    if (plane) yaml.replace(yaml.find("settle_max: 3 ms"), 16, "settle_max: 20 ms");
+    yaml.replace(yaml.find("      settle_on: kinetic_energy\n      settle_ke: 1e-12 J\n"),
+                 std::string("      settle_on: kinetic_energy\n      settle_ke: 1e-12 J\n").size(),
+                 extra);
+    const SpreadRun r =
+        runPileAndSpread(tmp, std::string("bw_") + shape + ".yaml", yaml, tmp.path() / shape, 3);
+    ASSERT_TRUE(r.bed && r.series);
+    const double wall = r.metrics.at("back_wall_x");
+    // auto: 1 um behind the rearmost bounding sphere of the generated cloud (x >= 100 um
+    // less a clump's bounding radius of 30 um).
+    EXPECT_GT(wall, 100e-6 - 30e-6 - 1.5e-6);
+    EXPECT_LT(wall, 100e-6);
+    EXPECT_EQ(r.metrics.at("bodies_lost_behind"), 0) << shape;
+    EXPECT_EQ(r.metrics.at("bodies_in_bed") + r.metrics.at("bodies_left_domain"), 250);
+    std::vector<Primitive> prims;
+    std::vector<std::int32_t> owner;
+    storePrimitives(r.bed->bodies, prims, owner);
+    double rearmost = 1e300;
+    for (const auto& p : prims)
+      rearmost = std::min(rearmost, p.a[0] - p.r);
+    std::printf("back wall (%s) at %.2f um: rearmost layer point %.3f um\n", shape, wall * 1e6,
+                rearmost * 1e6);
+    EXPECT_GT(rearmost, wall - 1e-6) << shape;
+    if (!plane) continue;
+    // The settle ended on the speed, before settle_max, below 40 mm/s.
+    const auto& S = *r.series;
+    const auto &ph = S.columns[column(S, "phase")], &vmax = S.columns[column(S, "max_speed")],
+               &t = S.columns[column(S, "time")];
+    std::size_t last0 = 0;
+    for (std::size_t k = 0; k < ph.size(); ++k)
+      if (ph[k] == 0) last0 = k;
+    std::printf("pile settled at t = %.2f ms, largest speed %.1f mm/s\n", t[last0] * 1e3,
+                vmax[last0] * 1e3);
+    EXPECT_LT(t[last0], 20e-3 - 1e-6);
+    EXPECT_LT(vmax[last0], 40e-3);
+  }
+}
+
 TEST(Spread, BladeSpreadsWithinItsGapAndConservesBodies) {
   TempDir tmp("blade");
   const SpreadRun r = runSmall(tmp, "      recoater: blade\n      blade_edge_radius: 50 um\n");
@@ -323,6 +376,7 @@ nodes:
           width: 300 um
           settle_max: 8 ms
           settle_min: 2 ms
+          settle_on: kinetic_energy
           settle_ke: 1e-12 J
           output_interval: 0.5 ms
           freeze_depth: 20 um
@@ -358,4 +412,36 @@ nodes:
   for (int k = 0; k < 2; ++k)
     EXPECT_TRUE(
         std::filesystem::exists(out + "/layers/00" + std::to_string(k) + "/spread/bed_final.h5"));
+}
+
+// The settle group is checked before anything runs: a kinetic-energy threshold with a
+// speed criterion, and a kinetic-energy criterion without one, are refused by key.
+TEST(Spread, SettleParametersThatDoNotBelongTogetherAreRefused) {
+  ModuleRegistry reg;
+  initialize(reg);
+  auto errors = [&](const std::string& params) {
+    const PipelineSpec s = powderbed::testing::pipelineFromText(
+        "nodes:\n  pile: {module: powder_generator, params: {polymer_count: 10, region_x: [0 um, "
+        "100 um], region_y: [0 um, 100 um]}}\n"
+        "  spread:\n    module: spread\n    inputs: {powder: pile.particles}\n"
+        "    params: {domain_x: [0 um, 600 um], " +
+            params + "}\n",
+        "settle.yaml");
+    std::string all;
+    for (const auto& d : validatePipeline(s, reg))
+      all += d.str() + "\n";
+    return all;
+  };
+  EXPECT_NE(errors("settle_ke: 1e-12 J")
+                .find("key 'settle_ke': settle_ke applies only with "
+                      "settle_on: kinetic_energy"),
+            std::string::npos)
+      << errors("settle_ke: 1e-12 J");
+  EXPECT_NE(errors("settle_on: kinetic_energy").find("settle_on: kinetic_energy needs settle_ke"),
+            std::string::npos);
+  EXPECT_NE(
+      errors("settle_min: 5 ms, settle_max: 2 ms").find("settle_min is longer than settle_max"),
+      std::string::npos);
+  EXPECT_NE(errors("dt_rule: rayleigh, dt_fraction: 50 %").find("dt_fraction"), std::string::npos);
+  EXPECT_EQ(errors("settle_on: kinetic_energy, settle_ke: 1e-12 J, back_wall: box"), "");
 }

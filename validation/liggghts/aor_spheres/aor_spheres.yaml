@@ -36,4 +36,5 @@ nodes:
       lift_speed: 20 mm/s
       settle_min: 5 ms
       settle_max: 40 ms
+      settle_on: kinetic_energy     # as the LIGGGHTS side ends its settle
       settle_ke: 1e-13 J

@@ -1,0 +1,36 @@
+// When a settle is over: the largest or the mean particle speed below a threshold (a
+// criterion that does not grow with the number of bodies), or the kinetic energy below
+// one. The settle_* parameters, declared once for every module that settles powder.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "powderbed/params.hpp"
+
+namespace powderbed::dem {
+
+class Engine;
+
+struct SettleRule {
+  enum class Measure { kMaxSpeed, kMeanSpeed, kKineticEnergy };
+  Measure measure = Measure::kMaxSpeed;
+  double threshold = 1e-3;     // m/s for speeds, J for the kinetic energy
+  bool translational = false;  // kinetic energy: translational only
+  double min_time = 1e-3, max_time = 50e-3;
+
+  /// The measure now: a speed (m/s) or an energy (J).
+  double value(const Engine& engine) const;
+  bool met(const Engine& engine) const { return value(engine) < threshold; }
+  /// "largest particle speed 2.1 mm/s" for log lines.
+  std::string describe(double value) const;
+};
+
+/// settle_on, settle_speed, settle_ke, settle_energy, settle_min and settle_max, with
+/// `max_default` as settle_max's default.
+std::vector<ParamSpec> settleParams(const std::string& max_default);
+/// Reads them; ParamError for settle_min > settle_max and for a threshold that does not
+/// belong to settle_on.
+SettleRule readSettleRule(const Params& p);
+
+}  // namespace powderbed::dem
