@@ -62,6 +62,12 @@ struct Writer {
   void bytes(hid_t where, const char* name, const std::vector<std::uint8_t>& v) const {
     dataset(where, name, H5T_NATIVE_UINT8, v.data(), v.size(), 1);
   }
+  // A flat array of `cols` columns (rows = size / cols).
+  template <class T>
+  void table(hid_t where, const char* name, hid_t type, const std::vector<T>& v,
+             hsize_t cols) const {
+    dataset(where, name, type, v.data(), v.size() / cols, cols);
+  }
   void attr(hid_t where, const char* name, const double* v, hsize_t n) const {
     Id space(H5Screate_simple(1, &n, nullptr), H5Sclose);
     Id a(H5Acreate2(where, name, H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
@@ -149,6 +155,79 @@ std::vector<std::string> splitLines(const std::string& s) {
   for (std::string l; std::getline(in, l);)
     out.push_back(l);
   return out;
+}
+
+// The engine's state (powderbed/engine_state.hpp), group engine_state.
+void writeEngineState(const Writer& w, hid_t file, const EngineState& st) {
+  Id g(H5Gcreate2(file, "engine_state", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+  const double counters[5] = {st.time, st.dt, static_cast<double>(st.steps),
+                              static_cast<double>(st.rebuilds), st.force_rebuild ? 1.0 : 0.0};
+  w.attr(g, "time_dt_steps_rebuilds_force_rebuild", counters, 5);
+  std::string names;
+  for (const auto& n : st.wall_name)
+    names += n + "\n";
+  w.attr(g, "wall_names", names);
+  w.table(g, "body_id", H5T_NATIVE_INT64, st.body_id, 1);
+  w.table(g, "body_angular_momentum", H5T_NATIVE_DOUBLE, st.body_angular_momentum, 3);
+  w.table(g, "body_load", H5T_NATIVE_DOUBLE, st.body_load, 6);
+  w.table(g, "body_external", H5T_NATIVE_DOUBLE, st.body_external, 6);
+  w.table(g, "element_key", H5T_NATIVE_UINT64, st.element_key, 1);
+  w.table(g, "element_reference", H5T_NATIVE_DOUBLE, st.element_reference, 3);
+  w.table(g, "segment_key", H5T_NATIVE_UINT64, st.segment_key, 1);
+  w.table(g, "wall_pose", H5T_NATIVE_DOUBLE, st.wall_pose, 13);
+  w.table(g, "wall_history", H5T_NATIVE_DOUBLE, st.wall_history, 3);
+  w.table(g, "wall_touch", H5T_NATIVE_UINT8, st.wall_touch, 1);
+  w.table(g, "pair_elements", H5T_NATIVE_INT32, st.pair_elements, 2);
+  w.table(g, "pair_image", H5T_NATIVE_INT8, st.pair_image, 3);
+  w.table(g, "pair_touch", H5T_NATIVE_UINT8, st.pair_touch, 1);
+  w.table(g, "pair_history", H5T_NATIVE_DOUBLE, st.pair_history, 3);
+  w.table(g, "es_pairs", H5T_NATIVE_INT32, st.es_pairs, 2);
+  w.table(g, "es_touch", H5T_NATIVE_UINT8, st.es_touch, 1);
+  w.table(g, "es_history", H5T_NATIVE_DOUBLE, st.es_history, 3);
+  w.table(g, "ss_pairs", H5T_NATIVE_INT32, st.ss_pairs, 2);
+  w.table(g, "ss_touch", H5T_NATIVE_UINT8, st.ss_touch, 1);
+  w.table(g, "ss_history", H5T_NATIVE_DOUBLE, st.ss_history, 3);
+  w.table(g, "bond_state", H5T_NATIVE_DOUBLE, st.bond_state, 7);
+}
+
+std::shared_ptr<const EngineState> readEngineState(const Reader& r, hid_t file) {
+  if (H5Lexists(file, "engine_state", H5P_DEFAULT) <= 0) return nullptr;  // older files
+  Id g(H5Gopen2(file, "engine_state", H5P_DEFAULT), H5Gclose);
+  if (g.id < 0) r.fail("cannot open group engine_state");
+  auto st = std::make_shared<EngineState>();
+  {
+    Id a(H5Aopen(g, "time_dt_steps_rebuilds_force_rebuild", H5P_DEFAULT), H5Aclose);
+    double c[5] = {0, 0, 0, 0, 0};
+    if (a.id < 0 || H5Aread(a, H5T_NATIVE_DOUBLE, c) < 0)
+      r.fail("cannot read engine_state counters");
+    st->time = c[0], st->dt = c[1];
+    st->steps = static_cast<long long>(c[2]), st->rebuilds = static_cast<long long>(c[3]);
+    st->force_rebuild = c[4] != 0.0;
+  }
+  st->wall_name = splitLines(r.text(g, "wall_names"));
+  st->body_id = r.read<std::int64_t>("engine_state/body_id", H5T_NATIVE_INT64, 1);
+  st->body_angular_momentum =
+      r.read<double>("engine_state/body_angular_momentum", H5T_NATIVE_DOUBLE, 3);
+  st->body_load = r.read<double>("engine_state/body_load", H5T_NATIVE_DOUBLE, 6);
+  st->body_external = r.read<double>("engine_state/body_external", H5T_NATIVE_DOUBLE, 6);
+  st->element_key = r.read<std::uint64_t>("engine_state/element_key", H5T_NATIVE_UINT64, 1);
+  st->element_reference = r.read<double>("engine_state/element_reference", H5T_NATIVE_DOUBLE, 3);
+  st->segment_key = r.read<std::uint64_t>("engine_state/segment_key", H5T_NATIVE_UINT64, 1);
+  st->wall_pose = r.read<double>("engine_state/wall_pose", H5T_NATIVE_DOUBLE, 13);
+  st->wall_history = r.read<double>("engine_state/wall_history", H5T_NATIVE_DOUBLE, 3);
+  st->wall_touch = r.read<std::uint8_t>("engine_state/wall_touch", H5T_NATIVE_UINT8, 1);
+  st->pair_elements = r.read<std::int32_t>("engine_state/pair_elements", H5T_NATIVE_INT32, 2);
+  st->pair_image = r.read<std::int8_t>("engine_state/pair_image", H5T_NATIVE_INT8, 3);
+  st->pair_touch = r.read<std::uint8_t>("engine_state/pair_touch", H5T_NATIVE_UINT8, 1);
+  st->pair_history = r.read<double>("engine_state/pair_history", H5T_NATIVE_DOUBLE, 3);
+  st->es_pairs = r.read<std::int32_t>("engine_state/es_pairs", H5T_NATIVE_INT32, 2);
+  st->es_touch = r.read<std::uint8_t>("engine_state/es_touch", H5T_NATIVE_UINT8, 1);
+  st->es_history = r.read<double>("engine_state/es_history", H5T_NATIVE_DOUBLE, 3);
+  st->ss_pairs = r.read<std::int32_t>("engine_state/ss_pairs", H5T_NATIVE_INT32, 2);
+  st->ss_touch = r.read<std::uint8_t>("engine_state/ss_touch", H5T_NATIVE_UINT8, 1);
+  st->ss_history = r.read<double>("engine_state/ss_history", H5T_NATIVE_DOUBLE, 3);
+  st->bond_state = r.read<double>("engine_state/bond_state", H5T_NATIVE_DOUBLE, 7);
+  return st;
 }
 
 }  // namespace
@@ -268,6 +347,7 @@ void writeBedFile(const BedProduct& bed, const MaterialTable& mats, const std::s
       w.doubles(g, "surface_energy", gamma);
       w.doubles(g, "rolling_friction", mur);
     }
+    if (bed.engine_state) writeEngineState(w, file, *bed.engine_state);
     if (H5Fflush(file, H5F_SCOPE_GLOBAL) < 0) throw std::runtime_error(path + ": cannot flush");
   }
   std::error_code ec;
@@ -305,11 +385,19 @@ BedProduct readBedFile(const std::string& path, MaterialTable& mats) {
     if (rho.size() != names.size()) r.fail("material names and properties differ in count");
     // Rolling friction came in later: older files have none (0).
     std::vector<double> mur(names.size(), 0.0);
-    if (H5Lexists(g.id, "rolling_friction", H5P_DEFAULT) > 0) mur = r.doubles("materials/rolling_friction");
+    if (H5Lexists(g.id, "rolling_friction", H5P_DEFAULT) > 0)
+      mur = r.doubles("materials/rolling_friction");
     for (std::size_t i = 0; i < names.size(); ++i) {
       std::int32_t id = static_cast<const MaterialTable&>(mats).find(names[i]);
       if (id < 0)
-        id = mats.add({names[i], rho[i], e[i], nu[i], rest[i], mu[i], gamma[i], {},
+        id = mats.add({names[i],
+                       rho[i],
+                       e[i],
+                       nu[i],
+                       rest[i],
+                       mu[i],
+                       gamma[i],
+                       {},
                        i < mur.size() ? mur[i] : 0.0});
       remap.push_back(id);
     }
@@ -401,6 +489,7 @@ BedProduct readBedFile(const std::string& path, MaterialTable& mats) {
       bed.walls.push_back(ws);
     }
   }
+  bed.engine_state = readEngineState(r, file);
   return bed;
 }
 

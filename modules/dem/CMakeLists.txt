@@ -1,6 +1,7 @@
 # The engine: a library other modules (the spreader, the angle-of-repose test) drive.
 add_library(powderbed_dem_engine
   engine.cpp
+  engine_state.cpp
   fibres.cpp
   integrator.cpp
   neighbour_list.cpp

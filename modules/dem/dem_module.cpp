@@ -58,7 +58,11 @@ class DemModule final : public Module {
   explicit DemModule(DemConfig c) : c_(std::move(c)) {}
 
   void run(RunContext& ctx, PortData& io) override {
-    BodyStore bodies = *io.bodiesInput("particles");
+    const auto input = io.bedInput("particles");
+    BodyStore bodies = input->bodies;
+    // A bed that carries the engine's state goes on from it: bit for bit when the bodies,
+    // walls and time step are the same, else with its contact history (engine.hpp).
+    const EngineState* resume = input->engine_state.get();
     MaterialTable& mats = ctx.materials();
     std::vector<WallSpec> walls;
     for (const Params& w : c_.walls)
@@ -67,7 +71,7 @@ class DemModule final : public Module {
     s.threads = ctx.threads();
     std::unique_ptr<Engine> engine;
     try {
-      engine = std::make_unique<Engine>(std::move(bodies), mats, s, walls);
+      engine = std::make_unique<Engine>(std::move(bodies), mats, s, walls, resume);
     } catch (const std::invalid_argument& e) {
       throw std::runtime_error(e.what());
     }
@@ -76,7 +80,11 @@ class DemModule final : public Module {
              formatQuantity(dem::ruleTimeStep(eng.bodies(), mats, s.dt_rule, s.dt_fraction),
                             UnitKind::kTime) +
              "), " + std::to_string(eng.bodies().size()) + " bodies, " +
-             std::to_string(eng.wallCount()) + " walls");
+             std::to_string(eng.wallCount()) + " walls" +
+             (!resume                ? ""
+              : eng.resumedExactly() ? "; going on exactly from the input bed's state at t = " +
+                                           formatQuantity(eng.time(), UnitKind::kTime)
+                                     : "; the input bed's contact history carried over"));
 
     // The time series: one row per output interval.
     const auto series = std::make_shared<TimeSeriesProduct>();
@@ -117,21 +125,25 @@ class DemModule final : public Module {
     };
 
     record();
+    // duration and min_duration count from here (a resumed engine starts at its own time).
+    const long long first_step = eng.stepCount();
+    const double t0 = eng.time();
     const long long total = static_cast<long long>(std::ceil(c_.duration / eng.dt() - 1e-9));
     const long long per_output =
         std::max(1LL, static_cast<long long>(std::llround(c_.output_interval / eng.dt())));
     Progress progress(ctx.progress(), ctx.nodePath(), static_cast<std::uint64_t>(total));
+    auto stepsDone = [&]() { return eng.stepCount() - first_step; };
     dem::ContentionWatch watchContention;
     std::string why_stopped = "reached the duration";
     try {
-      while (eng.stepCount() < total) {
-        const long long chunk = std::min(per_output, total - eng.stepCount());
+      while (stepsDone() < total) {
+        const long long chunk = std::min(per_output, total - stepsDone());
         // Steps in slices so that an interrupt is seen within a fraction of a second.
         for (long long done = 0; done < chunk;) {
           const long long slice = std::min<long long>(chunk - done, 200);
           eng.step(slice);
           done += slice;
-          progress.update(static_cast<std::uint64_t>(eng.stepCount()));
+          progress.update(static_cast<std::uint64_t>(stepsDone()));
           watchContention(eng, progress, ctx);
           if (stopRequested()) {
             record();
@@ -142,12 +154,12 @@ class DemModule final : public Module {
           }
         }
         record();
-        if (eng.time() >= c_.min_duration && c_.ke_threshold >= 0 &&
+        if (eng.time() - t0 >= c_.min_duration && c_.ke_threshold >= 0 &&
             eng.kineticEnergy(c_.ke_translational) < c_.ke_threshold) {
           why_stopped = "kinetic energy below the threshold";
           break;
         }
-        if (eng.time() >= c_.min_duration && c_.speed_threshold > 0) {
+        if (eng.time() - t0 >= c_.min_duration && c_.speed_threshold > 0) {
           const auto v = eng.particleSpeeds();
           if ((c_.speed_mean ? v.mean : v.max) < c_.speed_threshold) {
             why_stopped = std::string(c_.speed_mean ? "mean" : "largest") +

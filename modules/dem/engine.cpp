@@ -101,7 +101,7 @@ void Engine::Impl::computeForces() {
 }
 
 Engine::Engine(BodyStore bodies, const MaterialTable& materials, EngineSettings settings,
-               std::vector<WallSpec> walls)
+               std::vector<WallSpec> walls, const EngineState* resume)
     : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   bodies.validate();
@@ -176,6 +176,13 @@ Engine::Engine(BodyStore bodies, const MaterialTable& materials, EngineSettings 
   m.setupLevels();
   m.setupBonds();
   m.e_key_old_ = m.e_key;
+  if (resume && m.matchesExactly(*resume)) {
+    m.restoreExact(*resume);
+    m.last_good = m.b;
+    m.last_good_step = m.steps;
+    return;
+  }
+  if (resume) m.restoreKeyed(*resume);
   m.rebuild();
   // Largest initial overlap relative to the smaller radius, for error messages.
   for (const auto& P : m.pairs) {

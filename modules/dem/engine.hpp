@@ -111,8 +111,14 @@ class Engine {
  public:
   /// Takes the bodies (validated) and walls. Throws std::invalid_argument for a time
   /// step above the stable limit without force_dt, and for periodic boxes too small.
+  /// With `resume`, a state an engine returned from state(): when it belongs to exactly
+  /// these bodies (the same ids in the same order), the same walls (by name, in order)
+  /// and the same time step, the run goes on from it bit for bit (time, step count,
+  /// neighbour list, contact history, the last forces: resumedExactly()); otherwise only
+  /// the contact history is carried over, by body id and member, fibre segment and wall
+  /// name, and the engine starts as it would without it.
   Engine(BodyStore bodies, const MaterialTable& materials, EngineSettings settings,
-         std::vector<WallSpec> walls = {});
+         std::vector<WallSpec> walls = {}, const EngineState* resume = nullptr);
   ~Engine();
   Engine(const Engine&) = delete;
   Engine& operator=(const Engine&) = delete;
@@ -178,8 +184,12 @@ class Engine {
   /// members' contacts, a fibre is one particle whose contacts are its segments'. Wall
   /// contacts are not counted.
   double coordinationNumber() const;
-  /// Bodies, contacts and walls now, as a framework product.
+  /// Bodies, contacts and walls now, as a framework product, with state().
   BedProduct snapshot() const;
+  /// Everything beyond the bodies that the next step depends on (powderbed/engine_state.hpp).
+  EngineState state() const;
+  /// Whether the constructor's `resume` state was taken up exactly.
+  bool resumedExactly() const;
   /// The state at the last successful instability check.
   const BodyStore& lastGoodState() const;
 

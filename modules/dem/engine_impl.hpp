@@ -328,6 +328,8 @@ struct Engine::Impl {
   void setupLevels();
   void rebuild();
   void rebuildLists();
+  void pairConstants(Pair& P) const;
+  void indexPairs();
   void cutBlocks();
   void setTeam(int t);
   void classifyShared();
@@ -362,6 +364,12 @@ struct Engine::Impl {
 
   // ---- state_check.cpp: NaN and runaway speed, the last good state
   void checkState();
+
+  // ---- engine_state.cpp: the state beyond the bodies, taken and resumed
+  bool resumed_exactly = false;
+  bool matchesExactly(const EngineState& st) const;
+  void restoreExact(const EngineState& st);
+  void restoreKeyed(const EngineState& st);
 };
 
 }  // namespace powderbed::dem

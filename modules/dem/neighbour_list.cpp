@@ -308,12 +308,7 @@ void Engine::Impl::rebuildLists() {
       P.ix = static_cast<std::int8_t>(ix);
       P.iy = static_cast<std::int8_t>(iy);
       P.iz = static_cast<std::int8_t>(iz);
-      // Constant for the pair's life: effective radius and mass (Eq. 4 and m*), and its
-      // material pair coefficients.
-      P.r_eff = e_r[a] * e_r[bb] / (e_r[a] + e_r[bb]);
-      const double ma = b.mass[e_body[a]], mb = b.mass[e_body[bb]];
-      P.m_eff = ma * mb / (ma + mb);
-      P.mp = &mats.pair(b.material[e_body[a]], b.material[e_body[bb]]);
+      pairConstants(P);
       P.ux = P.uy = P.uz = 0.0;
     }
   }
@@ -336,6 +331,24 @@ void Engine::Impl::rebuildLists() {
   }
   rebuildSegmentPairs();  // before the old keys are dropped
   e_key_old_ = e_key;
+  indexPairs();
+  ex0 = ex, ey0 = ey, ez0 = ez;
+}
+
+// Constant for a pair's life: effective radius and mass (Eq. 4 and m*), and its
+// material pair coefficients.
+void Engine::Impl::pairConstants(Pair& P) const {
+  const std::int32_t a = P.a, bb = P.b;
+  P.r_eff = e_r[a] * e_r[bb] / (e_r[a] + e_r[bb]);
+  const double ma = b.mass[e_body[a]], mb = b.mass[e_body[bb]];
+  P.m_eff = ma * mb / (ma + mb);
+  P.mp = &mats.pair(b.material[e_body[a]], b.material[e_body[bb]]);
+}
+
+// What follows from the pair list: each body's pair references in pair order, and with
+// threads the blocks and shared bodies.
+void Engine::Impl::indexPairs() {
+  const std::size_t n = b.size(), np = pairs.size();
   // Element -> pair references, in pair order.
   bp_first.assign(n + 1, 0);
   for (const Pair& P : pairs)
@@ -352,7 +365,6 @@ void Engine::Impl::rebuildLists() {
   }
   shared_bodies.clear();
   if (parallel) cutBlocks();
-  ex0 = ex, ey0 = ey, ez0 = ez;
 }
 
 // Cuts the pair list into one block per thread (see block_start) and marks the shared

@@ -91,6 +91,7 @@ BedProduct Engine::snapshot() const {
   BedProduct bed;
   bed.bodies = m.b;
   bed.time = m.time;
+  bed.engine_state = std::make_shared<const EngineState>(state());
   bed.periodic = m.s.periodic;
   for (int k = 0; k < 3; ++k) {
     bed.domain_min[k] = m.s.periodic[k] ? m.s.periodic_lo[k] : 0.0;

@@ -159,6 +159,44 @@ TEST_F(DemModule, BedFilesRoundTripExactly) {
   EXPECT_THROW(readBedFile((tmp.path() / "missing.h5").string(), other), std::runtime_error);
 }
 
+// A bed file carries the engine's state (issue 22, item 4): dem for 2 ms, then load_bed
+// and dem for 1 ms more, ends bit for bit where dem for 3 ms straight does.
+TEST_F(DemModule, ChainingThroughABedFileGoesOnBitForBit) {
+  auto drop = [](const char* duration) {
+    std::string y = kDrop;
+    y.replace(y.find("duration: 6 ms"), 14,
+              std::string("duration: ") + duration + "\n      dt: 50 ns");
+    return y;
+  };
+  ASSERT_EQ(run(drop("2 ms"), tmp.path() / "first").status, RunResult::Status::kOk);
+  ASSERT_EQ(run(drop("3 ms"), tmp.path() / "straight").status, RunResult::Status::kOk);
+  const std::string again = "nodes:\n  old: {module: load_bed, params: {file: " +
+                            (tmp.path() / "first" / "settle" / "bed_final.h5").string() +
+                            "}}\n  settle:\n    module: dem\n    inputs: {particles: old.bed}\n"
+                            "    params: {duration: 1 ms, dt: 50 ns, periodic_x: true, "
+                            "periodic_y: true,\n"
+                            "             domain_max: [220 um, 220 um, 0 um],\n"
+                            "             walls: [{name: floor, shape: plane, material: "
+                            "steel_316L}]}\n";
+  const RunResult r = run(again, tmp.path() / "second");
+  ASSERT_EQ(r.status, RunResult::Status::kOk) << r.message;
+  MaterialTable mats;
+  const BedProduct x = readBedFile((tmp.path() / "straight/settle/bed_final.h5").string(), mats);
+  const BedProduct y = readBedFile((tmp.path() / "second/settle/bed_final.h5").string(), mats);
+  ASSERT_TRUE(x.engine_state && y.engine_state);
+  EXPECT_EQ(x.engine_state->steps, 60000);
+  EXPECT_EQ(y.engine_state->steps, 60000);
+  EXPECT_EQ(x.time, y.time);
+  EXPECT_EQ(x.bodies.px, y.bodies.px);
+  EXPECT_EQ(x.bodies.pz, y.bodies.pz);
+  EXPECT_EQ(x.bodies.vz, y.bodies.vz);
+  EXPECT_EQ(x.bodies.wx, y.bodies.wx);
+  EXPECT_EQ(x.engine_state->pair_history, y.engine_state->pair_history);
+  EXPECT_EQ(x.engine_state->wall_history, y.engine_state->wall_history);
+  EXPECT_GT(std::count(x.engine_state->pair_touch.begin(), x.engine_state->pair_touch.end(), 1),
+            20);
+}
+
 TEST_F(DemModule, RestartFromASavedBedContinues) {
   const fs::path first = tmp.path() / "first";
   ASSERT_EQ(run(kDrop, first).status, RunResult::Status::kOk);

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "powderbed/bodies.hpp"
+#include "powderbed/engine_state.hpp"
 
 namespace powderbed {
 
@@ -63,6 +64,10 @@ struct BedProduct final : Product {
   int layer = 0;
   std::array<double, 3> domain_min{}, domain_max{};  // the simulation box, for analysers
   std::array<bool, 3> periodic{};
+  /// The engine's state when the bed was taken (none for beds that were not simulated,
+  /// or read from files written before it existed). It belongs to the bodies it was
+  /// taken with: a module that drops or adds bodies keeps it for the keyed history only.
+  std::shared_ptr<const EngineState> engine_state;
   const char* typeName() const override { return product::kBed; }
 };
 
