@@ -52,7 +52,7 @@ target_link_libraries(dem_tests PRIVATE powderbed::dem_engine)
 
 if(TARGET powderbed::spread)
   powderbed_add_test(spread_tests modules/spread_test.cpp)
-  target_link_libraries(spread_tests PRIVATE powderbed::modules powderbed::generator)
+  target_link_libraries(spread_tests PRIVATE powderbed::modules powderbed::generator powderbed::bed_io)
   add_dependencies(spread_tests powderbed)
 endif()
 if(TARGET powderbed::aor)

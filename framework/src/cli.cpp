@@ -164,7 +164,7 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
     logger.warn("powderbed", "--threads " + std::to_string(asked) + " is more than the " +
                                  cores.describe() + " this process may use; running " +
                                  std::to_string(threads));
-  RunOptions o{dir, threads, &logger, &progress};
+  RunOptions o{dir, threads, &logger, &progress, {}};
   RunResult r;
   try {
     r = l.cases.empty() ? runPipeline(l.spec, registry, o) : runSweep(l.spec, l.cases, registry, o);

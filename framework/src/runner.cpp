@@ -237,6 +237,7 @@ RunResult runPipeline(const PipelineSpec& spec, const ModuleRegistry& registry,
   MetricsSink sink;
   RunContext::Shared shared;
   shared.run_dir = options.run_dir;
+  shared.cache_dir = options.cache_dir.empty() ? options.run_dir / "cache" : options.cache_dir;
   shared.logger = options.logger;
   shared.progress = options.progress;
   shared.metrics = &sink;
@@ -339,7 +340,8 @@ RunResult runSweep(const PipelineSpec& spec, const std::vector<SweepCase>& cases
           what += " " + kv.first + "=" + kv.second;
         logger.info("sweep", "case" + what);
         ProgressReporter plain(ProgressReporter::Mode::kPlain, &logger);
-        RunOptions o{dir, per_case, &logger, workers == 1 ? options.progress : &plain};
+        RunOptions o{dir, per_case, &logger, workers == 1 ? options.progress : &plain,
+                     options.cache_dir.empty() ? options.run_dir / "cache" : options.cache_dir};
         r = runPipeline(sc.spec, registry, o);
       } catch (const std::exception& e) {
         r.status = RunResult::Status::kFailed;

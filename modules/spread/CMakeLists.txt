@@ -1,5 +1,5 @@
 if(TARGET powderbed::bed_io)
-  add_library(powderbed_spread spread_module.cpp)
+  add_library(powderbed_spread spread_module.cpp pile_cache.cpp)
   add_library(powderbed::spread ALIAS powderbed_spread)
   target_include_directories(powderbed_spread PUBLIC ${PROJECT_SOURCE_DIR}/modules)
   target_link_libraries(powderbed_spread PUBLIC powderbed::framework

@@ -10,6 +10,7 @@
 #include "dem/settle_rule.hpp"
 #include "dem/time_step_params.hpp"
 #include "powderbed/interrupt.hpp"
+#include "spread/pile_cache.hpp"
 #include "spread/spread.hpp"
 
 namespace powderbed {
@@ -43,6 +44,7 @@ struct SpreadConfig {
   bool back_auto = true;
   double back_x = 0, back_height = 2e-3, back_thickness = 100e-6;
   std::string back_material = "steel_316L";
+  bool pile_cache = true;
   dem::EngineSettings engine;
 };
 
@@ -54,8 +56,39 @@ class SpreadModule final : public Module {
  public:
   explicit SpreadModule(SpreadConfig c) : c_(std::move(c)) {}
 
+  // Everything but the bodies that shapes the pile's settle, for the pile cache's key
+  // (the recoater only by kind: it waits out of reach; threads never change the bits).
+  std::string settleText(const MaterialTable& mats) const {
+    std::ostringstream t;
+    t.precision(17);
+    t << "spread pile v1 recoater " << (c_.blade ? "blade" : "roller") << " edge "
+      << c_.blade_edge_radius << " substrate " << c_.substrate_z << " " << c_.x0 << " " << c_.x1
+      << " " << c_.width << " " << c_.substrate_material << " back "
+      << static_cast<int>(c_.back_wall) << " " << c_.back_auto << " " << c_.back_x << " "
+      << c_.back_height << " " << c_.back_thickness << " " << c_.back_material << " settle "
+      << static_cast<int>(c_.settle.measure) << " " << c_.settle.threshold << " "
+      << c_.settle.translational << " " << c_.settle.min_time << " " << c_.settle.max_time
+      << " output " << c_.output_interval << " dt " << c_.engine.dt << " "
+      << static_cast<int>(c_.engine.dt_rule) << " " << c_.engine.dt_fraction << " "
+      << c_.engine.force_dt << " cohesion " << c_.engine.cohesion << " beta "
+      << c_.engine.bond_damping << " g " << c_.engine.gravity[0] << " " << c_.engine.gravity[1]
+      << " " << c_.engine.gravity[2] << " skin " << c_.engine.skin << " max_speed "
+      << c_.engine.max_speed << " sort " << c_.engine.sort_every << " levels "
+      << c_.engine.max_grid_levels << " materials";
+    for (std::size_t i = 0; i < mats.size(); ++i) {
+      const Material& m = mats[static_cast<std::int32_t>(i)];
+      t << " " << m.name << " " << m.density << " " << m.youngs_modulus << " " << m.poisson_ratio
+        << " " << m.restitution << " " << m.friction << " " << m.surface_energy << " "
+        << m.rolling_friction;
+    }
+    return t.str();
+  }
+
   void run(RunContext& ctx, PortData& io) override {
-    BodyStore bodies = *io.bodiesInput("powder");
+    const auto input = io.bedInput("powder");
+    BodyStore bodies = input->bodies;
+    // A bed with the engine's state (a pile settled by `dem`): its contact history goes on.
+    const EngineState* resume = input->engine_state.get();
     MaterialTable& mats = ctx.materials();
     const std::size_t generated = bodies.size();
     const double lowest =
@@ -173,13 +206,40 @@ class SpreadModule final : public Module {
     s.periodic = {false, true, false};
     s.periodic_lo = {0, 0, 0};
     s.periodic_hi = {0, c_.width, 0};
+    // The pile cache: the same bodies and the same settle give the same settled pile.
+    std::string pile_key;
+    CachedPile cached;
+    bool reuse = false;
+    std::unique_ptr<PileLock> pile_lock;
+    if (c_.pile_cache && c_.settle_before && !resume) {
+      pile_key = pileKey(bodies, settleText(mats));
+      reuse = findPile(ctx.cacheDir(), pile_key, mats, cached);
+      if (!reuse) {
+        // Another case of the sweep may be settling this very pile: wait for it.
+        if (std::filesystem::exists(ctx.cacheDir() / ("pile_" + pile_key + ".lock")))
+          ctx.info("pile: another case is settling the same pile; waiting for it");
+        pile_lock = std::make_unique<PileLock>(ctx.cacheDir(), pile_key);
+        if (!pile_lock->acquire([] { return stopRequested(); }))
+          throw Interrupted{"while waiting for another case's pile"};
+        reuse = findPile(ctx.cacheDir(), pile_key, mats, cached);
+        if (reuse) pile_lock.reset();
+      }
+    }
     std::unique_ptr<Engine> engine;
     try {
-      engine = std::make_unique<Engine>(std::move(bodies), mats, s, walls);
+      if (reuse)
+        engine = std::make_unique<Engine>(cached.bed.bodies, mats, s, walls,
+                                          cached.bed.engine_state.get());
+      else
+        engine = std::make_unique<Engine>(std::move(bodies), mats, s, walls, resume);
     } catch (const std::invalid_argument& e) {
       throw std::runtime_error(e.what());
     }
     Engine& eng = *engine;
+    if (reuse && !eng.resumedExactly())
+      throw std::runtime_error((ctx.cacheDir() / ("pile_" + pile_key + ".h5")).string() +
+                               " does not fit this case (another build or a damaged file): "
+                               "delete it, or set pile_cache: false");
     const std::size_t nrec = eng.wallCount() - static_cast<std::size_t>(rec);
     ctx.info("layer " + std::to_string(c_.layer_index) + ": " + std::to_string(generated) +
              " bodies (" + std::to_string(frozen) + " frozen), " + (c_.blade ? "blade" : "roller") +
@@ -224,13 +284,10 @@ class SpreadModule final : public Module {
     csv << "\n";
     // Bodies past the substrate's end or below it have left the domain: they are taken
     // out of the simulation where they are (no motion, no contacts) and counted.
-    std::size_t gone_count = 0, lost_behind = 0;  // lost_behind: over the rear edge, x < x0
+    std::size_t gone_count = 0;
     auto leftDomain = [&]() {
       gone_count = eng.removeBodiesWhere([&](const BodyStore& b, std::size_t i) {
-        const bool behind = b.px[i] < c_.x0;
-        const bool gone = b.px[i] > c_.x1 || behind || b.pz[i] < c_.substrate_z - 100e-6;
-        lost_behind += gone && behind;
-        return gone;
+        return b.px[i] > c_.x1 || b.px[i] < c_.x0 || b.pz[i] < c_.substrate_z - 100e-6;
       });
       return gone_count;
     };
@@ -334,8 +391,36 @@ class SpreadModule final : public Module {
                rule.describe(rule.value(eng)) + ")");
     };
     try {
-      record();
-      if (c_.settle_before) settle("pile", true);
+      if (!reuse) record();
+      if (reuse) {
+        // The rows the settle wrote, as it wrote them; then on from the saved state.
+        char buf[32];
+        for (const auto& row : cached.rows) {
+          for (std::size_t k = 0; k < row.size() && k < series->columns.size(); ++k) {
+            series->columns[k].push_back(row[k]);
+            std::snprintf(buf, sizeof buf, "%.10g", row[k]);
+            csv << (k ? "," : "") << buf;
+          }
+          csv << "\n";
+        }
+        csv << std::flush;
+        done_steps = eng.stepCount();
+        progress.update(static_cast<std::uint64_t>(done_steps));
+        ctx.info("pile: reusing the settled pile " +
+                 (ctx.cacheDir() / ("pile_" + pile_key + ".h5")).string() +
+                 " (settled to t = " + formatQuantity(eng.time(), UnitKind::kTime) +
+                 " by an earlier case with the same powder and settle)");
+      } else if (c_.settle_before) {
+        settle("pile", true);
+        if (!pile_key.empty()) {
+          std::vector<std::vector<double>> rows(series->columns.front().size());
+          for (std::size_t r = 0; r < rows.size(); ++r)
+            for (const auto& col : series->columns)
+              rows[r].push_back(col[r]);
+          storePile(ctx.cacheDir(), pile_key, eng.snapshot(), rows, mats);
+          pile_lock.reset();
+        }
+      }
       // Where the recoater starts: just behind everything it would touch.
       if (c_.start_auto) {
         start = 1e300;
@@ -400,6 +485,10 @@ class SpreadModule final : public Module {
     // The next layer decides again what is frozen.
     std::fill(bed->bodies.flags.begin(), bed->bodies.flags.end(), std::uint8_t{0});
     const std::size_t left = snap.bodies.size() - bed->bodies.size();
+    // Removed bodies stay where they left: those behind x0 went over the rear edge.
+    std::size_t lost_behind = 0;
+    for (std::size_t i = 0; i < snap.bodies.size(); ++i)
+      lost_behind += (snap.bodies.flags[i] & kBodyRemoved) && snap.bodies.px[i] < c_.x0;
     for (std::size_t c = 0; c < snap.contacts.size(); ++c) {
       const auto a = static_cast<std::size_t>(snap.contacts.body_a[c]),
                  b = static_cast<std::size_t>(snap.contacts.body_b[c]);
@@ -418,6 +507,7 @@ class SpreadModule final : public Module {
     bed->domain_min = {c_.x0, 0, c_.substrate_z};
     bed->domain_max = {c_.x1, c_.width, lowest};
     bed->periodic = {false, true, false};
+    bed->engine_state = snap.engine_state;  // for the keyed history of whatever comes next
     writeBedFile(*bed, mats, (dir / "bed_final.h5").string());
     ctx.info("spread: " + std::to_string(bed->bodies.size()) + " bodies on the substrate, " +
              std::to_string(left) + " pushed past its end or fallen off (of " +
@@ -432,6 +522,7 @@ class SpreadModule final : public Module {
     ctx.metric("recoater_force_peak", peak, "N");
     ctx.metric("recoater_force_mean", force_samples ? force_sum / force_samples : 0.0, "N");
     ctx.metric("recoater_start_x", start, "m");
+    ctx.metric("pile_reused", reuse ? 1.0 : 0.0, "1");
     if (c_.back_wall != SpreadConfig::BackWall::kNone) ctx.metric("back_wall_x", back_x, "m");
     ctx.metric("recoater_lowest_z", lowest, "m");
     ctx.metric("coordination_number", eng.coordinationNumber(), "1");
@@ -529,6 +620,10 @@ void registerSpreadModule(ModuleRegistry& registry) {
           .def("100 um")
           .positive(),
       param::string("back_wall_material", "back wall material").def("steel_316L"),
+      param::boolean("pile_cache",
+                     "keep the settled pile in the run's cache folder (a sweep's is shared) and "
+                     "reuse it in every case with the same powder and settle, bit for bit")
+          .def("true"),
       param::string("recoater_material", "recoater material").def("steel_316L"),
       param::string("substrate_material", "substrate material").def("steel_316L"),
       param::boolean("cohesion", "DMT cohesion (Eq. 6)").def("true"),
@@ -575,6 +670,7 @@ void registerSpreadModule(ModuleRegistry& registry) {
     c.back_height = p.real("back_wall_height");
     c.back_thickness = p.real("back_wall_thickness");
     c.back_material = p.string("back_wall_material");
+    c.pile_cache = p.boolean("pile_cache");
     if (c.back_wall != SpreadConfig::BackWall::kNone && !c.back_auto &&
         !(c.back_x >= c.x0 && c.back_x < c.x1))
       throw ParamError("back_wall_x", "back_wall_x must lie on the substrate, in domain_x");

@@ -27,7 +27,7 @@ class Runner : public ::testing::Test {
     const auto errors = validatePipeline(s, registry);
     EXPECT_TRUE(errors.empty()) << (errors.empty() ? "" : errors[0].str());
     prepareRunFolder(dir, false);
-    return runPipeline(s, registry, {dir, 1, &logger, nullptr});
+    return runPipeline(s, registry, {dir, 1, &logger, nullptr, {}});
   }
 
   ModuleRegistry registry;
@@ -166,7 +166,7 @@ sweep:
   ASSERT_EQ(cases.size(), 6u);
   const fs::path dir = tmp.path() / "sweep";
   prepareRunFolder(dir, false);
-  const RunResult r = runSweep(s, cases, registry, {dir, 2, &logger, nullptr});
+  const RunResult r = runSweep(s, cases, registry, {dir, 2, &logger, nullptr, {}});
   ASSERT_EQ(r.status, RunResult::Status::kOk) << r.message;
   for (const auto& c : cases)
     EXPECT_TRUE(fs::exists(dir / c.name / "metrics.json")) << c.name;

@@ -26,7 +26,7 @@ class DemModule : public ::testing::Test {
     const auto errors = validatePipeline(s, registry);
     EXPECT_TRUE(errors.empty()) << (errors.empty() ? "" : errors[0].str());
     prepareRunFolder(dir, false);
-    return runPipeline(s, registry, {dir, 2, &logger, nullptr});
+    return runPipeline(s, registry, {dir, 2, &logger, nullptr, {}});
   }
   double metric(const RunResult& r, const std::string& node, const std::string& name) {
     for (const auto& m : r.metrics)

@@ -6,7 +6,10 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 
+#include "bed_io/bed_io.hpp"
 #include "generator/placement.hpp"
 #include "powderbed/builtin_modules.hpp"
 #include "powderbed/pipeline.hpp"
@@ -444,4 +447,52 @@ TEST(Spread, SettleParametersThatDoNotBelongTogetherAreRefused) {
       std::string::npos);
   EXPECT_NE(errors("dt_rule: rayleigh, dt_fraction: 50 %").find("dt_fraction"), std::string::npos);
   EXPECT_EQ(errors("settle_on: kinetic_energy, settle_ke: 1e-12 J, back_wall: box"), "");
+}
+
+// The pile cache (issue 15, item 4): a sweep over H settles the pile once. With two
+// workers one case settles it while the other waits, then reuses it; the reusing case
+// ends bit for bit where the same case run alone, settling its own pile, does.
+TEST(Spread, SweepCasesShareTheSettledPileBitForBit) {
+  TempDir tmp("pilecache");
+  std::string yaml = kSmall;
+  yaml.replace(yaml.find("pipeline: {name: small_spread, seed: 3}"), 39,
+               "pipeline: {name: pile_sweep, seed: 3}\nsweep:\n  parameters:\n    "
+               "spread.layer_thickness: [120 um, 140 um]");
+  const std::string file = tmp.write("sweep.yaml", yaml);
+  const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
+  const std::string out = (tmp.path() / "sweep").string();
+  ASSERT_EQ(
+      WEXITSTATUS(std::system(
+          (bin + " run " + file + " --threads 2 --out " + out + " --log-level warn").c_str())),
+      0);
+  int reused = -1, count = 0;
+  for (int c = 0; c < 2; ++c) {
+    const YAML::Node j = YAML::LoadFile(out + "/case_00" + std::to_string(c) + "/metrics.json");
+    if (j["metrics"]["spread"]["pile_reused"]["value"].as<double>() == 1.0) reused = c, ++count;
+  }
+  ASSERT_EQ(count, 1) << "exactly one case settles the pile, the other reuses it";
+  EXPECT_TRUE(std::filesystem::exists(out + "/cache"));
+  const std::string H = reused == 0 ? "120 um" : "140 um";
+  const std::string alone = (tmp.path() / "alone").string();
+  const std::string single = tmp.write("single.yaml", kSmall);
+  ASSERT_EQ(WEXITSTATUS(std::system(
+                (bin + " run " + single + " --set 'spread.layer_thickness=" + H +
+                 "' --set spread.pile_cache=false --threads 1 --out " + alone + " --log-level warn")
+                    .c_str())),
+            0);
+  MaterialTable mats;
+  const std::string dir = out + "/case_00" + std::to_string(reused);
+  const BedProduct x = readBedFile(dir + "/spread/bed_final.h5", mats);
+  const BedProduct y = readBedFile(alone + "/spread/bed_final.h5", mats);
+  ASSERT_EQ(x.bodies.size(), y.bodies.size());
+  EXPECT_EQ(x.bodies.id, y.bodies.id);
+  EXPECT_EQ(x.bodies.px, y.bodies.px);
+  EXPECT_EQ(x.bodies.pz, y.bodies.pz);
+  EXPECT_EQ(x.bodies.vx, y.bodies.vx);
+  EXPECT_EQ(x.time, y.time);
+  // The series are the same rows, the settle's included.
+  std::ifstream a(dir + "/spread/timeseries.csv"), b(alone + "/spread/timeseries.csv");
+  const std::string ta((std::istreambuf_iterator<char>(a)), {}),
+      tb((std::istreambuf_iterator<char>(b)), {});
+  EXPECT_EQ(ta, tb);
 }

@@ -117,6 +117,7 @@ class RunContext {
  public:
   struct Shared {
     std::filesystem::path run_dir;
+    std::filesystem::path cache_dir;  // see cacheDir()
     Logger* logger = nullptr;
     ProgressReporter* progress = nullptr;
     MetricsSink* metrics = nullptr;
@@ -130,6 +131,10 @@ class RunContext {
 
   /// The run folder (the case folder inside a sweep).
   const std::filesystem::path& runDir() const { return shared_.run_dir; }
+  /// A folder for results that other cases of the same run may reuse (the settled pile
+  /// of the spread module): <run>/cache, shared by all the cases of a sweep. Not
+  /// created until used.
+  const std::filesystem::path& cacheDir() const { return shared_.cache_dir; }
   /// This node's own folder, created on first use: <run>/<node> or
   /// <run>/<repeat>/<iteration>/<node>.
   const std::filesystem::path& nodeDir();

@@ -30,6 +30,9 @@ struct RunOptions {
   int threads = 1;
   Logger* logger = nullptr;
   ProgressReporter* progress = nullptr;
+  /// Where modules keep results that other cases may reuse (RunContext::cacheDir());
+  /// empty: <run_dir>/cache. A sweep's cases share the sweep's.
+  std::filesystem::path cache_dir;
 };
 
 struct RunResult {
