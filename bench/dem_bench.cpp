@@ -9,6 +9,8 @@
 //   dem_bench --mixed [--steps S]     (the size-ratio case, multi-level grid vs one grid)
 //   dem_bench --composite [--steps S] (5,000 glass fibres among 5,000 PA12 clumps, made by
 //                                      the powder generator, falling onto a plate)
+//   dem_bench --figure7 [--steps S] [--pile FILE] (the spec's Figure 7 powder settled into a
+//                                      pile, the roller at it; best of --repeat per thread count)
 //   dem_bench --contended ...         (any of the above with a core-burning process beside
 //                                      it, started and stopped here: lines get contended=1)
 //   dem_bench --fixed-team ...        (threads as asked throughout, no adaptive team: the
@@ -30,6 +32,7 @@
 #include <string>
 #include <vector>
 
+#include "bed_io/bed_io.hpp"
 #include "dem/engine.hpp"
 #include "powderbed/builtin_modules.hpp"
 #include "powderbed/pipeline.hpp"
@@ -281,18 +284,131 @@ void runComposite(long long steps) {
   }
 }
 
+// The spec's Figure 7 job: its powder settled into a pile on the substrate
+// (bench/data/figure7_pile.h5, made by bench/figure7_pile.yaml), the spread module's
+// walls (substrate, catch plane) and its roller (R = 10 mm, 0.1 m/s, counter-rotating,
+// its lowest point at H = 150 um) placed where the spread module starts it, where its
+// surface first touches the pile (or where a `roller` wall of the file stands, for a
+// snapshot taken mid-pass), at the spec's step (Eqs. 15-16). `steps` steps per run,
+// best of `repeat` runs per thread count, each from the file's state in a fresh engine;
+// the 1- and 2-thread end states are compared bit for bit.
+void runFigure7(const std::string& file, long long steps, int repeat) {
+  if (!std::filesystem::is_regular_file(file)) {
+    std::fprintf(stderr,
+                 "dem_bench: no pile at %s; make it with\n"
+                 "  build/bin/powderbed run bench/figure7_pile.yaml --threads 1 --out "
+                 "/tmp/figure7_pile\n  cp /tmp/figure7_pile/settle/bed_final.h5 %s\n",
+                 file.c_str(), file.c_str());
+    std::exit(2);
+  }
+  MaterialTable mats;
+  const BedProduct bed = readBedFile(file, mats);
+  // What fell off the substrate does not belong to the job.
+  std::vector<char> keep(bed.bodies.size(), 1);
+  for (std::size_t i = 0; i < keep.size(); ++i)
+    keep[i] = bed.bodies.pz[i] > -100e-6 && bed.bodies.px[i] > 0 && bed.bodies.px[i] < 5e-3;
+  const BodyStore bodies = bed.bodies.select(keep);
+  const double H = 150e-6, R = 10e-3, v = 0.1, W = 650e-6, x0 = 0, x1 = 5e-3;
+  double start = 1e300;
+  bool from_file = false;
+  for (const auto& w : bed.walls)
+    if (w.name == "roller") start = w.position[0], from_file = true;
+  if (!from_file) {
+    for (std::size_t i = 0; i < bodies.size(); ++i) {
+      if (bodies.pz[i] + bodies.radius[i] <= H) continue;
+      const double dz = bodies.pz[i] - (H + R), reach = R + bodies.radius[i];
+      start =
+          std::min(start, bodies.px[i] - std::sqrt(std::max(0.0, reach * reach - dz * dz)) - 2e-6);
+    }
+  }
+  std::size_t elements = bodies.memberCount() + bodies.bondCount();
+  for (std::size_t i = 0; i < bodies.size(); ++i)
+    elements += bodies.kind[i] == BodyKind::kSphere;
+  std::printf(
+      "figure7 pile=%s bodies=%zu fibres=%zu contact_elements=%zu pile_time_s=%.4g "
+      "roller_x_um=%.1f (%s)\n",
+      file.c_str(), bodies.size(), bodies.fibreCount(), elements, bed.time, start * 1e6,
+      from_file ? "from the file" : "first touch");
+  std::fflush(stdout);
+  std::vector<dem::WallSpec> walls(3);
+  walls[0].name = "substrate";
+  walls[0].shape = dem::WallSpec::Shape::kBox;
+  walls[0].material = mats.find("steel_316L");
+  walls[0].position = {0.5 * (x0 + x1), 0.5 * W, -50e-6};
+  walls[0].half_extent = {0.5 * (x1 - x0), 10 * W + 1e-3, 50e-6};
+  walls[1].name = "catch";
+  walls[1].material = walls[0].material;
+  walls[1].position = {0, 0, -2e-3};
+  walls[2].name = "roller";
+  walls[2].shape = dem::WallSpec::Shape::kCylinder;
+  walls[2].material = walls[0].material;
+  walls[2].position = {start, 0.5 * W, H + R};
+  walls[2].direction = {0, 1, 0};
+  walls[2].radius = R;
+  walls[2].velocity = {v, 0, 0};
+  walls[2].angular_velocity = {0, -v / R, 0};
+  std::vector<double> px1;
+  for (int threads : {1, 2}) {
+    double best = 1e300;
+    std::size_t contacts = 0;
+    double force = 0;
+    std::vector<double> px;
+    for (int k = 0; k < repeat; ++k) {
+      dem::EngineSettings s;
+      s.threads = threads;
+      s.adaptive_threads = !g_fixed_team;
+      s.periodic = {false, true, false};
+      s.periodic_hi = {0, W, 0};
+      dem::Engine eng(bodies, mats, s, walls);
+      double wall = 0.0;
+      {
+        CoreBurner burner;
+        const auto t0 = std::chrono::steady_clock::now();
+        eng.step(steps);
+        wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      }
+      if (wall < best) {
+        best = wall;
+        contacts = eng.contactCount();
+        const auto f = eng.wallForce(2);
+        force = std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
+      }
+      px = eng.bodies().px;
+      if (k == 0 && threads == 1)
+        std::printf("figure7 dt=%.4g s rebuilds=%lld in %lld steps\n", eng.dt(),
+                    eng.stats().rebuilds, steps);
+    }
+    if (threads == 1) px1 = px;
+    std::printf(
+        "case=figure7 threads=%d elements=%zu steps=%lld wall_s=%.3f element_steps_per_s=%.3g "
+        "contacts=%zu roller_force_n=%.3g%s%s%s\n",
+        threads, elements, steps, best, static_cast<double>(elements) * steps / best, contacts,
+        force,
+        threads == 2 ? (px == px1 ? " identical_to_1_thread=1" : " identical_to_1_thread=0") : "",
+        contendedField(), g_fixed_team ? " fixed_team=1" : "");
+    std::fflush(stdout);
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string bed = std::string(POWDERBED_SOURCE_DIR) + "/../shared/data/bed16k.xyz";
   long long steps = 5000;
   int only_threads = 0, only_tile = 0, repeat = 3;
-  bool mixed = false, composite = false;
+  bool mixed = false, composite = false, figure7 = false;
+  std::string pile = std::string(POWDERBED_SOURCE_DIR) + "/bench/data/figure7_pile.h5";
+  bool steps_given = false;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--bed") && i + 1 < argc) {
       bed = argv[++i];
     } else if (!std::strcmp(argv[i], "--steps") && i + 1 < argc) {
       steps = std::atoll(argv[++i]);
+      steps_given = true;
+    } else if (!std::strcmp(argv[i], "--figure7")) {
+      figure7 = true;
+    } else if (!std::strcmp(argv[i], "--pile") && i + 1 < argc) {
+      pile = argv[++i];
     } else if (!std::strcmp(argv[i], "--mixed")) {
       mixed = true;
     } else if (!std::strcmp(argv[i], "--composite")) {
@@ -307,11 +423,16 @@ int main(int argc, char** argv) {
       only_threads = std::atoi(argv[++i]);
       only_tile = std::atoi(argv[++i]);
     } else {
-      std::fprintf(stderr,
-                   "usage: dem_bench [--bed FILE] [--steps S] [--repeat N] [--only THREADS TILE] "
-                   "[--mixed | --composite] [--contended] [--fixed-team]\n");
+      std::fprintf(
+          stderr,
+          "usage: dem_bench [--bed FILE] [--steps S] [--repeat N] [--only THREADS TILE] "
+          "[--mixed | --composite | --figure7 [--pile FILE]] [--contended] [--fixed-team]\n");
       return 2;
     }
+  }
+  if (figure7) {
+    runFigure7(pile, steps_given ? steps : 2000, repeat);
+    return 0;
   }
   if (composite) {
     runComposite(steps);
