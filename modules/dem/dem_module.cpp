@@ -90,11 +90,15 @@ class DemModule final : public Module {
     const auto series = std::make_shared<TimeSeriesProduct>();
     series->names = {"time", "kinetic_energy", "coordination_number", "contacts"};
     series->units = {"s", "J", "1", "1"};
-    for (std::size_t w = 0; w < eng.wallCount(); ++w)
-      for (const char* q : {"fx", "fy", "fz", "tx", "ty", "tz"}) {
+    // Wall loads: means over every step of the output interval, and the peak |F|.
+    std::vector<int> wall_loads;
+    for (std::size_t w = 0; w < eng.wallCount(); ++w) {
+      wall_loads.push_back(eng.watchLoads({w}));
+      for (const char* q : {"fx", "fy", "fz", "tx", "ty", "tz", "f_peak"}) {
         series->names.push_back(eng.wall(w).name + "_" + q);
         series->units.push_back(q[0] == 'f' ? "N" : "N m");
       }
+    }
     series->columns.assign(series->names.size(), {});
     const auto dir = ctx.nodeDir();
     std::ofstream csv(dir / "timeseries.csv");
@@ -106,9 +110,11 @@ class DemModule final : public Module {
       std::vector<double> row = {eng.time(), eng.kineticEnergy(), eng.coordinationNumber(),
                                  static_cast<double>(eng.contactCount())};
       for (std::size_t w = 0; w < eng.wallCount(); ++w) {
-        const auto f = eng.wallForce(w), t = eng.wallTorque(w);
-        row.insert(row.end(), {f[0], f[1], f[2], t[0], t[1], t[2]});
+        const Engine::Loads L = eng.loads(wall_loads[w]);
+        row.insert(row.end(), {L.force[0], L.force[1], L.force[2], L.torque[0], L.torque[1],
+                               L.torque[2], L.peak});
       }
+      eng.resetLoads();
       char buf[32];
       for (std::size_t k = 0; k < row.size(); ++k) {
         series->columns[k].push_back(row[k]);

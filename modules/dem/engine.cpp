@@ -226,6 +226,7 @@ void Engine::step(long long n) {
     m.moveWalls();
     m.computeForces();
     m.kick();
+    if (!m.load_watches.empty()) m.accumulateLoads();
     m.time += m.dt;
     ++m.steps;
     m.checkState();
@@ -370,6 +371,54 @@ void Engine::setWallMotion(std::size_t i, std::array<double, 3> v, std::array<do
 void Engine::setWallPosition(std::size_t i, std::array<double, 3> position) {
   impl_->walls.at(i).spec.position = position;
 }
+void Engine::Impl::accumulateLoads() {
+  for (auto& L : load_watches) {
+    double F[3] = {0, 0, 0};
+    for (std::size_t w : L.walls)
+      for (int k = 0; k < 3; ++k) {
+        F[k] += walls[w].force[k];
+        L.t[k] += walls[w].torque[k];
+      }
+    for (int k = 0; k < 3; ++k)
+      L.f[k] += F[k];
+    const double mag = std::sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2]);
+    L.magnitude += mag;
+    L.peak = std::max(L.peak, mag);
+    ++L.steps;
+  }
+}
+
+int Engine::watchLoads(std::vector<std::size_t> walls) {
+  for (std::size_t w : walls)
+    if (w >= impl_->walls.size())
+      throw std::out_of_range("watchLoads: no wall " + std::to_string(w));
+  Impl::LoadWatch L;
+  L.walls = std::move(walls);
+  impl_->load_watches.push_back(std::move(L));
+  return static_cast<int>(impl_->load_watches.size()) - 1;
+}
+
+Engine::Loads Engine::loads(int handle) const {
+  const auto& L = impl_->load_watches.at(static_cast<std::size_t>(handle));
+  Loads out;
+  out.steps = L.steps;
+  if (L.steps == 0) return out;
+  const double inv = 1.0 / static_cast<double>(L.steps);
+  for (int k = 0; k < 3; ++k)
+    out.force[k] = L.f[k] * inv, out.torque[k] = L.t[k] * inv;
+  out.force_magnitude = L.magnitude * inv;
+  out.peak = L.peak;
+  return out;
+}
+
+void Engine::resetLoads() {
+  for (auto& L : impl_->load_watches) {
+    const auto walls = std::move(L.walls);
+    L = Impl::LoadWatch{};
+    L.walls = walls;
+  }
+}
+
 std::array<double, 3> Engine::wallForce(std::size_t i) const {
   return impl_->walls.at(i).force;
 }

@@ -161,6 +161,23 @@ class Engine {
   std::array<double, 3> wallForce(std::size_t i) const;
   std::array<double, 3> wallTorque(std::size_t i) const;
 
+  /// The load on a group of walls (a blade and its edge, or one wall) over every step
+  /// since the last resetLoads(): the mean force and torque (about each wall's position,
+  /// summed), the mean and the largest magnitude of the group's total force. A contact
+  /// shorter than an output interval shows in the peak; the means are time averages
+  /// (sum over steps / steps), so a mean times the interval is the impulse.
+  struct Loads {
+    long long steps = 0;
+    std::array<double, 3> force{}, torque{};  // means
+    double force_magnitude = 0.0;             // mean of |F|
+    double peak = 0.0;                        // largest |F|
+  };
+  /// Starts watching the group; returns its handle for loads().
+  int watchLoads(std::vector<std::size_t> walls);
+  Loads loads(int handle) const;
+  /// Starts every watched group's sums afresh (at each output row).
+  void resetLoads();
+
   double kineticEnergy() const;  // translational + rotational, J
   /// Translational only, sum of m v^2 / 2, J (LIGGGHTS' `ke`): spheres rolling on a plate
   /// keep rotational energy long after they have stopped moving.

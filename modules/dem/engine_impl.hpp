@@ -127,6 +127,14 @@ struct Engine::Impl {
     std::array<double, 3> force{}, torque{};
   };
   std::vector<WallFrame> wall_frames;  // world-frame geometry, refreshed every step
+  // Watched wall groups (Engine::watchLoads): sums since the last resetLoads().
+  struct LoadWatch {
+    std::vector<std::size_t> walls;
+    long long steps = 0;
+    double f[3] = {0, 0, 0}, t[3] = {0, 0, 0}, magnitude = 0, peak = 0;
+  };
+  std::vector<LoadWatch> load_watches;
+  void accumulateLoads();
   std::vector<WallState> walls;
   std::vector<double> w_ux, w_uy, w_uz;  // per (element, wall) tangential history
   std::vector<double> w_f, w_t;          // per (element, wall) force, torque on the wall (x3)

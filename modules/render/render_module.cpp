@@ -150,10 +150,16 @@ class RenderModule final : public Module {
     if (travel) {
       // Against roller travel, as Figures 8(f), 11(c, d), 13(c, d), 15(c, d).
       const auto mm = scaled(*travel, 1e3);
-      if (const auto* f = column(t, "force"))
-        writeChart(
-            {"recoater contact force", "recoater travel [mm]", "force [N]", {{"force", mm, *f}}},
-            dir / "chart_recoater_force.png", images);
+      if (const auto* f = column(t, "force")) {
+        // The interval mean of |F| over every step, with the interval's peak beside it.
+        render::ChartSpec c{"recoater contact force (per output interval)",
+                            "recoater travel [mm]",
+                            "force [N]",
+                            {{"mean over the interval", mm, *f}}};
+        if (const auto* pk = column(t, "force_peak"))
+          c.series.push_back({"peak in the interval", mm, *pk});
+        writeChart(c, dir / "chart_recoater_force.png", images);
+      }
       if (const auto* z = column(t, "coordination_number"))
         writeChart({"coordination number (Eq. 19)",
                     "recoater travel [mm]",

@@ -61,7 +61,7 @@ class SpreadModule final : public Module {
   std::string settleText(const MaterialTable& mats) const {
     std::ostringstream t;
     t.precision(17);
-    t << "spread pile v1 recoater " << (c_.blade ? "blade" : "roller") << " edge "
+    t << "spread pile v2 recoater " << (c_.blade ? "blade" : "roller") << " edge "
       << c_.blade_edge_radius << " substrate " << c_.substrate_z << " " << c_.x0 << " " << c_.x1
       << " " << c_.width << " " << c_.substrate_material << " back "
       << static_cast<int>(c_.back_wall) << " " << c_.back_auto << " " << c_.back_x << " "
@@ -259,23 +259,13 @@ class SpreadModule final : public Module {
 
     const auto dir = ctx.nodeDir();
     const auto series = std::make_shared<TimeSeriesProduct>();
-    series->names = {"time",
-                     "phase",
-                     "recoater_travel",
-                     "recoater_x",
-                     "force_x",
-                     "force_y",
-                     "force_z",
-                     "force",
-                     "torque_y",
-                     "kinetic_energy",
-                     "max_speed",
-                     "mean_speed",
-                     "coordination_number",
-                     "contacts",
-                     "left_domain"};
-    series->units = {"s",   "1", "m",   "m",   "N", "N", "N", "N",
-                     "N m", "J", "m/s", "m/s", "1", "1", "1"};
+    series->names = {
+        "time",           "phase",     "recoater_travel", "recoater_x",          "force_x",
+        "force_y",        "force_z",   "force",           "force_peak",          "torque_y",
+        "kinetic_energy", "max_speed", "mean_speed",      "coordination_number", "contacts",
+        "left_domain"};
+    series->units = {"s", "1",   "m", "m",   "N",   "N", "N", "N",
+                     "N", "N m", "J", "m/s", "m/s", "1", "1", "1"};
     series->columns.assign(series->names.size(), {});
     std::ofstream csv(dir / "timeseries.csv");
     csv << "# phase: 0 settling the pile, 1 spreading, 2 settling the layer\n";
@@ -293,22 +283,25 @@ class SpreadModule final : public Module {
     };
     int phase = 0, snapshot = 0;
     double peak = 0.0, force_sum = 0.0;
-    long long force_samples = 0;
+    long long force_steps = 0;
+    std::vector<std::size_t> rec_walls;
+    for (std::size_t w = 0; w < nrec; ++w)
+      rec_walls.push_back(static_cast<std::size_t>(rec) + w);
+    const int recoater_loads = eng.watchLoads(rec_walls);
     auto record = [&]() {
       const double x = phase == 0 ? start : eng.wall(rec).position[0];
-      std::array<double, 3> F{}, T{};
-      for (std::size_t w = 0; w < nrec; ++w) {
-        const auto f = eng.wallForce(rec + w), t = eng.wallTorque(rec + w);
-        for (int k = 0; k < 3; ++k)
-          F[k] += f[k], T[k] += t[k];
-      }
-      const double mag = std::sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2]);
+      // The recoater's load over every step of the interval: means and the peak.
+      const Engine::Loads L = eng.loads(recoater_loads);
+      eng.resetLoads();
+      const auto& F = L.force;
+      const auto& T = L.torque;
+      const double mag = L.force_magnitude;
       const double gone = static_cast<double>(leftDomain());  // before the speeds
       const auto speeds = eng.particleSpeeds();
       if (phase == 1) {
-        peak = std::max(peak, mag);
-        force_sum += mag;
-        ++force_samples;
+        peak = std::max(peak, L.peak);
+        force_sum += mag * static_cast<double>(L.steps);
+        force_steps += L.steps;
       }
       const std::vector<double> row = {eng.time(),
                                        static_cast<double>(phase),
@@ -318,6 +311,7 @@ class SpreadModule final : public Module {
                                        F[1],
                                        F[2],
                                        mag,
+                                       L.peak,
                                        T[1],
                                        eng.kineticEnergy(),
                                        speeds.max,
@@ -520,7 +514,9 @@ class SpreadModule final : public Module {
     ctx.metric("bodies_lost_behind", static_cast<double>(lost_behind), "1");
     ctx.metric("frozen_bodies", static_cast<double>(frozen), "1");
     ctx.metric("recoater_force_peak", peak, "N");
-    ctx.metric("recoater_force_mean", force_samples ? force_sum / force_samples : 0.0, "N");
+    // Time averages over every step of the pass.
+    ctx.metric("recoater_force_mean",
+               force_steps ? force_sum / static_cast<double>(force_steps) : 0.0, "N");
     ctx.metric("recoater_start_x", start, "m");
     ctx.metric("pile_reused", reuse ? 1.0 : 0.0, "1");
     if (c_.back_wall != SpreadConfig::BackWall::kNone) ctx.metric("back_wall_x", back_x, "m");

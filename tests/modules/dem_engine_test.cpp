@@ -312,3 +312,51 @@ TEST(DemEngine, SphereInsideACylinderAndAgainstABox) {
   EXPECT_LT(eng.bodies().vx[0], 0.0);  // pushed back inside
   EXPECT_GT(eng.bodies().vz[1], 0.0);  // pushed up off the box
 }
+
+// Wall loads over an interval (issue 21, item 2): a sphere at rest on a plate presses with
+// its weight, every step, so the interval mean is m g; a bounce that starts and ends
+// between two samples leaves nothing in the last step's force but shows in the peak, and
+// the interval's mean force times its length is the momentum the sphere gave the wall.
+TEST(DemEngine, IntervalLoadsAreTimeAveragesWithTheirPeak) {
+  MaterialTable t;
+  const auto pa = t.find("PA12");
+  WallSpec floor;
+  floor.material = t.find("steel_316L");
+  {
+    BodyStore b;
+    b.addSphere({0, 0, 20e-6}, 20e-6, pa, 1020.0);
+    EngineSettings s = settings(0);
+    s.cohesion = false;
+    Engine eng(b, t, s, {floor});
+    eng.step(static_cast<long long>(0.03 / eng.dt()));  // settled
+    const int h = eng.watchLoads({0});
+    eng.step(2000);
+    const Engine::Loads L = eng.loads(h);
+    const double mg = eng.bodies().mass[0] * 9.81;
+    EXPECT_EQ(L.steps, 2000);
+    EXPECT_NEAR(L.force[2], -mg, 1e-6 * mg);
+    EXPECT_NEAR(L.force_magnitude, mg, 1e-6 * mg);
+    EXPECT_NEAR(L.peak, mg, 1e-4 * mg);
+  }
+  BodyStore b;
+  b.addSphere({0, 0, 22e-6}, 20e-6, pa, 1020.0);
+  EngineSettings s = settings(0);
+  s.cohesion = false;
+  s.gravity = {0, 0, 0};
+  Engine eng(b, t, s, {floor});
+  eng.setVelocity(0, {0, 0, -0.05}, {0, 0, 0});
+  const int h = eng.watchLoads({0});
+  const double m = eng.bodies().mass[0], v0 = eng.bodies().vz[0];
+  const long long n = static_cast<long long>(0.4e-3 / eng.dt());  // 40 us to contact, ~10 us in it
+  eng.step(n);
+  const Engine::Loads L = eng.loads(h);
+  const double v1 = eng.bodies().vz[0];
+  ASSERT_GT(v1, 0.0);                   // it bounced
+  EXPECT_EQ(eng.wallForce(0)[2], 0.0);  // and is gone again: a sample would see nothing
+  const double impulse = L.force[2] * static_cast<double>(L.steps) * eng.dt();
+  EXPECT_NEAR(impulse, -m * (v1 - v0), 1e-9 * m * (v1 - v0));
+  EXPECT_GT(L.peak, 20 * std::abs(L.force[2]));  // short and strong
+  eng.resetLoads();
+  EXPECT_EQ(eng.loads(h).steps, 0);
+  EXPECT_EQ(eng.loads(h).peak, 0.0);
+}

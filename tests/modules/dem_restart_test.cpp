@@ -102,7 +102,7 @@ TEST(DemRestart, ResumingTheStateContinuesBitForBit) {
     EXPECT_GT(std::count(st.es_touch.begin(), st.es_touch.end(), 1), 0);
     EXPECT_GT(std::count(st.wall_touch.begin(), st.wall_touch.end(), 1), 10);
     EXPECT_NE(a.wallForce(1)[2], 0.0);  // the roller is in contact
-    a.step(1500);  // straight on
+    a.step(1500);                       // straight on
     Engine b(at_save, m.mats, m.s, m.walls, &st);
     EXPECT_TRUE(b.resumedExactly());
     EXPECT_EQ(b.time(), st.time);

@@ -161,11 +161,21 @@ TEST(Spread, RollerKinematicsGapConservationAndTheLayer) {
       ++rows;
     }
   EXPECT_GT(rows, 10);
-  // The recoater force has all three components: |F| is their norm in every row.
+  // The recoater force per interval: the mean of |F| over its steps is at least the norm
+  // of the mean vector (x, y, z) and at most the interval's peak.
   const auto &fx = S.columns[column(S, "force_x")], &fy = S.columns[column(S, "force_y")],
-             &fz = S.columns[column(S, "force_z")], &f = S.columns[column(S, "force")];
+             &fz = S.columns[column(S, "force_z")], &f = S.columns[column(S, "force")],
+             &fp = S.columns[column(S, "force_peak")];
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    EXPECT_GE(f[k] * (1 + 1e-12), std::sqrt(fx[k] * fx[k] + fy[k] * fy[k] + fz[k] * fz[k]));
+    EXPECT_LE(f[k], fp[k] * (1 + 1e-12));
+  }
+  // The metrics: the pass's time average of |F| and its largest value.
+  double peak = 0;
   for (std::size_t k = 0; k < t.size(); ++k)
-    EXPECT_NEAR(f[k], std::sqrt(fx[k] * fx[k] + fy[k] * fy[k] + fz[k] * fz[k]), 1e-12 * f[k]);
+    if (ph[k] == 1) peak = std::max(peak, fp[k]);
+  EXPECT_EQ(r.metrics.at("recoater_force_peak"), peak);
+  EXPECT_LT(r.metrics.at("recoater_force_mean"), peak);
   EXPECT_DOUBLE_EQ(r.metrics.at("recoater_lowest_z"), H);
   // The roller did touch the powder.
   EXPECT_GT(r.metrics.at("recoater_force_peak"), 0.0);

@@ -134,7 +134,9 @@ class RunContext {
   /// A folder for results that other cases of the same run may reuse (the settled pile
   /// of the spread module): <run>/cache, shared by all the cases of a sweep. Not
   /// created until used.
-  const std::filesystem::path& cacheDir() const { return shared_.cache_dir; }
+  std::filesystem::path cacheDir() const {
+    return shared_.cache_dir.empty() ? shared_.run_dir / "cache" : shared_.cache_dir;
+  }
   /// This node's own folder, created on first use: <run>/<node> or
   /// <run>/<repeat>/<iteration>/<node>.
   const std::filesystem::path& nodeDir();
