@@ -34,6 +34,7 @@
 
 #include "bed_io/bed_io.hpp"
 #include "dem/engine.hpp"
+#include "particle_io/particle_file.hpp"
 #include "powderbed/builtin_modules.hpp"
 #include "powderbed/pipeline.hpp"
 
@@ -74,20 +75,15 @@ const char* contendedField() {
   return g_contended ? " contended=1" : "";
 }
 
+// The bed as x y z r rows (particle_io reads the file; bad rows by file:line).
 std::vector<std::array<double, 4>> readBed(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) {
-    std::fprintf(stderr, "dem_bench: cannot open %s\n", path.c_str());
-    std::exit(2);
-  }
   std::vector<std::array<double, 4>> out;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream ss(line);
-    std::array<double, 4> v{};
-    ss >> v[0] >> v[1] >> v[2] >> v[3];
-    out.push_back(v);
+  try {
+    for (const auto& r : readParticleFile(path, ParticleFormat::kAuto).rows)
+      out.push_back({r.p[0], r.p[1], r.p[2], r.r});
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "dem_bench: %s\n", e.what());
+    std::exit(2);
   }
   return out;
 }

@@ -4,6 +4,7 @@ option(POWDERBED_WITH_HDF5 "Build the modules that read and write bed files (HDF
 add_subdirectory(generator)
 add_subdirectory(lattice)
 add_subdirectory(packing_density)
+add_subdirectory(particle_io)
 if(POWDERBED_WITH_HDF5)
   add_subdirectory(bed_io)
 else()
@@ -28,7 +29,8 @@ add_library(powderbed::modules ALIAS powderbed_modules)
 target_include_directories(powderbed_modules PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(powderbed_modules
   PUBLIC powderbed::framework
-  PRIVATE powderbed::generator powderbed::lattice powderbed::packing_density powderbed_warnings)
+  PRIVATE powderbed::generator powderbed::lattice powderbed::packing_density powderbed::particle_io
+          powderbed_warnings)
 if(TARGET powderbed::dem)
   target_link_libraries(powderbed_modules PRIVATE powderbed::dem powderbed::bed_io powderbed::spread powderbed::aor)
   target_compile_definitions(powderbed_modules PRIVATE POWDERBED_HAVE_DEM=1)

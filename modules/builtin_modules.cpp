@@ -3,6 +3,7 @@
 #include "generator/generator.hpp"
 #include "lattice/lattice.hpp"
 #include "packing_density/packing_density.hpp"
+#include "particle_io/load_particles.hpp"
 #ifdef POWDERBED_HAVE_DEM
 #include "bed_io/bed_io.hpp"
 #include "dem/dem_module.hpp"
@@ -24,6 +25,7 @@ void initialize(ModuleRegistry& registry) {
   registerLatticeModule(registry);
   registerPackingDensityModule(registry);
   registerPowderGeneratorModule(registry);
+  registerLoadParticlesModule(registry);
 #ifdef POWDERBED_HAVE_DEM
   registerLoadBedModule(registry);
   registerDemModule(registry);

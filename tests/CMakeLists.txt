@@ -38,6 +38,10 @@ powderbed_add_test(module_tests
 target_link_libraries(module_tests PRIVATE powderbed::modules powderbed::lattice powderbed::packing_density)
 
 powderbed_add_test(generator_tests modules/generator_test.cpp)
+
+powderbed_add_test(particle_io_tests modules/particle_io_test.cpp)
+target_link_libraries(particle_io_tests PRIVATE powderbed::particle_io)
+add_dependencies(particle_io_tests powderbed)
 target_link_libraries(generator_tests PRIVATE powderbed::modules powderbed::generator powderbed::lattice Eigen3::Eigen)
 
 powderbed_add_test(dem_tests
@@ -48,7 +52,7 @@ powderbed_add_test(dem_tests
   modules/dem_thread_team_test.cpp
   modules/dem_contact_law_test.cpp
 )
-target_link_libraries(dem_tests PRIVATE powderbed::dem_engine)
+target_link_libraries(dem_tests PRIVATE powderbed::dem_engine powderbed::particle_io)
 
 if(TARGET powderbed::spread)
   powderbed_add_test(spread_tests modules/spread_test.cpp)

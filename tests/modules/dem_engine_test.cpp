@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "dem/engine.hpp"
+#include "particle_io/particle_file.hpp"
 #include "powderbed/mass_properties.hpp"
 
 using namespace powderbed;
@@ -36,16 +37,9 @@ std::size_t addTestClump(BodyStore& b, std::array<double, 3> at, std::int32_t ma
 }
 
 std::vector<std::array<double, 4>> readBed(const std::string& path) {
-  std::ifstream in(path);
   std::vector<std::array<double, 4>> out;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream ss(line);
-    std::array<double, 4> v;
-    ss >> v[0] >> v[1] >> v[2] >> v[3];
-    out.push_back(v);
-  }
+  for (const auto& r : readParticleFile(path, ParticleFormat::kAuto).rows)
+    out.push_back({r.p[0], r.p[1], r.p[2], r.r});
   return out;
 }
 
