@@ -1,0 +1,62 @@
+# Issue 15, item 5: does a larger time step change the spec's results? The Figure 7 case
+# (pipelines/spread_single_layer.yaml) reduced to a 0.2 mm periodic width with the same
+# powder per width (4,500 x 0.2 / 0.65 = 1,385 PA12 clumps, fibres at w = 20 %: the same
+# pile height), at the spec's step (Eqs. 15-16: 5.07e-9 s), 2x and 3x it, 3 seeds each
+# (the powder differs per seed; the pile cache cannot share piles across steps).
+# Compare packing density, roughness, coordination number and the roller force's peak
+# and mean against the seed-to-seed scatter (summary.csv). Hours per case on this
+# machine: not run yet (see the notes of issue 15).
+#   build/bin/powderbed run pipelines/dt_convergence.yaml --threads 2
+pipeline:
+  name: dt_convergence
+  seed: 1
+
+variables:
+  H: 150 um
+  width: 200 um
+
+sweep:
+  mode: grid
+  parameters:
+    spread.dt: {values: [5.07e-9, 1.014e-8, 1.521e-8], unit: s}
+    pipeline.seed: [1, 2, 3]
+
+nodes:
+  cloud:
+    module: powder_generator
+    params:
+      polymer_count: 1385
+      fibre_weight_fraction: 20 %
+      fibre_diameter: 8 um
+      fibre_length_min: 80 um
+      fibre_length_max: 120 um
+      region_x: [500 um, 1500 um]
+      region_y: [0 um, width]
+      region_z_min: 0 um
+      solid_fraction: 45 %
+
+  spread:
+    module: spread
+    inputs:
+      powder: cloud.particles
+    params:
+      recoater: roller
+      roller_radius: 10 mm
+      rotation: counter
+      speed: 0.1 m/s
+      layer_thickness: H
+      domain_x: [0 um, 5000 um]
+      width: width
+      # The explicit steps are checked against 0.2 x the Rayleigh time (1.81e-8 s here);
+      # the spec's rule would refuse 2x and 3x its own estimate.
+      dt_rule: rayleigh
+      settle_max: 30 ms
+      output_interval: 0.1 ms
+
+  analyse:
+    module: bed_analyser
+    inputs:
+      bed: spread.bed
+    params:
+      x_range: [1500 um, 4500 um]
+      layer_thickness: H
