@@ -349,6 +349,7 @@ void runFigure7(const std::string& file, long long steps, int repeat) {
     std::size_t contacts = 0;
     double force = 0;
     std::vector<double> px;
+    std::uint64_t fingerprint = 0;
     for (int k = 0; k < repeat; ++k) {
       dem::EngineSettings s;
       s.threads = threads;
@@ -370,6 +371,16 @@ void runFigure7(const std::string& file, long long steps, int repeat) {
         force = std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
       }
       px = eng.bodies().px;
+      // A fingerprint of the end state, to show a change kept the bits.
+      std::uint64_t h = 1469598103934665603ULL;
+      for (const auto* arr : {&eng.bodies().px, &eng.bodies().py, &eng.bodies().pz,
+                              &eng.bodies().vx, &eng.bodies().vy, &eng.bodies().vz})
+        for (double x : *arr) {
+          std::uint64_t u;
+          std::memcpy(&u, &x, sizeof u);
+          h = (h ^ u) * 1099511628211ULL;
+        }
+      fingerprint = h;
       if (k == 0 && threads == 1)
         std::printf("figure7 dt=%.4g s rebuilds=%lld in %lld steps\n", eng.dt(),
                     eng.stats().rebuilds, steps);
@@ -377,9 +388,9 @@ void runFigure7(const std::string& file, long long steps, int repeat) {
     if (threads == 1) px1 = px;
     std::printf(
         "case=figure7 threads=%d elements=%zu steps=%lld wall_s=%.3f element_steps_per_s=%.3g "
-        "contacts=%zu roller_force_n=%.3g%s%s%s\n",
+        "contacts=%zu roller_force_n=%.3g state=%016llx%s%s%s\n",
         threads, elements, steps, best, static_cast<double>(elements) * steps / best, contacts,
-        force,
+        force, static_cast<unsigned long long>(fingerprint),
         threads == 2 ? (px == px1 ? " identical_to_1_thread=1" : " identical_to_1_thread=0") : "",
         contendedField(), g_fixed_team ? " fixed_team=1" : "");
     std::fflush(stdout);
