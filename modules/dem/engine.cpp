@@ -90,6 +90,7 @@ void Engine::Impl::contactForces() {
   segmentForces();
   bondForces();
   refreshWallFrames();
+  if (wallNearStale()) refreshWallNear();
   addWallForces();
   sumWallLoads();
 }
@@ -367,6 +368,7 @@ const WallSpec& Engine::wall(std::size_t i) const {
 void Engine::setWallMotion(std::size_t i, std::array<double, 3> v, std::array<double, 3> w) {
   impl_->walls.at(i).spec.velocity = v;
   impl_->walls.at(i).spec.angular_velocity = w;
+  impl_->wall_near_valid = false;  // a wall that starts to turn is near everything
 }
 void Engine::setWallPosition(std::size_t i, std::array<double, 3> position) {
   impl_->walls.at(i).spec.position = position;

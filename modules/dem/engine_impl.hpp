@@ -135,6 +135,16 @@ struct Engine::Impl {
   };
   std::vector<LoadWatch> load_watches;
   void accumulateLoads();
+  // Which walls each element may touch (bit w for wall w): those within its radius plus
+  // the skin when last refreshed. Refreshed after every neighbour rebuild and whenever a
+  // wall has moved half a skin since; a wall that turns (other than a cylinder about its
+  // own axis), and every wall past the 64th, is near every element. Skipping the others
+  // skips only contacts that cannot exist: the same bits either way.
+  std::vector<std::uint64_t> e_wall_near;
+  std::vector<std::array<double, 3>> wall_pos_at_near;
+  bool wall_near_valid = false;
+  bool wallNearStale() const;
+  void refreshWallNear();
   std::vector<WallState> walls;
   std::vector<double> w_ux, w_uy, w_uz;  // per (element, wall) tangential history
   std::vector<double> w_f, w_t;          // per (element, wall) force, torque on the wall (x3)

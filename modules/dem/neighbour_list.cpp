@@ -333,6 +333,7 @@ void Engine::Impl::rebuildLists() {
   e_key_old_ = e_key;
   indexPairs();
   ex0 = ex, ey0 = ey, ez0 = ez;
+  wall_near_valid = false;  // elements moved (and may be re-sorted)
 }
 
 // Constant for a pair's life: effective radius and mass (Eq. 4 and m*), and its

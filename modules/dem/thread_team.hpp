@@ -25,7 +25,7 @@ namespace powderbed::dem {
 class ThreadTeam {
  public:
   struct Options {
-    double window_s = 0.05;         // shortest window that is judged
+    double window_s = 0.05;  // shortest window that is judged
     // A core share below this: competing for the cores. One other busy process on two
     // cores leaves each of three tasks about 2/3 of a core; an idle VM's steal dips to
     // 0.8 now and then (measured: 2-9 windows of 180 in a 9 s run).

@@ -23,11 +23,13 @@ inline void Engine::Impl::elementWallForces(std::size_t e, double sf[3], double 
     }
     return;
   }
+  const std::uint64_t near = e_wall_near[e];
   for (std::size_t w = 0; w < nw; ++w) {
     const std::size_t k = e * nw + w;
     const WallState& W = walls[w];
     WallContact c;
-    if (!wallContact(wall_frames[w], p, e_r[e], c)) {
+    const bool reach = w >= 64 || ((near >> w) & 1u);
+    if (!reach || !wallContact(wall_frames[w], p, e_r[e], c)) {
       if (w_touch[k]) {
         w_touch[k] = 0;
         w_ux[k] = w_uy[k] = w_uz[k] = 0.0;
@@ -75,6 +77,48 @@ inline void Engine::Impl::elementWallForces(std::size_t e, double sf[3], double 
         st[d] += ta[d], w_t[3 * k + d] += tw[d];
     }
   }
+}
+
+bool Engine::Impl::wallNearStale() const {
+  if (!wall_near_valid || wall_pos_at_near.size() != walls.size()) return true;
+  const double limit = 0.25 * skin * skin;  // half the skin, squared
+  for (std::size_t w = 0; w < walls.size(); ++w) {
+    const auto& p = walls[w].spec.position;
+    const auto& q = wall_pos_at_near[w];
+    const double dx = p[0] - q[0], dy = p[1] - q[1], dz = p[2] - q[2];
+    if (dx * dx + dy * dy + dz * dz > limit) return true;
+  }
+  return false;
+}
+
+void Engine::Impl::refreshWallNear() {
+  const std::size_t ne = e_body.size(), nw = walls.size();
+  std::uint64_t always = 0;
+  for (std::size_t w = 0; w < nw && w < 64; ++w) {
+    const auto& om = walls[w].spec.angular_velocity;
+    const double wn = std::sqrt(om[0] * om[0] + om[1] * om[1] + om[2] * om[2]);
+    if (wn == 0.0) continue;
+    bool own_axis = false;
+    if (walls[w].spec.shape == WallSpec::Shape::kCylinder) {
+      const auto& a = wall_frames[w].direction;
+      const double along = (om[0] * a[0] + om[1] * a[1] + om[2] * a[2]) / wn;
+      own_axis = std::abs(std::abs(along) - 1.0) < 1e-12;
+    }
+    if (!own_axis) always |= std::uint64_t{1} << w;
+  }
+  e_wall_near.assign(ne, 0);
+  forEach(ne, [&](std::size_t e) {
+    const double p[3] = {ex[e], ey[e], ez[e]};
+    std::uint64_t bits = always;
+    WallContact c;
+    for (std::size_t w = 0; w < nw && w < 64; ++w)
+      if (wallContact(wall_frames[w], p, e_r[e] + skin, c)) bits |= std::uint64_t{1} << w;
+    e_wall_near[e] = bits;
+  });
+  wall_pos_at_near.resize(nw);
+  for (std::size_t w = 0; w < nw; ++w)
+    wall_pos_at_near[w] = walls[w].spec.position;
+  wall_near_valid = true;
 }
 
 // Wall totals, summed in element order (the same for any thread count).

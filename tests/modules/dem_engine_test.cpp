@@ -354,3 +354,40 @@ TEST(DemEngine, IntervalLoadsAreTimeAveragesWithTheirPeak) {
   EXPECT_EQ(eng.loads(h).steps, 0);
   EXPECT_EQ(eng.loads(h).peak, 0.0);
 }
+
+// Walls skip elements out of their reach (Impl::e_wall_near). A wall that comes from far
+// away, or is moved next to a body between steps, must still meet it: a plate rising at
+// 0.5 m/s under a sphere at rest lifts it instead of passing through, and a plate put
+// right under another sphere pushes it at once.
+TEST(DemEngine, WallsThatMoveFromFarAwayStillMeetTheBodies) {
+  MaterialTable t;
+  const auto pa = t.find("PA12");
+  BodyStore b;
+  b.addSphere({0, 0, 500e-6}, 20e-6, pa, 1020.0);
+  b.addSphere({1e-3, 0, 500e-6}, 20e-6, pa, 1020.0);
+  EngineSettings s = settings(0);
+  s.gravity = {0, 0, 0};
+  s.cohesion = false;
+  WallSpec lift;
+  lift.name = "lift";
+  lift.shape = WallSpec::Shape::kBox;
+  lift.material = t.find("steel_316L");
+  lift.position = {0, 0, -50e-6};
+  lift.half_extent = {100e-6, 100e-6, 50e-6};  // under the first sphere only
+  lift.velocity = {0, 0, 0.5};
+  WallSpec jump = lift;
+  jump.name = "jump";
+  jump.position = {1e-3, 0, -1e-3};
+  jump.velocity = {0, 0, 0};
+  Engine eng(b, t, s, {lift, jump});
+  // 1 ms: the lift travels 500 um, from 480 um below the sphere to 20 um above its bottom.
+  eng.step(static_cast<long long>(1e-3 / eng.dt()));
+  const double top = eng.wall(0).position[2] + 50e-6;
+  EXPECT_GT(eng.bodies().vz[0], 0.4);                 // carried along
+  EXPECT_GT(eng.bodies().pz[0] - 20e-6, top - 2e-6);  // on it, not through it
+  EXPECT_EQ(eng.bodies().vz[1], 0.0);
+  // The other plate jumps to just under the second sphere (overlap 0.1 um).
+  eng.setWallPosition(1, {1e-3, 0, 500e-6 - 20e-6 - 50e-6 + 0.1e-6});
+  eng.step(1);
+  EXPECT_GT(eng.bodies().vz[1], 0.0);
+}
