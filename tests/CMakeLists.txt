@@ -67,6 +67,10 @@ endif()
 if(TARGET powderbed::dem)
   powderbed_add_test(dem_module_tests modules/dem_module_test.cpp)
   target_link_libraries(dem_module_tests PRIVATE powderbed::modules powderbed::bed_io)
+  # The bed-file tests edit a file's attributes with HDF5 directly.
+  find_package(HDF5 COMPONENTS C REQUIRED)
+  target_include_directories(dem_module_tests SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+  target_link_libraries(dem_module_tests PRIVATE ${HDF5_C_LIBRARIES})
   add_dependencies(dem_module_tests powderbed)
 endif()
 # The real binary, for end-to-end checks of the quickstart pipeline.

@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <csignal>
+#include <initializer_list>
 
 namespace powderbed {
 namespace {
@@ -41,8 +42,10 @@ void installInterruptHandlers() {
   struct sigaction sa {};
   sa.sa_handler = onSignal;
   sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
+  // SIGHUP: a closed terminal or ssh session; SIGUSR1: Slurm's --signal before the time
+  // limit. Each stops the run as Ctrl-C does, with what was written kept.
+  for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGUSR1})
+    sigaction(sig, &sa, nullptr);
 }
 
 bool stopRequested() {

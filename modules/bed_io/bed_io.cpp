@@ -2,6 +2,7 @@
 
 #include <hdf5.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <sstream>
 #include <vector>
@@ -363,6 +364,16 @@ BedProduct readBedFile(const std::string& path, MaterialTable& mats) {
   if (file.id < 0) throw std::runtime_error(path + ": not an HDF5 file");
   Reader r{file, path};
   if (r.text(file, "format") != "powderbed-bed") r.fail("wrong format attribute");
+  {
+    const double version = r.attr("format_version", 1)[0];
+    if (!(version >= 1 && version <= kFormatVersion)) {
+      char v[32];
+      std::snprintf(v, sizeof v, "%g", version);
+      throw std::runtime_error(path + ": bed file format version " + v +
+                               " is not one this build reads (1 to " +
+                               std::to_string(kFormatVersion) + "); use a newer powderbed");
+    }
+  }
   BedProduct bed;
   bed.time = r.attr("time", 1)[0];
   bed.layer = static_cast<int>(r.attr("layer", 1)[0]);

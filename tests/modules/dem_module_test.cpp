@@ -1,5 +1,6 @@
 // The dem module on the graph: configuration, outputs, bed files, restart, bad input.
 #include <gtest/gtest.h>
+#include <hdf5.h>
 
 #include <fstream>
 
@@ -334,4 +335,51 @@ TEST(DemModuleCli, SigintStopsTheRunAndKeepsItsOutput) {
   MaterialTable mats;
   EXPECT_EQ(readBedFile(out + "/settle/bed_final.h5", mats).bodies.size(), 800u);
   EXPECT_FALSE(fs::exists(out + "/packing"));  // the node after it never ran
+}
+
+// A closed terminal (SIGHUP) and Slurm's warning before the time limit (SIGUSR1) stop the
+// run as Ctrl-C does: status interrupted, the bed and series kept (issue 19).
+TEST(DemModuleCli, HangupAndUsr1StopTheRunAndKeepItsOutput) {
+  for (const char* sig : {"HUP", "USR1"}) {
+    powderbed::testing::TempDir tmp(std::string("sig") + sig);
+    const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
+    const std::string pipeline = std::string(POWDERBED_SOURCE_DIR) + "/pipelines/settle.yaml";
+    const std::string out = (tmp.path() / "run").string();
+    const int rc =
+        std::system(("timeout --preserve-status -s " + std::string(sig) + " 3 " + bin + " run " +
+                     pipeline + " --out " + out + " --threads 1 --log-level off")
+                        .c_str());
+    ASSERT_TRUE(WIFEXITED(rc)) << sig;
+    EXPECT_EQ(WEXITSTATUS(rc), 1) << sig;
+    const std::string metrics = powderbed::testing::readFile(out + "/metrics.json");
+    EXPECT_NE(metrics.find("\"status\": \"interrupted\""), std::string::npos) << sig;
+    EXPECT_TRUE(fs::exists(out + "/settle/bed_final.h5")) << sig;
+  }
+}
+
+// A bed file from a newer format is refused with the file and the versions, not read as
+// if it were this one (issue 19).
+TEST(BedFile, ANewerFormatVersionIsRefused) {
+  powderbed::testing::TempDir tmp("bedversion");
+  MaterialTable mats;
+  BedProduct bed;
+  bed.bodies.addSphere({0, 0, 0}, 10e-6, mats.find("PA12"), 1020.0);
+  const std::string f = (tmp.path() / "new.h5").string();
+  writeBedFile(bed, mats, f);
+  {
+    const hid_t file = H5Fopen(f.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    ASSERT_GE(file, 0);
+    const hid_t a = H5Aopen(file, "format_version", H5P_DEFAULT);
+    const double v = 999;
+    H5Awrite(a, H5T_NATIVE_DOUBLE, &v);
+    H5Aclose(a);
+    H5Fclose(file);
+  }
+  try {
+    readBedFile(f, mats);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()), f + ": bed file format version 999 is not one this build "
+                                         "reads (1 to 1); use a newer powderbed");
+  }
 }
