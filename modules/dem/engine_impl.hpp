@@ -388,6 +388,8 @@ struct Engine::Impl {
   bool matchesExactly(const EngineState& st) const;
   void restoreExact(const EngineState& st);
   void restoreKeyed(const EngineState& st);
+  static std::vector<Pair> pairsOf(const EngineState& st);
+  static void setBond(BondState& B, const double* v);
 };
 
 }  // namespace powderbed::dem

@@ -9,6 +9,31 @@ namespace powderbed::dem {
 
 using engine_detail::elementKey;
 
+// The state's Verlet pairs as the engine's (the constants are set by the caller).
+std::vector<Engine::Impl::Pair> Engine::Impl::pairsOf(const EngineState& st) {
+  const std::size_t np = st.pair_touch.size();
+  std::vector<Pair> out(np, Pair{});
+  const bool images = st.pair_image.size() == 3 * np;
+  for (std::size_t q = 0; q < np; ++q) {
+    auto& P = out[q];
+    P.a = st.pair_elements[2 * q];
+    P.b = st.pair_elements[2 * q + 1];
+    P.touch = st.pair_touch[q];
+    if (images)
+      P.ix = st.pair_image[3 * q], P.iy = st.pair_image[3 * q + 1], P.iz = st.pair_image[3 * q + 2];
+    P.ux = st.pair_history[3 * q];
+    P.uy = st.pair_history[3 * q + 1];
+    P.uz = st.pair_history[3 * q + 2];
+  }
+  return out;
+}
+
+void Engine::Impl::setBond(BondState& B, const double* v) {
+  B.fs[0] = v[0], B.fs[1] = v[1], B.fs[2] = v[2];
+  B.twist = v[3];
+  B.mb[0] = v[4], B.mb[1] = v[5], B.mb[2] = v[6];
+}
+
 EngineState Engine::state() const {
   const Impl& m = *impl_;
   const BodyStore& b = m.b;
@@ -152,18 +177,9 @@ void Engine::Impl::restoreExact(const EngineState& st) {
     ez0[e] = st.element_reference[3 * e + 2];
   }
   const std::size_t np = st.pair_touch.size();
-  pairs.assign(np, Pair{});
-  for (std::size_t q = 0; q < np; ++q) {
-    Pair& P = pairs[q];
-    P.a = st.pair_elements[2 * q];
-    P.b = st.pair_elements[2 * q + 1];
-    P.touch = st.pair_touch[q];
-    P.ix = st.pair_image[3 * q], P.iy = st.pair_image[3 * q + 1], P.iz = st.pair_image[3 * q + 2];
+  pairs = pairsOf(st);
+  for (Pair& P : pairs)
     pairConstants(P);
-    P.ux = st.pair_history[3 * q];
-    P.uy = st.pair_history[3 * q + 1];
-    P.uz = st.pair_history[3 * q + 2];
-  }
   if (parallel) pforce.assign(np, PairForce{});
   pair_f.assign(np, {0.0, 0.0, 0.0});
   auto segs = [](std::vector<SegPair>& v, const std::vector<std::int32_t>& ids,
@@ -178,12 +194,8 @@ void Engine::Impl::restoreExact(const EngineState& st) {
   ss_res.assign(ss_pairs.size(), SegResult{});
   seg_key_old_ = st.segment_key;
   e_key_old_ = e_key;
-  for (std::size_t k = 0; k < bond_st.size(); ++k) {
-    const double* v = &st.bond_state[7 * k];
-    bond_st[k].fs[0] = v[0], bond_st[k].fs[1] = v[1], bond_st[k].fs[2] = v[2];
-    bond_st[k].twist = v[3];
-    bond_st[k].mb[0] = v[4], bond_st[k].mb[1] = v[5], bond_st[k].mb[2] = v[6];
-  }
+  for (std::size_t k = 0; k < bond_st.size(); ++k)
+    setBond(bond_st[k], &st.bond_state[7 * k]);
   indexPairs();
   refreshWallFrames();
 }
@@ -194,16 +206,7 @@ void Engine::Impl::restoreExact(const EngineState& st) {
 void Engine::Impl::restoreKeyed(const EngineState& st) {
   const std::size_t np = st.pair_touch.size();
   if (st.pair_elements.size() == 2 * np && st.pair_history.size() == 3 * np) {
-    pairs.assign(np, Pair{});
-    for (std::size_t q = 0; q < np; ++q) {
-      Pair& P = pairs[q];
-      P.a = st.pair_elements[2 * q];
-      P.b = st.pair_elements[2 * q + 1];
-      P.touch = st.pair_touch[q];
-      P.ux = st.pair_history[3 * q];
-      P.uy = st.pair_history[3 * q + 1];
-      P.uz = st.pair_history[3 * q + 2];
-    }
+    pairs = pairsOf(st);
     const std::size_t ne_old = st.element_key.size();
     bool ok = true;
     for (const auto& P : pairs)
@@ -244,10 +247,7 @@ void Engine::Impl::restoreKeyed(const EngineState& st) {
       const auto it =
           std::lower_bound(old.begin(), old.end(), std::make_pair(segKey(k), std::size_t{0}));
       if (it == old.end() || it->first != segKey(k)) continue;
-      const double* v = &st.bond_state[7 * it->second];
-      bond_st[k].fs[0] = v[0], bond_st[k].fs[1] = v[1], bond_st[k].fs[2] = v[2];
-      bond_st[k].twist = v[3];
-      bond_st[k].mb[0] = v[4], bond_st[k].mb[1] = v[5], bond_st[k].mb[2] = v[6];
+      setBond(bond_st[k], &st.bond_state[7 * it->second]);
     }
   }
   // Walls by name, elements by key.
