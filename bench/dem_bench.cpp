@@ -350,6 +350,7 @@ void runFigure7(const std::string& file, long long steps, int repeat) {
     double force = 0;
     std::vector<double> px;
     std::uint64_t fingerprint = 0;
+    dem::Engine::Stats::Phases phases;
     for (int k = 0; k < repeat; ++k) {
       dem::EngineSettings s;
       s.threads = threads;
@@ -366,6 +367,7 @@ void runFigure7(const std::string& file, long long steps, int repeat) {
       }
       if (wall < best) {
         best = wall;
+        phases = eng.stats().phases;
         contacts = eng.contactCount();
         const auto f = eng.wallForce(2);
         force = std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
@@ -386,6 +388,14 @@ void runFigure7(const std::string& file, long long steps, int repeat) {
                     eng.stats().rebuilds, steps);
     }
     if (threads == 1) px1 = px;
+    // Where the best run's time went, per step (what scales and what does not).
+    const double per = 1e3 / static_cast<double>(steps);
+    std::printf(
+        "figure7 phases threads=%d ms_per_step: kick_drift=%.3f move_walls=%.3f positions=%.3f "
+        "rebuild=%.3f pairs=%.3f segments=%.3f bonds=%.3f walls=%.3f kick=%.3f check=%.3f\n",
+        threads, phases.kick_drift * per, phases.move_walls * per, phases.positions * per,
+        phases.rebuild * per, phases.pairs * per, phases.segments * per, phases.bonds * per,
+        phases.walls * per, phases.kick * per, phases.check * per);
     std::printf(
         "case=figure7 threads=%d elements=%zu steps=%lld wall_s=%.3f element_steps_per_s=%.3g "
         "contacts=%zu roller_force_n=%.3g state=%016llx%s%s%s\n",

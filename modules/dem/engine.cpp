@@ -83,21 +83,43 @@ double ruleTimeStep(const BodyStore& b, const MaterialTable& mats, DtRule rule, 
 // The forces of a step, in the order that makes every thread count give the same bits:
 // body sums start from gravity and external loads, then pairs (each body in pair order),
 // fibre segments and bonds, then walls (each body over its elements in order).
+namespace {
+
+// Adds the seconds since `t` to `acc` and moves `t` on.
+inline void lap(std::chrono::steady_clock::time_point& t, double& acc) {
+  const auto now = std::chrono::steady_clock::now();
+  acc += std::chrono::duration<double>(now - t).count();
+  t = now;
+}
+
+}  // namespace
+
 void Engine::Impl::contactForces() {
+  auto t = std::chrono::steady_clock::now();
   initForces();
   pairForces();
   gatherShared();
+  lap(t, phases.pairs);
   segmentForces();
+  lap(t, phases.segments);
   bondForces();
+  lap(t, phases.bonds);
   refreshWallFrames();
   if (wallNearStale()) refreshWallNear();
   addWallForces();
   sumWallLoads();
+  lap(t, phases.walls);
 }
 
 void Engine::Impl::computeForces() {
+  auto t = std::chrono::steady_clock::now();
   updateElementPositions();
-  if (needsRebuild()) rebuild();  // which wraps positions and updates the elements again
+  const bool again = needsRebuild();
+  lap(t, phases.positions);
+  if (again) {
+    rebuild();  // which wraps positions and updates the elements again
+    lap(t, phases.rebuild);
+  }
   contactForces();
 }
 
@@ -223,14 +245,20 @@ void Engine::step(long long n) {
   for (long long k = 0; k < n; ++k) {
     // Per-pair forces are kept only for the step a snapshot can see.
     m.record_pair_forces = k + 1 == n;
+    auto t = std::chrono::steady_clock::now();
     m.kickDrift();
+    lap(t, m.phases.kick_drift);
     m.moveWalls();
+    lap(t, m.phases.move_walls);
     m.computeForces();
+    t = std::chrono::steady_clock::now();
     m.kick();
     if (!m.load_watches.empty()) m.accumulateLoads();
+    lap(t, m.phases.kick);
     m.time += m.dt;
     ++m.steps;
     m.checkState();
+    lap(t, m.phases.check);
     if (adapt) {
       const double now = wallSeconds();
       if (m.team.windowDone(now) && m.team.closeWindow(now, threadCpuSeconds()))
@@ -437,6 +465,7 @@ Engine::Stats Engine::stats() const {
   st.rebuild_seconds = impl_->rebuild_seconds;
   st.segment_pairs = impl_->es_pairs.size() + impl_->ss_pairs.size();
   st.bonds = impl_->b.bondCount();
+  st.phases = impl_->phases;
   return st;
 }
 

@@ -218,6 +218,14 @@ class Engine {
     double rebuild_seconds = 0.0;   // wall time spent building neighbour lists
     std::size_t segment_pairs = 0;  // sphere-segment and segment-segment Verlet pairs
     std::size_t bonds = 0;
+    /// Wall time spent in each part of the steps so far (s), to see what scales: the
+    /// kick and drift, walls moved, element positions and the rebuild test, the
+    /// rebuilds, sphere/member pairs (with their gather), fibre segments, bonds, walls,
+    /// the second kick and the state check.
+    struct Phases {
+      double kick_drift = 0, move_walls = 0, positions = 0, rebuild = 0, pairs = 0, segments = 0,
+             bonds = 0, walls = 0, kick = 0, check = 0;
+    } phases;
   };
   Stats stats() const;
 

@@ -168,6 +168,7 @@ struct Engine::Impl {
   std::vector<std::uint8_t> e_skip;
 
   double rebuild_seconds = 0.0;
+  Engine::Stats::Phases phases;  // wall time per part of the steps (Engine::Stats)
   std::vector<std::uint64_t> e_key_old_;
 
   bool force_rebuild = false;
