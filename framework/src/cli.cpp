@@ -1,6 +1,8 @@
 #include "powderbed/cli.hpp"
 
 #include <unistd.h>
+#include <cerrno>
+#include <cstdlib>
 
 #include <boost/program_options.hpp>
 #include <iostream>
@@ -92,14 +94,14 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
   std::string out_dir, log_level = "info";
   std::vector<std::string> sets;
   int threads = 0;
-  std::uint64_t seed = 0;
+  std::string seed_text;
   opts.add_options()("help,h", "this text")("out,o", po::value(&out_dir),
                                             "run folder (default runs/<pipeline>-<timestamp>)")(
       "set,s", po::value(&sets)->composing(),
       "override a value: node.param=VALUE, VARIABLE=VALUE, node.repeat=N (repeatable)")(
       "threads,j", po::value(&threads),
       "threads (default and most: the cores this process may use)")(
-      "seed", po::value(&seed), "random seed (overrides pipeline.seed)")(
+      "seed", po::value(&seed_text), "random seed (overrides pipeline.seed)")(
       "force", "reuse a non-empty run folder (its contents are removed)")(
       "log-level", po::value(&log_level), "trace, debug, info, warn, error or off");
   po::options_description hidden;
@@ -121,6 +123,23 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
     return kExitBadInput;
   }
   const LogLevel level = parseLogLevel(log_level);
+  if (vm.count("out") && out_dir.empty()) {
+    err << "powderbed run: --out needs a folder (leave it out for runs/<pipeline>-<time>)\n";
+    return kExitBadInput;
+  }
+  // A seed is a whole number from 0 to 2^64 - 1; "-1" must not wrap around.
+  std::uint64_t seed = 0;
+  if (vm.count("seed")) {
+    const bool digits = !seed_text.empty() && seed_text.size() <= 20 &&
+                        seed_text.find_first_not_of("0123456789") == std::string::npos;
+    errno = 0;
+    if (digits) seed = std::strtoull(seed_text.c_str(), nullptr, 10);
+    if (!digits || errno == ERANGE) {
+      err << "powderbed run: --seed must be a whole number from 0 to 18446744073709551615, not '"
+          << seed_text.substr(0, 40) << "'\n";
+      return kExitBadInput;
+    }
+  }
   if (vm.count("threads") && threads < 1) {
     err << "powderbed run: --threads must be >= 1\n";
     return kExitBadInput;

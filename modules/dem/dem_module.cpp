@@ -134,6 +134,18 @@ class DemModule final : public Module {
     // duration and min_duration count from here (a resumed engine starts at its own time).
     const long long first_step = eng.stepCount();
     const double t0 = eng.time();
+    // Step counts are whole numbers of steps: refuse what no run could reach (and what
+    // would overflow the count) instead of stopping at t = 0.
+    for (const auto& [key, span] : {std::pair<const char*, double>{"duration", c_.duration},
+                                    {"output_interval", c_.output_interval}})
+      if (!(span / eng.dt() <= 1e15)) {
+        char msg[200];
+        std::snprintf(msg, sizeof msg,
+                      "key '%s': %g s is %.3g steps of dt %g s; more than 1e15 steps cannot be "
+                      "run",
+                      key, span, span / eng.dt(), eng.dt());
+        throw std::runtime_error(msg);
+      }
     const long long total = static_cast<long long>(std::ceil(c_.duration / eng.dt() - 1e-9));
     const long long per_output =
         std::max(1LL, static_cast<long long>(std::llround(c_.output_interval / eng.dt())));

@@ -112,6 +112,23 @@ TEST_F(Cli, SetAndSeedOverridesAndTheirErrors) {
   EXPECT_NE(err.str().find("expected a whole number"), std::string::npos) << err.str();
   EXPECT_EQ(cli({"run", file, "--threads", "0"}), kExitBadInput);
   EXPECT_EQ(cli({"run", file, "--log-level", "loud"}), kExitBadInput);
+  // A negative or oversized seed does not wrap around, and --out "" is not runs/... (issue 19).
+  for (const char* bad : {"-1", "18446744073709551616", "4e3", ""}) {
+    EXPECT_EQ(cli({"run", file, "--seed", bad, "--out", (tmp.path() / "seed").string()}),
+              kExitBadInput)
+        << bad;
+    EXPECT_NE(err.str().find("--seed must be a whole number from 0 to 18446744073709551615"),
+              std::string::npos)
+        << err.str();
+    EXPECT_FALSE(fs::exists(tmp.path() / "seed")) << bad;
+  }
+  EXPECT_EQ(cli({"run", file, "--out", ""}), kExitBadInput);
+  EXPECT_NE(err.str().find("--out needs a folder"), std::string::npos) << err.str();
+  const fs::path top = tmp.path() / "maxseed";
+  EXPECT_EQ(cli({"run", file, "--seed", "18446744073709551615", "--out", top.string(),
+                 "--log-level", "off"}),
+            kExitOk)
+      << err.str();
 }
 
 TEST_F(Cli, FailedRunExitsOne) {

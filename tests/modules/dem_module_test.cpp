@@ -270,6 +270,19 @@ TEST_F(DemModule, SpeedCriterionStopsOnTheParticleSpeed) {
   }
 }
 
+// A duration of 1e13 s used to overflow the step count and stop at t = 0 with status ok.
+TEST_F(DemModule, ADurationNoRunCouldReachIsRefused) {
+  const RunResult r = run(R"(
+nodes:
+  gen: {module: lattice, params: {radius: 10 um, cells_x: 1, cells_y: 1, cells_z: 1}}
+  d: {module: dem, inputs: {particles: gen.particles}, params: {duration: 1e13 s}}
+)",
+                          tmp.path() / "long");
+  EXPECT_EQ(r.status, RunResult::Status::kFailed);
+  EXPECT_NE(r.message.find("key 'duration': 1e+13 s is"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("more than 1e15 steps cannot be run"), std::string::npos) << r.message;
+}
+
 TEST_F(DemModule, BadConfigurationsAreCaughtBeforeOrDuringTheRun) {
   const PipelineSpec s = powderbed::testing::pipelineFromText(R"(
 nodes:
