@@ -1,6 +1,7 @@
 #include "powderbed/config_tree.hpp"
 
 #include <yaml-cpp/yaml.h>
+#include <algorithm>
 
 #include <fstream>
 #include <sstream>
@@ -165,6 +166,17 @@ ConfigNode parseConfigText(const std::string& text, const std::string& source) {
   try {
     root = YAML::Load(text);
   } catch (const YAML::ParserException& e) {
+    // yaml-cpp calls a tab in the indentation "illegal map value" or worse: name it.
+    int line = 1;
+    for (std::size_t at = 0; at < text.size() && line <= e.mark.line + 1; ++line) {
+      const std::size_t end = std::min(text.find('\n', at), text.size());
+      const std::size_t lead = text.find_first_not_of(' ', at);
+      if (lead < end && text[lead] == '\t')
+        throw ConfigError({source, line, static_cast<int>(lead - at) + 1}, "", "",
+                          "malformed YAML: a tab in the indentation (YAML indents with spaces "
+                          "only)");
+      at = end + 1;
+    }
     throw ConfigError({source, e.mark.line + 1, e.mark.column + 1}, "", "",
                       "malformed YAML: " + e.msg);
   } catch (const YAML::Exception& e) {

@@ -32,6 +32,21 @@ TEST(ConfigTree, MalformedYamlNamesFileLineAndColumn) {
   }
 }
 
+// A tab in the indentation is named as one, where it is (issue 19); a tab inside a value
+// is fine.
+TEST(ConfigTree, TabsInTheIndentationAreNamed) {
+  try {
+    parseConfigText("pipeline:\n  name: x\nnodes:\n\tsrc: 1\n", "tabs.yaml");
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    ASSERT_EQ(e.diagnostics().size(), 1u);
+    EXPECT_EQ(e.diagnostics()[0].str(),
+              "tabs.yaml:4:1: malformed YAML: a tab in the indentation (YAML indents with "
+              "spaces only)");
+  }
+  EXPECT_NO_THROW(parseConfigText("a: \"x\ty\"\nb: 2\n", "tab_in_value.yaml"));
+}
+
 TEST(ConfigTree, DuplicateKeysAreErrors) {
   try {
     parseConfigText("a: 1\na: 2\n", "dup.yaml");
