@@ -469,6 +469,15 @@ BedProduct readBedFile(const std::string& path, MaterialTable& mats) {
   c.point = r.arrays3("contacts/point");
   c.normal_force = r.arrays3("contacts/normal_force");
   c.tangential_force = r.arrays3("contacts/tangential_force");
+  if (c.body_b.size() != c.body_a.size() || c.point.size() != c.body_a.size() ||
+      c.normal_force.size() != c.body_a.size() || c.tangential_force.size() != c.body_a.size())
+    r.fail("the contact datasets differ in length");
+  for (std::size_t k = 0; k < c.body_a.size(); ++k)
+    for (const std::int32_t i : {c.body_a[k], c.body_b[k]})
+      if (i < 0 || static_cast<std::size_t>(i) >= b.size())
+        throw std::runtime_error(path + ": contact " + std::to_string(k) + " names body index " +
+                                 std::to_string(i) + ", but the file has " +
+                                 std::to_string(b.size()) + " bodies");
   {
     Id g(H5Gopen2(file, "walls", H5P_DEFAULT), H5Gclose);
     if (g.id < 0) r.fail("missing group walls");

@@ -153,7 +153,15 @@ std::string writeRunReport(const fs::path& run_dir) {
   const fs::path mj = run_dir / "metrics.json";
   if (!fs::exists(mj))
     throw std::runtime_error(mj.string() + ": no metrics.json, not a run folder");
-  const YAML::Node j = YAML::LoadFile(mj.string());
+  YAML::Node j;
+  try {
+    j = YAML::LoadFile(mj.string());
+    if (!j.IsMap()) throw std::runtime_error("not a JSON object");
+  } catch (const std::exception& e) {
+    throw std::runtime_error(mj.string() + ": cannot be read as the run's metrics (" +
+                             std::string(e.what()).substr(0, 200) +
+                             "); it may be truncated: rerun the pipeline or restore the file");
+  }
   std::ostringstream o;
   const std::string name = j["pipeline"] ? j["pipeline"].as<std::string>() : "run";
   o << "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>" << html(name)

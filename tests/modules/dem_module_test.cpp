@@ -396,3 +396,26 @@ TEST(BedFile, ANewerFormatVersionIsRefused) {
                                          "reads (1 to 1); use a newer powderbed");
   }
 }
+
+// Contact indices out of range are named as read, not as 18446744073709551609 later.
+TEST(BedFile, AContactNamingAMissingBodyIsRefused) {
+  powderbed::testing::TempDir tmp("bedcontact");
+  MaterialTable mats;
+  BedProduct bed;
+  bed.bodies.addSphere({0, 0, 0}, 10e-6, mats.find("PA12"), 1020.0);
+  bed.bodies.addSphere({20e-6, 0, 0}, 10e-6, mats.find("PA12"), 1020.0);
+  bed.contacts.body_a = {0};
+  bed.contacts.body_b = {-7};
+  bed.contacts.point = {{0, 0, 0}};
+  bed.contacts.normal_force = {{0, 0, 0}};
+  bed.contacts.tangential_force = {{0, 0, 0}};
+  const std::string f = (tmp.path() / "bad.h5").string();
+  writeBedFile(bed, mats, f);
+  try {
+    readBedFile(f, mats);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              f + ": contact 0 names body index -7, but the file has 2 bodies");
+  }
+}

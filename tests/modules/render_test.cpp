@@ -330,6 +330,24 @@ TEST(Report, RunAndSweepPagesReferenceOnlyFilesThatExist) {
 
 // Images are embedded as RFC 4648 base64 (its test vectors): at most two '=' of padding,
 // whatever the file's size modulo 3 (VTK's end mark made "====", which browsers refuse).
+// A truncated metrics.json gets one sentence naming the file (issue 19).
+TEST(Report, ATruncatedMetricsFileIsNamed) {
+  const testing::TempDir tmp("report_truncated");
+  std::ofstream(tmp.path() / "metrics.json") << R"({"pipeline": "t", "status": "ok", "met)";
+  try {
+    writeRunReport(tmp.path());
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    const std::string m = e.what();
+    EXPECT_EQ(
+        m.rfind((tmp.path() / "metrics.json").string() + ": cannot be read as the run's metrics (",
+                0),
+        0u)
+        << m;
+    EXPECT_NE(m.find("it may be truncated"), std::string::npos) << m;
+  }
+}
+
 TEST(Report, EmbeddedImagesAreStrictBase64ForEverySizeModuloThree) {
   const testing::TempDir tmp("report_b64");
   const fs::path run = tmp.path() / "run";
