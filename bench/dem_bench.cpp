@@ -11,6 +11,8 @@
 //                                      the powder generator, falling onto a plate)
 //   dem_bench --figure7 [--steps S] [--pile FILE] (the spec's Figure 7 powder settled into a
 //                                      pile, the roller at it; best of --repeat per thread count)
+//   dem_bench --figure7 --checkpoint-cost (size and seconds of a checkpoint of that job, and of
+//                                      taking it up again)
 //   dem_bench --contended ...         (any of the above with a core-burning process beside
 //                                      it, started and stopped here: lines get contended=1)
 //   dem_bench --fixed-team ...        (threads as asked throughout, no adaptive team: the
@@ -288,7 +290,7 @@ void runComposite(long long steps) {
 // snapshot taken mid-pass), at the spec's step (Eqs. 15-16). `steps` steps per run,
 // best of `repeat` runs per thread count, each from the file's state in a fresh engine;
 // the 1- and 2-thread end states are compared bit for bit.
-void runFigure7(const std::string& file, long long steps, int repeat) {
+void runFigure7(const std::string& file, long long steps, int repeat, bool checkpoint_cost) {
   if (!std::filesystem::is_regular_file(file)) {
     std::fprintf(stderr,
                  "dem_bench: no pile at %s; make it with\n"
@@ -343,6 +345,44 @@ void runFigure7(const std::string& file, long long steps, int repeat) {
   walls[2].radius = R;
   walls[2].velocity = {v, 0, 0};
   walls[2].angular_velocity = {0, -v / R, 0};
+  if (checkpoint_cost) {
+    // What a checkpoint of the dem/spread/aor modules costs on this job: the engine's
+    // whole state and a loop state the size of a Figure 7 spread's (300 series rows of
+    // 16 columns), written as the step driver writes it (bed file, flushed to the disk,
+    // renamed), read back and taken up by a fresh engine, which must go on exactly.
+    dem::EngineSettings s;
+    s.periodic = {false, true, false};
+    s.periodic_hi = {0, W, 0};
+    dem::Engine eng(bodies, mats, s, walls);
+    eng.step(200);
+    BedExtra extra;
+    extra.texts.emplace_back("module", "spread");
+    extra.numbers.emplace_back("rows", std::vector<double>(300 * 16, 1.0));
+    const std::string path =
+        (std::filesystem::temp_directory_path() / "dem_bench_checkpoint.h5").string();
+    double write_best = 1e300, read_best = 1e300;
+    bool exact = true;
+    for (int k = 0; k < std::max(3, repeat); ++k) {
+      const auto t0 = std::chrono::steady_clock::now();
+      writeBedFile(eng.snapshot(), mats, path, &extra);
+      const auto t1 = std::chrono::steady_clock::now();
+      MaterialTable m2 = mats;
+      BedExtra back;
+      const BedProduct b = readBedFile(path, m2, &back);
+      dem::Engine again(b.bodies, m2, s, walls, b.engine_state.get());
+      const auto t2 = std::chrono::steady_clock::now();
+      exact = exact && again.resumedExactly();
+      write_best = std::min(write_best, std::chrono::duration<double>(t1 - t0).count());
+      read_best = std::min(read_best, std::chrono::duration<double>(t2 - t1).count());
+    }
+    std::printf(
+        "case=figure7_checkpoint bytes=%llu write_s=%.3f resume_s=%.3f resumed_exactly=%d "
+        "contacts=%zu (best of %d)\n",
+        static_cast<unsigned long long>(std::filesystem::file_size(path)), write_best, read_best,
+        exact ? 1 : 0, eng.contactCount(), std::max(3, repeat));
+    std::filesystem::remove(path);
+    return;
+  }
   std::vector<double> px1;
   for (int threads : {1, 2}) {
     double best = 1e300;
@@ -413,7 +453,7 @@ int main(int argc, char** argv) {
   std::string bed = std::string(POWDERBED_SOURCE_DIR) + "/../shared/data/bed16k.xyz";
   long long steps = 5000;
   int only_threads = 0, only_tile = 0, repeat = 3;
-  bool mixed = false, composite = false, figure7 = false;
+  bool mixed = false, composite = false, figure7 = false, checkpoint_cost = false;
   std::string pile = std::string(POWDERBED_SOURCE_DIR) + "/bench/data/figure7_pile.h5";
   bool steps_given = false;
   for (int i = 1; i < argc; ++i) {
@@ -424,6 +464,8 @@ int main(int argc, char** argv) {
       steps_given = true;
     } else if (!std::strcmp(argv[i], "--figure7")) {
       figure7 = true;
+    } else if (!std::strcmp(argv[i], "--checkpoint-cost")) {
+      checkpoint_cost = true;
     } else if (!std::strcmp(argv[i], "--pile") && i + 1 < argc) {
       pile = argv[++i];
     } else if (!std::strcmp(argv[i], "--mixed")) {
@@ -443,12 +485,13 @@ int main(int argc, char** argv) {
       std::fprintf(
           stderr,
           "usage: dem_bench [--bed FILE] [--steps S] [--repeat N] [--only THREADS TILE] "
-          "[--mixed | --composite | --figure7 [--pile FILE]] [--contended] [--fixed-team]\n");
+          "[--mixed | --composite | --figure7 [--pile FILE] [--checkpoint-cost]] [--contended] "
+          "[--fixed-team]\n");
       return 2;
     }
   }
   if (figure7) {
-    runFigure7(pile, steps_given ? steps : 2000, repeat);
+    runFigure7(pile, steps_given ? steps : 2000, repeat, checkpoint_cost);
     return 0;
   }
   if (composite) {

@@ -15,7 +15,9 @@ add_library(powderbed_framework
   src/module.cpp
   src/params.cpp
   src/pipeline.cpp
+  src/product_codecs.cpp
   src/progress.cpp
+  src/resume_records.cpp
   src/runner.cpp
   src/units.cpp
 )

@@ -28,6 +28,7 @@ void initialize(ModuleRegistry& registry) {
   registerLoadParticlesModule(registry);
 #ifdef POWDERBED_HAVE_DEM
   registerLoadBedModule(registry);
+  registerBedCodecs(registry);
   registerDemModule(registry);
   registerSpreadModule(registry);
   registerAorModule(registry);

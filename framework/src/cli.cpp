@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 #include <cerrno>
+#include <cstdio>
 #include <cstdlib>
 
 #include <boost/program_options.hpp>
@@ -41,6 +42,18 @@ const char* kUsage =
     "  --help          this text; 'powderbed <command> --help' for a command\n"
     "\n"
     "exit codes: 0 success, 1 the run failed or was interrupted, 2 bad input\n";
+
+// FNV-1a of the pipeline as loaded (overrides applied): a resumed run must be the same.
+std::string configHash(const ConfigNode& root) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (unsigned char c : emitYaml(root)) {
+    h ^= c;
+    h *= 1099511628211ULL;
+  }
+  char buf[20];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
 
 struct Loaded {
   PipelineSpec spec;
@@ -95,8 +108,14 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
   std::vector<std::string> sets;
   int threads = 0;
   std::string seed_text;
+  std::string resume_dir;
   opts.add_options()("help,h", "this text")("out,o", po::value(&out_dir),
                                             "run folder (default runs/<pipeline>-<timestamp>)")(
+      "resume", po::value(&resume_dir),
+      "go on with the interrupted run in this folder: finished nodes and sweep cases are "
+      "kept, the running node goes on from its checkpoint (no FILE, --set or --seed)")(
+      "restart-unfinished",
+      "with --resume: start the unfinished node over instead of using its checkpoint")(
       "set,s", po::value(&sets)->composing(),
       "override a value: node.param=VALUE, VARIABLE=VALUE, node.repeat=N (repeatable)")(
       "threads,j", po::value(&threads),
@@ -117,6 +136,39 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
   if (vm.count("help")) {
     out << opts << "\n";
     return kExitOk;
+  }
+  const bool resuming = vm.count("resume") > 0;
+  if (resuming) {
+    for (const char* o : {"out", "set", "seed", "force"})
+      if (vm.count(o)) {
+        err << "powderbed run: --resume takes the run's own pipeline and settings; --" << o
+            << " cannot be given with it\n";
+        return kExitBadInput;
+      }
+    if (!file.empty()) {
+      err << "powderbed run: --resume takes the pipeline file the run was started with; leave "
+             "out '"
+          << file << "'\n";
+      return kExitBadInput;
+    }
+    if (resume_dir.empty()) {
+      err << "powderbed run: --resume needs the run folder\n";
+      return kExitBadInput;
+    }
+  } else if (vm.count("restart-unfinished")) {
+    err << "powderbed run: --restart-unfinished goes with --resume DIR\n";
+    return kExitBadInput;
+  }
+  Invocation invocation;
+  if (resuming) {
+    try {
+      invocation = readInvocation(resume_dir);
+    } catch (const RunFolderError& e) {
+      err << "powderbed run: " << e.what() << "\n";
+      return kExitBadInput;
+    }
+    file = invocation.file;
+    sets = invocation.sets;
   }
   if (file.empty()) {
     err << "powderbed run: missing the pipeline FILE\n" << opts << "\n";
@@ -151,20 +203,36 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
   if (threads == 0 || threads > cores.usable) threads = cores.usable;
 
   Loaded l;
+  const std::optional<std::uint64_t> seed_opt =
+      resuming          ? invocation.seed
+      : vm.count("seed") ? std::optional<std::uint64_t>(seed)
+                         : std::nullopt;
   try {
-    l = load(file, sets, vm.count("seed") ? std::optional<std::uint64_t>(seed) : std::nullopt,
-             registry);
+    l = load(file, sets, seed_opt, registry);
   } catch (const ConfigError& e) {
     printDiagnostics(e, err);
     return kExitBadInput;
   }
-  const std::filesystem::path dir =
-      out_dir.empty() ? defaultRunFolder(l.spec.name) : std::filesystem::path(out_dir);
-  try {
-    prepareRunFolder(dir, vm.count("force") > 0);
-  } catch (const RunFolderError& e) {
-    err << "powderbed run: " << e.what() << "\n";
+  const std::string config_hash = configHash(l.spec.root);
+  if (resuming && config_hash != invocation.config_hash) {
+    err << "powderbed run: " << file
+        << " has changed since the run in " << resume_dir
+        << " began; a resumed run must be the same pipeline (start a new run instead)\n";
     return kExitBadInput;
+  }
+  const std::filesystem::path dir = resuming          ? std::filesystem::path(resume_dir)
+                                    : out_dir.empty() ? defaultRunFolder(l.spec.name)
+                                                      : std::filesystem::path(out_dir);
+  if (!resuming) {
+    try {
+      prepareRunFolder(dir, vm.count("force") > 0);
+      std::error_code ec;
+      writeInvocation(dir, {std::filesystem::absolute(file, ec).string(), sets, seed_opt,
+                            config_hash});
+    } catch (const std::exception& e) {
+      err << "powderbed run: " << e.what() << "\n";
+      return kExitBadInput;
+    }
   }
 
   Logger logger;
@@ -183,7 +251,8 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
     logger.warn("powderbed", "--threads " + std::to_string(asked) + " is more than the " +
                                  cores.describe() + " this process may use; running " +
                                  std::to_string(threads));
-  RunOptions o{dir, threads, &logger, &progress, {}};
+  if (resuming) logger.info("powderbed", "resuming the run in " + dir.string());
+  RunOptions o{dir, threads, &logger, &progress, {}, resuming, vm.count("restart-unfinished") > 0};
   RunResult r;
   try {
     r = l.cases.empty() ? runPipeline(l.spec, registry, o) : runSweep(l.spec, l.cases, registry, o);
@@ -192,6 +261,11 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
     return kExitBadInput;
   }
   progress.clearLine();
+  try {
+    writeRunStatus(dir, r.status);
+  } catch (const std::exception& e) {
+    logger.warn("powderbed", e.what());
+  }
   switch (r.status) {
     case RunResult::Status::kOk:
       logger.info("powderbed", "finished; results in " + dir.string());
@@ -201,6 +275,10 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
       return kExitRunFailed;
     case RunResult::Status::kFailed:
       logger.error("powderbed", r.message + "; partial output is in " + dir.string());
+      if (r.bad_input) {
+        err << "powderbed run: " << r.message << "\n";
+        return kExitBadInput;
+      }
       return kExitRunFailed;
   }
   return kExitRunFailed;

@@ -31,9 +31,10 @@ std::string ProgressReporter::formatDuration(double s) {
 
 std::string ProgressReporter::formatLine(const std::string& stage, std::uint64_t done,
                                          std::uint64_t total, double elapsed,
-                                         const std::string& unit) {
+                                         const std::string& unit, std::uint64_t start) {
   char buf[256];
-  const double rate = elapsed > 0 ? static_cast<double>(done) / elapsed : 0.0;
+  const double rate =
+      elapsed > 0 ? static_cast<double>(done - std::min(start, done)) / elapsed : 0.0;
   if (total > 0) {
     const double frac = std::min(1.0, static_cast<double>(done) / static_cast<double>(total));
     const double eta = rate > 0 ? static_cast<double>(total - std::min(done, total)) / rate : NAN;
@@ -53,7 +54,7 @@ void ProgressReporter::begin(const std::string& stage, std::uint64_t total,
   stage_ = stage;
   unit_ = unit;
   total_ = total;
-  done_ = 0;
+  done_ = start_done_ = 0;
   note_.clear();
   start_ = last_print_ = Clock::now();
   active_ = true;
@@ -62,6 +63,12 @@ void ProgressReporter::begin(const std::string& stage, std::uint64_t total,
 void ProgressReporter::setTotal(std::uint64_t total) {
   std::lock_guard<std::mutex> lock(mutex_);
   total_ = total;
+}
+
+void ProgressReporter::setStart(std::uint64_t done) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  done_ = start_done_ = done;
+  start_ = Clock::now();
 }
 
 void ProgressReporter::setNote(const std::string& note) {
@@ -103,7 +110,7 @@ void ProgressReporter::clearLine() {
 void ProgressReporter::print(bool) {
   if (!active_) return;
   const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
-  std::string line = formatLine(stage_, done_, total_, elapsed, unit_);
+  std::string line = formatLine(stage_, done_, total_, elapsed, unit_, start_done_);
   if (!note_.empty()) line += " (" + note_ + ")";
   if (mode_ == Mode::kTerminal) {
     // The logger's lock keeps a log line from landing in the middle of this one.

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "powderbed/interrupt.hpp"
+#include "resume_records.hpp"
 
 namespace powderbed {
 
@@ -89,6 +90,44 @@ struct Executor {
     return f.parent ? lookup(r, *f.parent) : nullptr;
   }
 
+  // On --resume: a node that finished in an earlier try gets its saved outputs and
+  // metrics back instead of running again. False: it has no record (or its record is
+  // damaged and the run was asked to start unfinished nodes over).
+  bool restore(const NodeSpec& n, const ModuleInfo& info, Frame& f, const std::string& path) {
+    std::optional<resume_detail::NodeRecord> rec;
+    PortData io;
+    try {
+      rec = resume_detail::readNodeRecord(shared.run_dir, path);
+      if (!rec) return false;
+      for (const auto& out : info.outputs) {
+        const resume_detail::NodeRecord::Output* o = nullptr;
+        for (const auto& x : rec->outputs)
+          if (x.port == out.name) o = &x;
+        const ProductCodec* c = o ? registry.productCodec(o->type) : nullptr;
+        if (!c)
+          throw CheckpointError("the resume record of node '" + path + "' has no saved '" +
+                                out.name + "' output");
+        try {
+          io.setOutput(out.name, c->load(o->file, *shared.materials));
+        } catch (const CheckpointError&) {
+          throw;
+        } catch (const std::exception& e) {
+          throw CheckpointError(std::string("node '") + path + "' cannot be restored: " + e.what());
+        }
+      }
+    } catch (const CheckpointError& e) {
+      if (!shared.restart_unfinished) throw;
+      shared.logger->warn(path, std::string(e.what()) + "; running it again");
+      return false;
+    }
+    for (const auto& m : rec->metrics)
+      shared.metrics->add(m);
+    result.wall_times.emplace_back(path, rec->wall_s);
+    shared.logger->info(path, "finished in an earlier try: outputs and metrics restored");
+    f.store[n.name] = io.outputs();
+    return true;
+  }
+
   void runModule(const NodeSpec& n, Frame& f, const VariableScope& scope, const fs::path& dir,
                  const std::string& path, int iteration) {
     const ModuleInfo* info = registry.find(n.module);
@@ -96,15 +135,19 @@ struct Executor {
     Params params = resolveParams(info->params, &n.params, scope, n.name, n.mark, errors);
     if (!errors.empty()) throw ConfigError(errors);
     std::unique_ptr<Module> module = info->make(params);
+    if (shared.resume && restore(n, *info, f, path)) return;
     PortData io;
     for (const auto& in : n.inputs)
       io.inputs()[in.first] = lookup(in.second, f);
     RunContext ctx(shared, path, dir / n.name, scope, iteration);
     shared.logger->info(path, "running " + n.module);
+    const std::size_t metrics_before = shared.metrics->size();
     const auto t0 = std::chrono::steady_clock::now();
     try {
       module->run(ctx, io);
     } catch (const Interrupted&) {
+      throw;
+    } catch (const CheckpointError&) {
       throw;
     } catch (const std::exception& e) {
       throw NodeFailure("node '" + path + "' (" + n.module + ") failed: " + e.what());
@@ -112,6 +155,19 @@ struct Executor {
     const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     result.wall_times.emplace_back(path, dt);
     shared.logger->info(path, "done in " + ProgressReporter::formatDuration(dt));
+    // The node's record, for --resume: its outputs (where every type can be saved) and
+    // metrics. A record that cannot be written costs a resume only time.
+    try {
+      auto all = shared.metrics->snapshot();
+      std::vector<RecordedMetric> mine(all.begin() + static_cast<std::ptrdiff_t>(metrics_before),
+                                       all.end());
+      if (!resume_detail::writeNodeRecord(shared.run_dir, path, registry, *shared.materials,
+                                          io.outputs(), mine, dt))
+        shared.logger->debug(path, "outputs of a type without a codec: the node runs again on "
+                                   "--resume");
+    } catch (const std::exception& e) {
+      shared.logger->warn(path, std::string("no resume record: ") + e.what());
+    }
     for (const auto& out : info->outputs) {
       auto it = io.outputs().find(out.name);
       if (it == io.outputs().end() || !it->second)
@@ -227,6 +283,22 @@ void runFinishers(const ModuleRegistry& registry, const RunOptions& options, boo
 RunResult runPipeline(const PipelineSpec& spec, const ModuleRegistry& registry,
                       const RunOptions& options) {
   RunResult result;
+  if (options.resume) {
+    // A run that finished in an earlier try is done; its files are as they were.
+    try {
+      if (auto done = resume_detail::readRunRecord(options.run_dir)) {
+        options.logger->info("powderbed", "the run had finished in an earlier try");
+        return *done;
+      }
+    } catch (const CheckpointError& e) {
+      if (!options.restart_unfinished) {
+        result.status = RunResult::Status::kFailed;
+        result.bad_input = true;
+        result.message = e.what();
+        return result;
+      }
+    }
+  }
   std::vector<Diagnostic> errors;
   MaterialTable materials = buildMaterials(spec, errors);
   const VariableScope scope = pipelineVariables(spec, errors);
@@ -244,6 +316,8 @@ RunResult runPipeline(const PipelineSpec& spec, const ModuleRegistry& registry,
   shared.materials = &materials;
   shared.seed = spec.seed;
   shared.threads = std::max(1, options.threads);
+  shared.resume = options.resume;
+  shared.restart_unfinished = options.restart_unfinished;
   Executor ex{spec, registry, shared, result};
   Frame top{&spec.nodes, nullptr, nullptr, {}, nullptr};
   try {
@@ -251,12 +325,25 @@ RunResult runPipeline(const PipelineSpec& spec, const ModuleRegistry& registry,
   } catch (const Interrupted& i) {
     result.status = RunResult::Status::kInterrupted;
     result.message = std::string("interrupted ") + (i.where ? i.where : "");
+  } catch (const CheckpointError& e) {
+    result.status = RunResult::Status::kFailed;
+    result.bad_input = true;
+    result.message = std::string(e.what()) +
+                     "; to run the unfinished nodes from their start instead, add "
+                     "--restart-unfinished";
   } catch (const std::exception& e) {
     result.status = RunResult::Status::kFailed;
     result.message = e.what();
   }
   result.metrics = sink.snapshot();
   writeText(options.run_dir / "metrics.json", metricsJson(spec, result).dump() + "\n");
+  if (result.status == RunResult::Status::kOk) {
+    try {
+      resume_detail::writeRunRecord(options.run_dir, result);
+    } catch (const std::exception& e) {
+      options.logger->warn("powderbed", std::string("no resume record: ") + e.what());
+    }
+  }
   runFinishers(registry, options, false);
   return result;
 }
@@ -333,15 +420,21 @@ RunResult runSweep(const PipelineSpec& spec, const std::vector<SweepCase>& cases
       logger.setPrefix(sc.name + " ");
       RunResult r;
       try {
-        prepareRunFolder(dir, false);
+        // On resume a case folder that exists goes on (or is kept, if it had finished).
+        if (!options.resume || !fs::exists(dir / "run.log")) prepareRunFolder(dir, false);
         logger.openFile((dir / "run.log").string());
         std::string what;
         for (const auto& kv : sc.values)
           what += " " + kv.first + "=" + kv.second;
         logger.info("sweep", "case" + what);
         ProgressReporter plain(ProgressReporter::Mode::kPlain, &logger);
-        RunOptions o{dir, per_case, &logger, workers == 1 ? options.progress : &plain,
-                     options.cache_dir.empty() ? options.run_dir / "cache" : options.cache_dir};
+        RunOptions o{dir,
+                     per_case,
+                     &logger,
+                     workers == 1 ? options.progress : &plain,
+                     options.cache_dir.empty() ? options.run_dir / "cache" : options.cache_dir,
+                     options.resume,
+                     options.restart_unfinished};
         r = runPipeline(sc.spec, registry, o);
       } catch (const std::exception& e) {
         r.status = RunResult::Status::kFailed;
@@ -367,6 +460,7 @@ RunResult runSweep(const PipelineSpec& spec, const std::vector<SweepCase>& cases
       total.message = "interrupted before " + cases[c].name;
       continue;
     }
+    total.bad_input = total.bad_input || results[c]->bad_input;
     if (results[c]->status == RunResult::Status::kFailed &&
         total.status != RunResult::Status::kFailed) {
       total.status = RunResult::Status::kFailed;

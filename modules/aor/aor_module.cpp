@@ -5,9 +5,9 @@
 
 #include "aor/aor.hpp"
 #include "bed_io/bed_io.hpp"
-#include "dem/contention_watch.hpp"
 #include "dem/engine.hpp"
 #include "dem/settle_rule.hpp"
+#include "dem/step_driver.hpp"
 #include "dem/time_step_params.hpp"
 #include "generator/placement.hpp"
 #include "powderbed/interrupt.hpp"
@@ -99,6 +99,7 @@ struct AorConfig {
   int sectors = 8;
   double fit_lo = 0.25, fit_hi = 0.8;  // of the pile radius
   std::string material = "steel_316L";
+  double checkpoint_interval = 600.0;
   dem::EngineSettings engine;
 };
 
@@ -152,25 +153,45 @@ class AorModule final : public Module {
     walls.push_back(tube);
     dem::EngineSettings s = c_.engine;
     s.threads = ctx.threads();
+    // On --resume, the checkpoint this node left: the engine goes on from it exactly.
+    dem::StepDriver driver(ctx, mats, "aor", c_.checkpoint_interval);
+    const std::optional<dem::Checkpoint> ck = driver.resumeFrom();
     std::unique_ptr<Engine> engine;
     try {
-      engine = std::make_unique<Engine>(std::move(bodies), mats, s, walls);
+      if (ck)
+        engine = std::make_unique<Engine>(ck->bed.bodies, mats, s, walls,
+                                          ck->bed.engine_state.get());
+      else
+        engine = std::make_unique<Engine>(std::move(bodies), mats, s, walls);
     } catch (const std::invalid_argument& e) {
       throw std::runtime_error(e.what());
     }
     Engine& eng = *engine;
+    if (ck && !eng.resumedExactly())
+      throw CheckpointError("checkpoint " + ck->file +
+                            " does not fit this node's bodies, walls or time step");
     const auto dir = ctx.nodeDir();
     std::ofstream csv(dir / "timeseries.csv");
     csv << "time [s],phase [1],tube_bottom [m],kinetic_energy [J],left_plate [1]\n";
+    // The loop state: what a checkpoint keeps beside the engine (save() below).
     int phase = 0;
+    double settle_t0 = 0.0;
+    long long lift_k = 0;
+    std::vector<std::vector<double>> rows;  // the series as written, for a checkpoint
     std::size_t gone = 0;
+    auto writeRow = [&](const std::vector<double>& row) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "%.10g,%d,%.10g,%.10g,%zu\n", row[0],
+                    static_cast<int>(row[1]), row[2], row[3], static_cast<std::size_t>(row[4]));
+      csv << buf;
+      rows.push_back(row);
+    };
     auto record = [&]() {
       gone = eng.removeBodiesWhere(
           [](const BodyStore& b, std::size_t i) { return b.pz[i] < -100e-6; });
-      char buf[160];
-      std::snprintf(buf, sizeof buf, "%.10g,%d,%.10g,%.10g,%zu\n", eng.time(), phase,
-                    eng.wall(2).position[2] - 0.5 * tube_len, eng.kineticEnergy(), gone);
-      csv << buf << std::flush;
+      writeRow({eng.time(), static_cast<double>(phase), eng.wall(2).position[2] - 0.5 * tube_len,
+                eng.kineticEnergy(), static_cast<double>(gone)});
+      csv << std::flush;
     };
     const long long per_output =
         std::max(1LL, static_cast<long long>(std::llround(c_.output_interval / eng.dt())));
@@ -178,38 +199,34 @@ class AorModule final : public Module {
     const long long lift_steps = static_cast<long long>(std::ceil(lift / c_.lift_speed / eng.dt()));
     const long long settle_steps = static_cast<long long>(c_.settle.max_time / eng.dt());
     // At most: two full settlings and the lift; revised when the first settling ends.
-    Progress progress(ctx.progress(), ctx.nodePath(),
-                      static_cast<std::uint64_t>(2 * settle_steps + lift_steps));
-    dem::ContentionWatch watchContention;
-    long long done_steps = 0;
-    auto advance = [&](long long steps) {
-      for (long long k = 0; k < steps;) {
-        const long long slice = std::min<long long>(steps - k, 200);
-        eng.step(slice);
-        k += slice;
-        done_steps += slice;
-        progress.update(static_cast<std::uint64_t>(done_steps));
-        watchContention(eng, progress, ctx);
-        if (stopRequested()) {
+    driver.start(
+        eng, static_cast<std::uint64_t>(2 * settle_steps + lift_steps),
+        [&](dem::LoopState& st) {
+          st.set("phase", phase);
+          st.set("settle_t0", settle_t0);
+          st.set("lift_k", static_cast<double>(lift_k));
+          st.rows = rows;
+        },
+        [&]() {
           record();
           writeBedFile(eng.snapshot(), mats, (dir / "bed_final.h5").string());
-          throw Interrupted{"during the angle-of-repose test"};
-        }
-      }
-    };
+        },
+        "during the angle-of-repose test");
     // Powder released from rest has little kinetic energy at first: the filled tube waits
     // at least until its highest body could have fallen to the plate (1.5 x the free-fall
     // time), as the spread module does for its pile.
     const double fall_wait = dem::fallWaitTime(top, c_.engine.gravity);
     const dem::SettleRule& rule = c_.settle;
+    bool settle_resumed = false;  // a settle resumed from a checkpoint keeps its start
     auto settle = [&](const char* what, double wait) {
-      const double t0 = eng.time();
-      while (eng.time() - t0 < rule.max_time) {
-        advance(per_output);
+      if (!settle_resumed) settle_t0 = eng.time();
+      settle_resumed = false;
+      while (driver.resumingInside() || eng.time() - settle_t0 < rule.max_time) {
+        driver.advance(per_output);
         record();
-        if (eng.time() - t0 >= wait && rule.met(eng)) {
+        if (eng.time() - settle_t0 >= wait && rule.met(eng)) {
           ctx.info(std::string(what) + " settled in " +
-                   formatQuantity(eng.time() - t0, UnitKind::kTime) + " (" +
+                   formatQuantity(eng.time() - settle_t0, UnitKind::kTime) + " (" +
                    rule.describe(rule.value(eng)) + ")");
           return;
         }
@@ -218,22 +235,38 @@ class AorModule final : public Module {
                formatQuantity(rule.max_time, UnitKind::kTime) + " (" +
                rule.describe(rule.value(eng)) + ")");
     };
+    int resumed_phase = -1;
+    if (ck) {
+      resumed_phase = phase = static_cast<int>(ck->loop.get("phase"));
+      settle_t0 = ck->loop.get("settle_t0");
+      lift_k = static_cast<long long>(ck->loop.get("lift_k"));
+      settle_resumed = phase != 1;
+      for (const auto& row : ck->loop.rows)
+        writeRow(row);
+      csv << std::flush;
+      driver.resume(*ck);
+    }
     try {
-      record();
-      settle("filled tube", std::min(rule.max_time, std::max(rule.min_time, fall_wait)));
-      progress.setTotal(static_cast<std::uint64_t>(done_steps + lift_steps + settle_steps));
-      phase = 1;
-      eng.setWallMotion(2, {0, 0, c_.lift_speed}, {0, 0, 0});
-      for (long long k = 0; k < lift_steps;) {
-        const long long chunk = std::min(per_output, lift_steps - k);
-        advance(chunk);
-        k += chunk;
-        record();
+      if (!ck) record();
+      if (resumed_phase <= 0) {
+        settle("filled tube", std::min(rule.max_time, std::max(rule.min_time, fall_wait)));
+        driver.setExpected(static_cast<std::uint64_t>(driver.doneSteps() + lift_steps + settle_steps));
+        phase = 1;
+        lift_k = 0;
+        eng.setWallMotion(2, {0, 0, c_.lift_speed}, {0, 0, 0});
       }
-      eng.setWallMotion(2, {0, 0, 0}, {0, 0, 0});
-      // Take the tube away entirely: it is above the pile now.
-      eng.setWallPosition(2, {0, 0, 1.0});
-      phase = 2;
+      if (resumed_phase <= 1) {
+        while (lift_k < lift_steps) {
+          const long long chunk = std::min(per_output, lift_steps - lift_k);
+          driver.advance(chunk);
+          lift_k += chunk;
+          record();
+        }
+        eng.setWallMotion(2, {0, 0, 0}, {0, 0, 0});
+        // Take the tube away entirely: it is above the pile now.
+        eng.setWallPosition(2, {0, 0, 1.0});
+        phase = 2;
+      }
       settle("pile", rule.min_time);
     } catch (const dem::EngineError& e) {
       const std::string saved = (dir / "last_good.h5").string();
@@ -277,6 +310,7 @@ class AorModule final : public Module {
     ctx.metric("pile_radius", pile_r, "m");
     ctx.metric("bodies_left_plate", static_cast<double>(gone), "1");
     io.setOutput("bed", bed);
+    driver.finish();
   }
 
  private:
@@ -298,6 +332,7 @@ void registerAorModule(ModuleRegistry& registry) {
   m.outputs = {{"bed", {product::kBed}, true, "the pile"}};
   const auto settle = dem::settleParams("50 ms"), step = dem::timeStepParams();
   m.params = {
+      dem::checkpointIntervalParam(),
       param::real("tube_radius", UnitKind::kLength, "inner radius of the tube").positive(),
       param::real("plate_radius", UnitKind::kLength, "radius of the circular plate").positive(),
       param::real("lift_speed", UnitKind::kVelocity, "speed the tube is lifted at")
@@ -335,6 +370,7 @@ void registerAorModule(ModuleRegistry& registry) {
     c.fit_hi = p.real("fit_to");
     if (!(c.fit_hi > c.fit_lo)) throw ParamError("fit_to", "fit_to must exceed fit_from");
     c.material = p.string("material");
+    c.checkpoint_interval = p.real("checkpoint_interval");
     c.engine.cohesion = p.boolean("cohesion");
     return std::make_unique<AorModule>(std::move(c));
   };

@@ -1,6 +1,8 @@
 #include "bed_io/bed_io.hpp"
 
+#include <fcntl.h>
 #include <hdf5.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -231,9 +233,61 @@ std::shared_ptr<const EngineState> readEngineState(const Reader& r, hid_t file) 
   return st;
 }
 
+// Group `extra`: each text an attribute, each array a dataset; their order in attribute
+// `order` (name and kind per line).
+void writeExtra(const Writer& w, hid_t file, const BedExtra& x) {
+  Id g(H5Gcreate2(file, "extra", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+  std::string order;
+  for (const auto& [name, text] : x.texts) {
+    w.attr(g, ("t_" + name).c_str(), text);
+    order += "t " + name + "\n";
+  }
+  for (const auto& [name, v] : x.numbers) {
+    w.doubles(g, ("n_" + name).c_str(), v);
+    order += "n " + name + "\n";
+  }
+  w.attr(g, "order", order);
+}
+
+void readExtra(const Reader& r, hid_t file, BedExtra& x) {
+  x = BedExtra{};
+  if (H5Lexists(file, "extra", H5P_DEFAULT) <= 0) return;
+  Id g(H5Gopen2(file, "extra", H5P_DEFAULT), H5Gclose);
+  if (g.id < 0) r.fail("cannot open group extra");
+  for (const auto& line : splitLines(r.text(g, "order"))) {
+    if (line.size() < 3) continue;
+    const std::string name = line.substr(2);
+    if (line[0] == 't') {
+      std::string t = r.text(g, ("t_" + name).c_str());
+      x.texts.emplace_back(name, t == " " ? std::string() : t);
+    } else {
+      x.numbers.emplace_back(name, r.doubles(("extra/n_" + name).c_str()));
+    }
+  }
+}
+
+void syncFile(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  const bool ok = fd >= 0 && ::fsync(fd) == 0;
+  if (fd >= 0) ::close(fd);
+  if (!ok) throw std::runtime_error(path + ": cannot flush to the disk");
+}
+
 }  // namespace
 
-void writeBedFile(const BedProduct& bed, const MaterialTable& mats, const std::string& path) {
+const std::string* BedExtra::text(const std::string& name) const {
+  for (const auto& [n, t] : texts)
+    if (n == name) return &t;
+  return nullptr;
+}
+const std::vector<double>* BedExtra::values(const std::string& name) const {
+  for (const auto& [n, v] : numbers)
+    if (n == name) return &v;
+  return nullptr;
+}
+
+void writeBedFile(const BedProduct& bed, const MaterialTable& mats, const std::string& path,
+                  const BedExtra* extra) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become exceptions, not stderr noise
   // Write to a temporary name and rename, so an interrupted write never leaves a
   // truncated file under the real name.
@@ -349,15 +403,17 @@ void writeBedFile(const BedProduct& bed, const MaterialTable& mats, const std::s
       w.doubles(g, "rolling_friction", mur);
     }
     if (bed.engine_state) writeEngineState(w, file, *bed.engine_state);
+    if (extra) writeExtra(w, file, *extra);
     if (H5Fflush(file, H5F_SCOPE_GLOBAL) < 0) throw std::runtime_error(path + ": cannot flush");
   }
+  if (extra) syncFile(tmp);
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
   if (ec)
     throw std::runtime_error(path + ": cannot move the finished file into place: " + ec.message());
 }
 
-BedProduct readBedFile(const std::string& path, MaterialTable& mats) {
+BedProduct readBedFile(const std::string& path, MaterialTable& mats, BedExtra* extra) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   if (!std::filesystem::exists(path)) throw std::runtime_error(path + ": no such bed file");
   Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
@@ -510,7 +566,35 @@ BedProduct readBedFile(const std::string& path, MaterialTable& mats) {
     }
   }
   bed.engine_state = readEngineState(r, file);
+  if (extra) readExtra(r, file, *extra);
   return bed;
+}
+
+void registerBedCodecs(ModuleRegistry& registry) {
+  ProductCodec bed;
+  bed.extension = ".h5";
+  bed.save = [](const Product& p, const MaterialTable& mats, const std::filesystem::path& f) {
+    writeBedFile(dynamic_cast<const BedProduct&>(p), mats, f.string());
+  };
+  bed.load = [](const std::filesystem::path& f, MaterialTable& mats) -> std::shared_ptr<const Product> {
+    return std::make_shared<BedProduct>(readBedFile(f.string(), mats));
+  };
+  registry.addProductCodec(product::kBed, bed);
+  // Particles: their bodies as a bed with nothing else.
+  ProductCodec particles;
+  particles.extension = ".h5";
+  particles.save = [](const Product& p, const MaterialTable& mats, const std::filesystem::path& f) {
+    BedProduct b;
+    b.bodies = dynamic_cast<const ParticlesProduct&>(p).bodies;
+    writeBedFile(b, mats, f.string());
+  };
+  particles.load = [](const std::filesystem::path& f,
+                      MaterialTable& mats) -> std::shared_ptr<const Product> {
+    auto out = std::make_shared<ParticlesProduct>();
+    out->bodies = readBedFile(f.string(), mats).bodies;
+    return out;
+  };
+  registry.addProductCodec(product::kParticles, particles);
 }
 
 namespace {

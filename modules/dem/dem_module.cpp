@@ -5,9 +5,9 @@
 #include <fstream>
 
 #include "bed_io/bed_io.hpp"
-#include "dem/contention_watch.hpp"
 #include "dem/dem_module.hpp"
 #include "dem/engine.hpp"
+#include "dem/step_driver.hpp"
 #include "dem/time_step_params.hpp"
 #include "powderbed/interrupt.hpp"
 
@@ -51,6 +51,7 @@ struct DemConfig {
   double speed_threshold = -1.0;
   bool speed_mean = false;  // speed_measure: mean
   bool snapshots = true;
+  double checkpoint_interval = 600.0;
 };
 
 class DemModule final : public Module {
@@ -69,13 +70,23 @@ class DemModule final : public Module {
       walls.push_back(makeWall(w, mats));
     EngineSettings s = c_.engine;
     s.threads = ctx.threads();
+    // On --resume, the checkpoint this node left: the engine goes on from it exactly.
+    dem::StepDriver driver(ctx, mats, "dem", c_.checkpoint_interval);
+    const std::optional<dem::Checkpoint> ck = driver.resumeFrom();
     std::unique_ptr<Engine> engine;
     try {
-      engine = std::make_unique<Engine>(std::move(bodies), mats, s, walls, resume);
+      if (ck)
+        engine = std::make_unique<Engine>(ck->bed.bodies, mats, s, walls,
+                                          ck->bed.engine_state.get());
+      else
+        engine = std::make_unique<Engine>(std::move(bodies), mats, s, walls, resume);
     } catch (const std::invalid_argument& e) {
       throw std::runtime_error(e.what());
     }
     Engine& eng = *engine;
+    if (ck && !eng.resumedExactly())
+      throw CheckpointError("checkpoint " + ck->file +
+                            " does not fit this node's bodies, walls or time step");
     ctx.info("dt " + formatQuantity(eng.dt(), UnitKind::kTime) + " (stable estimate " +
              formatQuantity(dem::ruleTimeStep(eng.bodies(), mats, s.dt_rule, s.dt_fraction),
                             UnitKind::kTime) +
@@ -106,6 +117,15 @@ class DemModule final : public Module {
       csv << (k ? "," : "") << series->names[k] << " [" << series->units[k] << "]";
     csv << "\n";
     int snapshot_index = 0;
+    auto writeRow = [&](const std::vector<double>& row) {
+      char buf[32];
+      for (std::size_t k = 0; k < row.size() && k < series->columns.size(); ++k) {
+        series->columns[k].push_back(row[k]);
+        std::snprintf(buf, sizeof buf, "%.10g", row[k]);
+        csv << (k ? "," : "") << buf;
+      }
+      csv << "\n";
+    };
     auto record = [&]() {
       std::vector<double> row = {eng.time(), eng.kineticEnergy(), eng.coordinationNumber(),
                                  static_cast<double>(eng.contactCount())};
@@ -115,13 +135,8 @@ class DemModule final : public Module {
                                L.torque[2], L.peak});
       }
       eng.resetLoads();
-      char buf[32];
-      for (std::size_t k = 0; k < row.size(); ++k) {
-        series->columns[k].push_back(row[k]);
-        std::snprintf(buf, sizeof buf, "%.10g", row[k]);
-        csv << (k ? "," : "") << buf;
-      }
-      csv << "\n" << std::flush;
+      writeRow(row);
+      csv << std::flush;
       if (c_.snapshots) {
         char name[32];
         std::snprintf(name, sizeof name, "bed_%04d.h5", snapshot_index);
@@ -130,10 +145,20 @@ class DemModule final : public Module {
       ++snapshot_index;
     };
 
-    record();
-    // duration and min_duration count from here (a resumed engine starts at its own time).
-    const long long first_step = eng.stepCount();
-    const double t0 = eng.time();
+    // duration and min_duration count from here (a resumed engine starts at its own
+    // time; a resumed checkpoint from where its first try started).
+    long long first_step = eng.stepCount();
+    double t0 = eng.time();
+    if (ck) {
+      first_step = static_cast<long long>(ck->loop.get("first_step"));
+      t0 = ck->loop.get("t0");
+      snapshot_index = static_cast<int>(ck->loop.get("snapshot_index"));
+      for (const auto& row : ck->loop.rows)
+        writeRow(row);
+      csv << std::flush;
+    } else {
+      record();
+    }
     // Step counts are whole numbers of steps: refuse what no run could reach (and what
     // would overflow the count) instead of stopping at t = 0.
     for (const auto& [key, span] : {std::pair<const char*, double>{"duration", c_.duration},
@@ -149,28 +174,25 @@ class DemModule final : public Module {
     const long long total = static_cast<long long>(std::ceil(c_.duration / eng.dt() - 1e-9));
     const long long per_output =
         std::max(1LL, static_cast<long long>(std::llround(c_.output_interval / eng.dt())));
-    Progress progress(ctx.progress(), ctx.nodePath(), static_cast<std::uint64_t>(total));
     auto stepsDone = [&]() { return eng.stepCount() - first_step; };
-    dem::ContentionWatch watchContention;
+    driver.start(
+        eng, static_cast<std::uint64_t>(total),
+        [&](dem::LoopState& st) {
+          st.set("first_step", static_cast<double>(first_step));
+          st.set("t0", t0);
+          st.set("snapshot_index", snapshot_index);
+          st.rows = dem::seriesRows(*series);
+        },
+        [&]() {
+          record();
+          writeFinal(eng, mats, dir);
+        },
+        "during the DEM run");
+    if (ck) driver.resume(*ck);
     std::string why_stopped = "reached the duration";
     try {
-      while (stepsDone() < total) {
-        const long long chunk = std::min(per_output, total - stepsDone());
-        // Steps in slices so that an interrupt is seen within a fraction of a second.
-        for (long long done = 0; done < chunk;) {
-          const long long slice = std::min<long long>(chunk - done, 200);
-          eng.step(slice);
-          done += slice;
-          progress.update(static_cast<std::uint64_t>(stepsDone()));
-          watchContention(eng, progress, ctx);
-          if (stopRequested()) {
-            record();
-            writeFinal(eng, mats, dir);
-            ctx.warn("interrupted at t = " + std::to_string(eng.time()) +
-                     " s; bed and series saved");
-            throw Interrupted{"during the DEM run"};
-          }
-        }
+      while (driver.resumingInside() || stepsDone() < total) {
+        driver.advance(std::min(per_output, total - stepsDone()));
         record();
         if (eng.time() - t0 >= c_.min_duration && c_.ke_threshold >= 0 &&
             eng.kineticEnergy(c_.ke_translational) < c_.ke_threshold) {
@@ -207,6 +229,7 @@ class DemModule final : public Module {
     ctx.metric("contact_count", static_cast<double>(eng.contactCount()), "1");
     io.setOutput("bed", bed);
     io.setOutput("timeseries", series);
+    driver.finish();
   }
 
  private:
@@ -302,6 +325,7 @@ void registerDemModule(ModuleRegistry& registry) {
           .def("50 m/s")
           .positive(),
       param::boolean("snapshots", "write a bed file (HDF5) at every output").def("true"),
+      dem::checkpointIntervalParam(),
       param::sectionList("walls", wallFields(), "walls: planes, boxes and cylinders with motion")
           .def("[]"),
   };
@@ -330,6 +354,7 @@ void registerDemModule(ModuleRegistry& registry) {
     c.speed_mean = p.string("speed_measure") == "mean";
     c.min_duration = p.real("min_duration");
     c.snapshots = p.boolean("snapshots");
+    c.checkpoint_interval = p.real("checkpoint_interval");
     c.walls = p.sections("walls");
     for (std::size_t i = 0; i < c.walls.size(); ++i) {
       const Params& w = c.walls[i];

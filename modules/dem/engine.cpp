@@ -441,6 +441,30 @@ Engine::Loads Engine::loads(int handle) const {
   return out;
 }
 
+std::vector<double> Engine::loadSums() const {
+  std::vector<double> out;
+  for (const auto& L : impl_->load_watches)
+    out.insert(out.end(), {static_cast<double>(L.steps), L.f[0], L.f[1], L.f[2], L.t[0], L.t[1],
+                           L.t[2], L.magnitude, L.peak});
+  return out;
+}
+
+void Engine::setLoadSums(const std::vector<double>& v) {
+  if (v.size() != 9 * impl_->load_watches.size())
+    throw std::invalid_argument("setLoadSums: " + std::to_string(v.size()) + " values for " +
+                                std::to_string(impl_->load_watches.size()) + " watched groups");
+  std::size_t k = 0;
+  for (auto& L : impl_->load_watches) {
+    L.steps = static_cast<long long>(v[k++]);
+    for (double& x : L.f)
+      x = v[k++];
+    for (double& x : L.t)
+      x = v[k++];
+    L.magnitude = v[k++];
+    L.peak = v[k++];
+  }
+}
+
 void Engine::resetLoads() {
   for (auto& L : impl_->load_watches) {
     const auto walls = std::move(L.walls);

@@ -177,6 +177,11 @@ class Engine {
   Loads loads(int handle) const;
   /// Starts every watched group's sums afresh (at each output row).
   void resetLoads();
+  /// The watched groups' running sums (9 per group: steps, force 3, torque 3, sum of |F|,
+  /// peak), for a checkpoint; setLoadSums() puts them back into the same groups, watched
+  /// in the same order. Throws std::invalid_argument when the count does not fit.
+  std::vector<double> loadSums() const;
+  void setLoadSums(const std::vector<double>& sums);
 
   double kineticEnergy() const;  // translational + rotational, J
   /// Translational only, sum of m v^2 / 2, J (LIGGGHTS' `ke`): spheres rolling on a plate

@@ -5,9 +5,9 @@
 #include <sstream>
 
 #include "bed_io/bed_io.hpp"
-#include "dem/contention_watch.hpp"
 #include "dem/engine.hpp"
 #include "dem/settle_rule.hpp"
+#include "dem/step_driver.hpp"
 #include "dem/time_step_params.hpp"
 #include "powderbed/interrupt.hpp"
 #include "spread/pile_cache.hpp"
@@ -45,6 +45,7 @@ struct SpreadConfig {
   double back_x = 0, back_height = 2e-3, back_thickness = 100e-6;
   std::string back_material = "steel_316L";
   bool pile_cache = true;
+  double checkpoint_interval = 600.0;
   dem::EngineSettings engine;
 };
 
@@ -211,7 +212,10 @@ class SpreadModule final : public Module {
     CachedPile cached;
     bool reuse = false;
     std::unique_ptr<PileLock> pile_lock;
-    if (c_.pile_cache && c_.settle_before && !resume) {
+    // On --resume, the checkpoint this node left: the engine goes on from it exactly.
+    dem::StepDriver driver(ctx, mats, "spread", c_.checkpoint_interval);
+    const std::optional<dem::Checkpoint> ck = driver.resumeFrom();
+    if (c_.pile_cache && c_.settle_before && !resume && !ck) {
       pile_key = pileKey(bodies, settleText(mats));
       reuse = findPile(ctx.cacheDir(), pile_key, mats, cached);
       if (!reuse) {
@@ -227,7 +231,10 @@ class SpreadModule final : public Module {
     }
     std::unique_ptr<Engine> engine;
     try {
-      if (reuse)
+      if (ck)
+        engine = std::make_unique<Engine>(ck->bed.bodies, mats, s, walls,
+                                          ck->bed.engine_state.get());
+      else if (reuse)
         engine = std::make_unique<Engine>(cached.bed.bodies, mats, s, walls,
                                           cached.bed.engine_state.get());
       else
@@ -240,6 +247,9 @@ class SpreadModule final : public Module {
       throw std::runtime_error((ctx.cacheDir() / ("pile_" + pile_key + ".h5")).string() +
                                " does not fit this case (another build or a damaged file): "
                                "delete it, or set pile_cache: false");
+    if (ck && !eng.resumedExactly())
+      throw CheckpointError("checkpoint " + ck->file +
+                            " does not fit this node's bodies, walls or time step");
     const std::size_t nrec = eng.wallCount() - static_cast<std::size_t>(rec);
     ctx.info("layer " + std::to_string(c_.layer_index) + ": " + std::to_string(generated) +
              " bodies (" + std::to_string(frozen) + " frozen), " + (c_.blade ? "blade" : "roller") +
@@ -281,9 +291,21 @@ class SpreadModule final : public Module {
       });
       return gone_count;
     };
+    auto writeRow = [&](const std::vector<double>& row) {
+      char buf[32];
+      for (std::size_t k = 0; k < row.size() && k < series->columns.size(); ++k) {
+        series->columns[k].push_back(row[k]);
+        std::snprintf(buf, sizeof buf, "%.10g", row[k]);
+        csv << (k ? "," : "") << buf;
+      }
+      csv << "\n";
+    };
+    // The loop state: what a checkpoint keeps beside the engine (save() below).
     int phase = 0, snapshot = 0;
     double peak = 0.0, force_sum = 0.0;
     long long force_steps = 0;
+    double settle_t0 = 0.0, settle_wait = 0.0;  // of the settle under way
+    long long travel_k = 0, travel_steps = 0;   // steps of the pass done, and in all
     std::vector<std::size_t> rec_walls;
     for (std::size_t w = 0; w < nrec; ++w)
       rec_walls.push_back(static_cast<std::size_t>(rec) + w);
@@ -319,13 +341,8 @@ class SpreadModule final : public Module {
                                        eng.coordinationNumber(),
                                        static_cast<double>(eng.contactCount()),
                                        gone};
-      char buf[32];
-      for (std::size_t k = 0; k < row.size(); ++k) {
-        series->columns[k].push_back(row[k]);
-        std::snprintf(buf, sizeof buf, "%.10g", row[k]);
-        csv << (k ? "," : "") << buf;
-      }
-      csv << "\n" << std::flush;
+      writeRow(row);
+      csv << std::flush;
       if (c_.snapshots) {
         char name[32];
         std::snprintf(name, sizeof name, "bed_%04d.h5", snapshot++);
@@ -338,44 +355,51 @@ class SpreadModule final : public Module {
         static_cast<long long>(((c_.settle_before ? c_.settle.max_time : 0.0) +
                                 (end - c_.x0) / c_.speed + c_.settle.max_time) /
                                eng.dt());
-    Progress progress(ctx.progress(), ctx.nodePath(), static_cast<std::uint64_t>(expected));
-    dem::ContentionWatch watchContention;
-    long long done_steps = 0;
-    auto advance = [&](long long n) {
-      for (long long k = 0; k < n;) {
-        const long long slice = std::min<long long>(n - k, 200);
-        eng.step(slice);
-        k += slice;
-        done_steps += slice;
-        progress.update(static_cast<std::uint64_t>(done_steps));
-        watchContention(eng, progress, ctx);
-        if (stopRequested()) {
+    driver.start(
+        eng, static_cast<std::uint64_t>(expected),
+        [&](dem::LoopState& st) {
+          st.set("phase", phase);
+          st.set("snapshot", snapshot);
+          st.set("peak", peak);
+          st.set("force_sum", force_sum);
+          st.set("force_steps", static_cast<double>(force_steps));
+          st.set("settle_t0", settle_t0);
+          st.set("settle_wait", settle_wait);
+          st.set("travel_k", static_cast<double>(travel_k));
+          st.set("travel_steps", static_cast<double>(travel_steps));
+          st.set("start", start);
+          st.set("pile_reused", reuse ? 1.0 : 0.0);
+          st.rows = dem::seriesRows(*series);
+        },
+        [&]() {
           record();
           writeBedFile(eng.snapshot(), mats, (dir / "bed_final.h5").string());
-          ctx.warn("interrupted at t = " + std::to_string(eng.time()) + " s; bed and series saved");
-          throw Interrupted{"during spreading"};
-        }
-      }
-    };
+        },
+        "during spreading");
+    // A settle resumed from a checkpoint keeps its start time and wait.
+    bool settle_resumed = false;
     auto settle = [&](const char* what, bool from_rest) {
-      const double t0 = eng.time();
-      // Powder released from rest has little kinetic energy at first: wait at least
-      // for the highest body to have fallen to the substrate (1.5 x the free-fall time).
-      double high = 0.0;
-      for (std::size_t i = 0; i < eng.bodies().size(); ++i)
-        if (!(eng.bodies().flags[i] & kBodyFrozen))
-          high = std::max(high, eng.bodies().pz[i] - c_.substrate_z);
       const dem::SettleRule& rule = c_.settle;
-      const double wait =
-          from_rest ? std::min(rule.max_time,
-                               std::max(rule.min_time, dem::fallWaitTime(high, c_.engine.gravity)))
-                    : rule.min_time;
-      while (eng.time() - t0 < rule.max_time) {
-        advance(per_output);
+      if (!settle_resumed) {
+        settle_t0 = eng.time();
+        // Powder released from rest has little kinetic energy at first: wait at least
+        // for the highest body to have fallen to the substrate (1.5 x the free-fall time).
+        double high = 0.0;
+        for (std::size_t i = 0; i < eng.bodies().size(); ++i)
+          if (!(eng.bodies().flags[i] & kBodyFrozen))
+            high = std::max(high, eng.bodies().pz[i] - c_.substrate_z);
+        settle_wait = from_rest ? std::min(rule.max_time,
+                                           std::max(rule.min_time,
+                                                    dem::fallWaitTime(high, c_.engine.gravity)))
+                                : rule.min_time;
+      }
+      settle_resumed = false;
+      while (driver.resumingInside() || eng.time() - settle_t0 < rule.max_time) {
+        driver.advance(per_output);
         record();
-        if (eng.time() - t0 >= wait && rule.met(eng)) {
+        if (eng.time() - settle_t0 >= settle_wait && rule.met(eng)) {
           ctx.info(std::string(what) + " settled in " +
-                   formatQuantity(eng.time() - t0, UnitKind::kTime) + " (" +
+                   formatQuantity(eng.time() - settle_t0, UnitKind::kTime) + " (" +
                    rule.describe(rule.value(eng)) + ")");
           return;
         }
@@ -384,79 +408,92 @@ class SpreadModule final : public Module {
                formatQuantity(rule.max_time, UnitKind::kTime) + " (" +
                rule.describe(rule.value(eng)) + ")");
     };
+    int resumed_phase = -1;
+    if (ck) {
+      const dem::LoopState& st = ck->loop;
+      resumed_phase = phase = static_cast<int>(st.get("phase"));
+      snapshot = static_cast<int>(st.get("snapshot"));
+      peak = st.get("peak");
+      force_sum = st.get("force_sum");
+      force_steps = static_cast<long long>(st.get("force_steps"));
+      settle_t0 = st.get("settle_t0");
+      settle_wait = st.get("settle_wait");
+      travel_k = static_cast<long long>(st.get("travel_k"));
+      travel_steps = static_cast<long long>(st.get("travel_steps"));
+      start = st.get("start");
+      reuse = st.get("pile_reused") != 0.0;
+      settle_resumed = phase != 1;
+      for (const auto& row : st.rows)
+        writeRow(row);
+      csv << std::flush;
+      driver.resume(*ck);
+    }
     try {
-      if (!reuse) record();
-      if (reuse) {
+      if (!reuse && !ck) record();
+      if (reuse && !ck) {
         // The rows the settle wrote, as it wrote them; then on from the saved state.
-        char buf[32];
-        for (const auto& row : cached.rows) {
-          for (std::size_t k = 0; k < row.size() && k < series->columns.size(); ++k) {
-            series->columns[k].push_back(row[k]);
-            std::snprintf(buf, sizeof buf, "%.10g", row[k]);
-            csv << (k ? "," : "") << buf;
-          }
-          csv << "\n";
-        }
+        for (const auto& row : cached.rows)
+          writeRow(row);
         csv << std::flush;
-        done_steps = eng.stepCount();
-        progress.update(static_cast<std::uint64_t>(done_steps));
+        driver.setDone(eng.stepCount());
         ctx.info("pile: reusing the settled pile " +
                  (ctx.cacheDir() / ("pile_" + pile_key + ".h5")).string() +
                  " (settled to t = " + formatQuantity(eng.time(), UnitKind::kTime) +
                  " by an earlier case with the same powder and settle)");
-      } else if (c_.settle_before) {
+      } else if (c_.settle_before && resumed_phase <= 0) {
         settle("pile", true);
         if (!pile_key.empty()) {
-          std::vector<std::vector<double>> rows(series->columns.front().size());
-          for (std::size_t r = 0; r < rows.size(); ++r)
-            for (const auto& col : series->columns)
-              rows[r].push_back(col[r]);
-          storePile(ctx.cacheDir(), pile_key, eng.snapshot(), rows, mats);
+          storePile(ctx.cacheDir(), pile_key, eng.snapshot(), dem::seriesRows(*series), mats);
           pile_lock.reset();
         }
       }
-      // Where the recoater starts: just behind everything it would touch.
-      if (c_.start_auto) {
-        start = 1e300;
-        const double zc = lowest + (c_.blade ? 0.0 : R);
-        for (std::size_t i = 0; i < eng.bodies().size(); ++i) {
-          if (bodyTop(eng.bodies(), i) <= lowest) continue;
-          double clear;
-          if (c_.blade) {
-            clear = eng.bodies().px[i] - eng.bodies().radius[i] - 0.5 * c_.blade_thickness;
-          } else {
-            const double dz = eng.bodies().pz[i] - zc, reach = R + eng.bodies().radius[i];
-            clear = eng.bodies().px[i] - std::sqrt(std::max(0.0, reach * reach - dz * dz));
+      if (resumed_phase <= 0) {
+        // Where the recoater starts: just behind everything it would touch.
+        if (c_.start_auto) {
+          start = 1e300;
+          const double zc = lowest + (c_.blade ? 0.0 : R);
+          for (std::size_t i = 0; i < eng.bodies().size(); ++i) {
+            if (bodyTop(eng.bodies(), i) <= lowest) continue;
+            double clear;
+            if (c_.blade) {
+              clear = eng.bodies().px[i] - eng.bodies().radius[i] - 0.5 * c_.blade_thickness;
+            } else {
+              const double dz = eng.bodies().pz[i] - zc, reach = R + eng.bodies().radius[i];
+              clear = eng.bodies().px[i] - std::sqrt(std::max(0.0, reach * reach - dz * dz));
+            }
+            start = std::min(start, clear - 2e-6);
           }
-          start = std::min(start, clear - 2e-6);
+          if (start == 1e300) start = c_.x0;  // nothing above the gap: from the start
         }
-        if (start == 1e300) start = c_.x0;  // nothing above the gap: from the start
+        if (!(end > start))
+          throw std::runtime_error(
+              "the recoater would start at x = " + formatQuantity(start, UnitKind::kLength) +
+              ", not before its end " + formatQuantity(end, UnitKind::kLength));
+        placeRecoater();
+        ctx.info("recoater from x = " + formatQuantity(start, UnitKind::kLength) + " to " +
+                 formatQuantity(end, UnitKind::kLength) + " at " +
+                 formatQuantity(c_.speed, UnitKind::kVelocity));
+        phase = 1;
+        for (std::size_t w = 0; w < nrec; ++w)
+          eng.setWallMotion(rec + w, {c_.speed, 0, 0}, {0, c_.blade ? 0.0 : omega, 0});
+        travel_steps = static_cast<long long>(std::ceil((end - start) / c_.speed / eng.dt()));
+        travel_k = 0;
+        // The estimate made before the start was known assumed a start at x0.
+        driver.setExpected(static_cast<std::uint64_t>(
+            driver.doneSteps() + travel_steps +
+            static_cast<long long>(c_.settle.max_time / eng.dt())));
       }
-      if (!(end > start))
-        throw std::runtime_error(
-            "the recoater would start at x = " + formatQuantity(start, UnitKind::kLength) +
-            ", not before its end " + formatQuantity(end, UnitKind::kLength));
-      placeRecoater();
-      ctx.info("recoater from x = " + formatQuantity(start, UnitKind::kLength) + " to " +
-               formatQuantity(end, UnitKind::kLength) + " at " +
-               formatQuantity(c_.speed, UnitKind::kVelocity));
-      phase = 1;
-      for (std::size_t w = 0; w < nrec; ++w)
-        eng.setWallMotion(rec + w, {c_.speed, 0, 0}, {0, c_.blade ? 0.0 : omega, 0});
-      const long long travel_steps =
-          static_cast<long long>(std::ceil((end - start) / c_.speed / eng.dt()));
-      // The estimate made before the start was known assumed a start at x0.
-      progress.setTotal(static_cast<std::uint64_t>(
-          done_steps + travel_steps + static_cast<long long>(c_.settle.max_time / eng.dt())));
-      for (long long k = 0; k < travel_steps;) {
-        const long long chunk = std::min(per_output, travel_steps - k);
-        advance(chunk);
-        k += chunk;
-        record();
+      if (resumed_phase <= 1) {
+        while (travel_k < travel_steps) {
+          const long long chunk = std::min(per_output, travel_steps - travel_k);
+          driver.advance(chunk);
+          travel_k += chunk;
+          record();
+        }
+        for (std::size_t w = 0; w < nrec; ++w)
+          eng.setWallMotion(rec + w, {0, 0, 0}, {0, 0, 0});
+        phase = 2;
       }
-      for (std::size_t w = 0; w < nrec; ++w)
-        eng.setWallMotion(rec + w, {0, 0, 0}, {0, 0, 0});
-      phase = 2;
       settle("layer", false);
     } catch (const dem::EngineError& e) {
       csv.flush();
@@ -526,6 +563,7 @@ class SpreadModule final : public Module {
     ctx.metric("steps", static_cast<double>(eng.stepCount()), "1");
     io.setOutput("bed", bed);
     io.setOutput("timeseries", series);
+    driver.finish();
   }
 
  private:
@@ -620,6 +658,7 @@ void registerSpreadModule(ModuleRegistry& registry) {
                      "keep the settled pile in the run's cache folder (a sweep's is shared) and "
                      "reuse it in every case with the same powder and settle, bit for bit")
           .def("true"),
+      dem::checkpointIntervalParam(),
       param::string("recoater_material", "recoater material").def("steel_316L"),
       param::string("substrate_material", "substrate material").def("steel_316L"),
       param::boolean("cohesion", "DMT cohesion (Eq. 6)").def("true"),
@@ -667,6 +706,7 @@ void registerSpreadModule(ModuleRegistry& registry) {
     c.back_thickness = p.real("back_wall_thickness");
     c.back_material = p.string("back_wall_material");
     c.pile_cache = p.boolean("pile_cache");
+    c.checkpoint_interval = p.real("checkpoint_interval");
     if (c.back_wall != SpreadConfig::BackWall::kNone && !c.back_auto &&
         !(c.back_x >= c.x0 && c.back_x < c.x1))
       throw ParamError("back_wall_x", "back_wall_x must lie on the substrate, in domain_x");

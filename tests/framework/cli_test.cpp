@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include "powderbed/cli.hpp"
@@ -180,4 +181,134 @@ TEST_F(Cli, ThreadsAreCappedAtTheCoresThisProcessMayUse) {
   const std::string log2 = powderbed::testing::readFile(fs::path(dflt) / "run.log");
   EXPECT_NE(log2.find("threads: " + n + " of "), std::string::npos) << log2;
   EXPECT_EQ(log2.find("is more than the"), std::string::npos) << log2;
+}
+
+namespace {
+
+// Spheres as text, for the resume tests (the bed file module is not in these tests).
+ProductCodec sphereCodec() {
+  ProductCodec c;
+  c.extension = ".txt";
+  c.save = [](const Product& p, const MaterialTable&, const fs::path& f) {
+    std::ofstream out(f);
+    out.precision(17);
+    const BodyStore& b = dynamic_cast<const ParticlesProduct&>(p).bodies;
+    for (std::size_t i = 0; i < b.size(); ++i)
+      out << b.px[i] << " " << b.py[i] << " " << b.pz[i] << " " << b.radius[i] << "\n";
+  };
+  c.load = [](const fs::path& f, MaterialTable&) -> std::shared_ptr<const Product> {
+    auto out = std::make_shared<ParticlesProduct>();
+    std::ifstream in(f);
+    double x, y, z, r;
+    while (in >> x >> y >> z >> r)
+      out->bodies.addSphere({x, y, z}, r, 0, 1000.0);
+    return out;
+  };
+  return c;
+}
+
+const char* kStopping = R"(
+pipeline: {name: stopping}
+nodes:
+  src: {module: t_source, params: {count: 4}}
+  stop: {module: t_stop}
+  sink: {module: t_sink, inputs: {particles: src.particles}}
+)";
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+}  // namespace
+
+// An interrupted run goes on with --resume: the nodes that finished are restored, not
+// run again, and what they measured is in metrics.json; a finished run stays finished.
+TEST_F(Cli, ResumeRestoresFinishedNodesAndRunsTheRest) {
+  registry.addProductCodec(product::kParticles, sphereCodec());
+  const std::string file = tmp.write("stopping.yaml", kStopping);
+  const fs::path dir = tmp.path() / "run";
+  EXPECT_EQ(cli({"run", file, "--out", dir.string(), "--log-level", "off"}), kExitRunFailed);
+  const auto& log = powderbed::testing::executionLog();
+  ASSERT_EQ(log.size(), 2u);  // src and stop (in the graph's order), then the stop
+  EXPECT_EQ(slurp(dir / "metrics.json").find("\"count\""), std::string::npos);
+  clearStopRequest();
+  powderbed::testing::executionLog().clear();
+  EXPECT_EQ(cli({"run", "--resume", dir.string(), "--log-level", "off"}), kExitOk) << err.str();
+  ASSERT_EQ(log, std::vector<std::string>{"sink"});
+  const std::string metrics = slurp(dir / "metrics.json");
+  EXPECT_NE(metrics.find("\"before_stop\""), std::string::npos);  // stop's, restored
+  EXPECT_NE(metrics.find("\"count\""), std::string::npos);
+  EXPECT_NE(metrics.find("\"status\": \"ok\""), std::string::npos);
+  powderbed::testing::executionLog().clear();
+  EXPECT_EQ(cli({"run", "--resume", dir.string(), "--log-level", "off"}), kExitOk);
+  EXPECT_TRUE(log.empty());
+  EXPECT_EQ(slurp(dir / "metrics.json"), metrics);
+}
+
+TEST_F(Cli, ResumeRefusesOtherSettingsAChangedPipelineAndDamagedRecords) {
+  registry.addProductCodec(product::kParticles, sphereCodec());
+  const std::string file = tmp.write("stopping.yaml", kStopping);
+  const fs::path dir = tmp.path() / "run";
+  EXPECT_EQ(cli({"run", file, "--out", dir.string(), "--log-level", "off"}), kExitRunFailed);
+  clearStopRequest();
+  for (const std::vector<std::string>& bad :
+       {std::vector<std::string>{"run", file, "--resume", dir.string()},
+        {"run", "--resume", dir.string(), "--set", "src.count=5"},
+        {"run", "--resume", dir.string(), "--seed", "4"},
+        {"run", "--resume", dir.string(), "--out", "elsewhere"},
+        {"run", file, "--restart-unfinished"},
+        {"run", "--resume", (tmp.path() / "nothing-here").string()}}) {
+    EXPECT_EQ(cli(bad), kExitBadInput) << bad[2];
+    EXPECT_FALSE(err.str().empty());
+  }
+  EXPECT_NE(err.str().find("holds no run that can be resumed"), std::string::npos) << err.str();
+  // A damaged record of a finished node: named, exit 2; --restart-unfinished runs it again.
+  {
+    std::ofstream cut(dir / "resume" / "nodes" / "src" / "done.txt", std::ios::trunc);
+    cut << "# powderbed node record\nnode\tsrc\n";
+  }
+  powderbed::testing::executionLog().clear();
+  EXPECT_EQ(cli({"run", "--resume", dir.string(), "--log-level", "error"}), kExitBadInput);
+  EXPECT_NE(err.str().find("done.txt is truncated"), std::string::npos) << err.str();
+  EXPECT_NE(err.str().find("--restart-unfinished"), std::string::npos) << err.str();
+  EXPECT_EQ(cli({"run", "--resume", dir.string(), "--restart-unfinished", "--log-level", "off"}),
+            kExitOk)
+      << err.str();
+  EXPECT_EQ(powderbed::testing::executionLog(), (std::vector<std::string>{"src", "sink"}));
+  // The pipeline file edited since: refused.
+  tmp.write("stopping.yaml", std::string(kStopping) + "variables: {extra: 1}\n");
+  fs::remove(dir / "resume" / "result.txt");
+  EXPECT_EQ(cli({"run", "--resume", dir.string()}), kExitBadInput);
+  EXPECT_NE(err.str().find("has changed since the run"), std::string::npos) << err.str();
+}
+
+// A sweep stopped in its first case goes on case by case: cases that finished are kept
+// (not run again), and summary.csv ends with every case.
+TEST_F(Cli, ResumedSweepKeepsFinishedCasesAndEndsWithEveryCase) {
+  registry.addProductCodec(product::kParticles, sphereCodec());
+  const std::string file = tmp.write("sweep.yaml", std::string(kStopping) + R"(sweep:
+  parameters:
+    src.count: [2, 3, 4]
+)");
+  const fs::path dir = tmp.path() / "sweep";
+  EXPECT_EQ(cli({"run", file, "--out", dir.string(), "-j", "1", "--log-level", "off"}),
+            kExitRunFailed);
+  // Each try finishes one case and stops in the next one's t_stop.
+  int tries = 1;
+  for (; tries < 8; ++tries) {
+    clearStopRequest();
+    if (cli({"run", "--resume", dir.string(), "-j", "1", "--log-level", "off"}) == kExitOk) break;
+  }
+  EXPECT_EQ(tries, 3);
+  // Over all the tries every node of every case ran exactly once.
+  std::map<std::string, int> runs;
+  for (const auto& n : powderbed::testing::executionLog())
+    ++runs[n];
+  EXPECT_EQ(runs, (std::map<std::string, int>{{"src", 3}, {"stop", 3}, {"sink", 3}}));
+  const std::string summary = slurp(dir / "summary.csv");
+  for (const char* row : {"\ncase_000,ok,2,1,2,", "\ncase_001,ok,3,1,3,", "\ncase_002,ok,4,1,4,"})
+    EXPECT_NE(summary.find(row), std::string::npos) << summary;
 }

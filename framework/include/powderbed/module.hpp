@@ -15,6 +15,7 @@
 #include <memory>
 #include <mutex>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -101,6 +102,10 @@ class MetricsSink {
     std::lock_guard<std::mutex> lock(mutex_);
     metrics_.push_back(std::move(m));
   }
+  std::size_t size() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return metrics_.size();
+  }
   std::vector<RecordedMetric> snapshot() const {
     std::lock_guard<std::mutex> lock(mutex_);
     return metrics_;
@@ -124,6 +129,10 @@ class RunContext {
     MaterialTable* materials = nullptr;
     std::uint64_t seed = 1;
     int threads = 1;
+    /// `powderbed run --resume`: a module that left a checkpoint in its node folder goes
+    /// on from it; with `restart_unfinished` it starts over instead.
+    bool resume = false;
+    bool restart_unfinished = false;
   };
 
   RunContext(const Shared& shared, std::string node_path, std::filesystem::path node_dir,
@@ -163,6 +172,9 @@ class RunContext {
 
   /// True once the user asked the run to stop; long loops check it at step boundaries.
   bool stopRequested() const;
+  /// True when this run continues an interrupted one (`powderbed run --resume`) and a
+  /// module should take up the checkpoint it left, if any (see resumeCheckpoints()).
+  bool resuming() const { return shared_.resume && !shared_.restart_unfinished; }
 
  private:
   Shared shared_;
@@ -172,6 +184,24 @@ class RunContext {
   VariableScope variables_;
   int iteration_;
   std::mt19937_64 rng_;
+};
+
+/// A checkpoint or a finished node's saved outputs that cannot be used (damaged,
+/// truncated, or made by other parameters): bad input, exit code 2. The message names the
+/// file; `powderbed run --resume DIR --restart-unfinished` starts the node over instead.
+class CheckpointError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Saves and loads one product type, so that `--resume` can restore a finished node's
+/// outputs instead of running it again. Loading must give back the same values, bit for
+/// bit. `load` throws std::runtime_error naming the file.
+struct ProductCodec {
+  std::string extension;  // of the file, e.g. ".h5"
+  std::function<void(const Product&, const MaterialTable&, const std::filesystem::path&)> save;
+  std::function<std::shared_ptr<const Product>(const std::filesystem::path&, MaterialTable&)>
+      load;
 };
 
 class Module {
@@ -222,7 +252,14 @@ class ModuleRegistry {
   void addCommand(const std::string& name, Command c) { commands_[name] = std::move(c); }
   const std::map<std::string, Command>& commands() const { return commands_; }
 
+  /// How a product type is saved for `--resume` (the bed file module registers beds and
+  /// particles; metrics, time series and image lists are built in). nullptr: a node with
+  /// an output of this type runs again on resume (it is deterministic, only slower).
+  void addProductCodec(const std::string& type, ProductCodec c) { codecs_[type] = std::move(c); }
+  const ProductCodec* productCodec(const std::string& type) const;
+
  private:
+  std::map<std::string, ProductCodec> codecs_;
   std::map<std::string, Command> commands_;
   std::map<std::string, ModuleInfo> modules_;
   std::map<std::string, RunFinisher> finishers_;

@@ -26,6 +26,9 @@ class ProgressReporter {
   /// A short remark shown at the end of the stage's line until changed ("" for none),
   /// e.g. that another process is competing for the cores. begin() clears it.
   void setNote(const std::string& note);
+  /// The units done before this stage began here (a resumed run's): the rate and the ETA
+  /// count only what is done from now on.
+  void setStart(std::uint64_t done);
   void end();
   /// Clears a terminal line (before a log line is printed).
   void clearLine();
@@ -35,7 +38,8 @@ class ProgressReporter {
   static std::string formatDuration(double seconds);
   /// The line shown, e.g. "spread: 42.0% 1.2e+04 steps/s ETA 1m 05s" (for tests too).
   static std::string formatLine(const std::string& stage, std::uint64_t done, std::uint64_t total,
-                                double elapsed_s, const std::string& unit);
+                                double elapsed_s, const std::string& unit,
+                                std::uint64_t start = 0);
 
  private:
   void print(bool final);
@@ -45,7 +49,7 @@ class ProgressReporter {
   double plain_interval_s_;
   std::mutex mutex_;
   std::string stage_, unit_, note_;
-  std::uint64_t total_ = 0, done_ = 0;
+  std::uint64_t total_ = 0, done_ = 0, start_done_ = 0;
   Clock::time_point start_, last_print_;
   bool active_ = false, line_shown_ = false;
 };
@@ -71,6 +75,9 @@ class Progress {
   }
   void setNote(const std::string& note) {
     if (r_) r_->setNote(note);
+  }
+  void setStart(std::uint64_t done) {
+    if (r_) r_->setStart(done);
   }
 
  private:

@@ -2,7 +2,9 @@
 // metrics.json, and sweeps with summary.csv.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -33,6 +35,12 @@ struct RunOptions {
   /// Where modules keep results that other cases may reuse (RunContext::cacheDir());
   /// empty: <run_dir>/cache. A sweep's cases share the sweep's.
   std::filesystem::path cache_dir;
+  /// Go on with an interrupted run in run_dir (`powderbed run --resume`): nodes that
+  /// finished are restored from their records, a sweep's finished cases are kept, and the
+  /// node that was running goes on from its checkpoint (or, with restart_unfinished, from
+  /// its start).
+  bool resume = false;
+  bool restart_unfinished = false;
 };
 
 struct RunResult {
@@ -41,7 +49,23 @@ struct RunResult {
   std::string message;  // why it failed or where it stopped
   std::vector<RecordedMetric> metrics;
   std::vector<std::pair<std::string, double>> wall_times;  // node path, seconds
+  /// A failure that is the input's fault (a damaged checkpoint): exit code 2, not 1.
+  bool bad_input = false;
 };
+
+/// How a run was started, kept in <run>/resume/invocation.txt for `--resume`.
+struct Invocation {
+  std::string file;               // the pipeline file, absolute
+  std::vector<std::string> sets;  // --set overrides, in order
+  std::optional<std::uint64_t> seed;
+  std::string config_hash;  // of the pipeline as loaded, overrides applied
+};
+void writeInvocation(const std::filesystem::path& run_dir, const Invocation& inv);
+/// Throws RunFolderError when the folder holds no run that can be resumed.
+Invocation readInvocation(const std::filesystem::path& run_dir);
+/// <run>/resume/status: one word, ok, failed or interrupted, for batch scripts that
+/// resubmit an interrupted run (docs/cluster.md).
+void writeRunStatus(const std::filesystem::path& run_dir, RunResult::Status status);
 
 /// Runs a pipeline that passed validatePipeline(). Writes config.resolved.yaml and
 /// metrics.json (also when a node fails or the run is interrupted).

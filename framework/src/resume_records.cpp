@@ -1,0 +1,246 @@
+#include "resume_records.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cctype>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+
+namespace powderbed {
+namespace resume_detail {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string number(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+std::vector<std::string> fields(const std::string& line) {
+  std::vector<std::string> out(1);
+  for (char c : line) {
+    if (c == '\t')
+      out.emplace_back();
+    else
+      out.back() += c;
+  }
+  return out;
+}
+
+// A node path as a folder name: letters, digits, '_', '-' and '.' stay; the rest as %XX.
+std::string folderName(const std::string& path) {
+  std::string out;
+  for (unsigned char c : path) {
+    if (std::isalnum(c) || c == '_' || c == '-' || c == '.') {
+      out += static_cast<char>(c);
+    } else {
+      char buf[4];
+      std::snprintf(buf, sizeof buf, "%%%02X", c);
+      out += buf;
+    }
+  }
+  return out;
+}
+
+fs::path nodeFolder(const fs::path& run_dir, const std::string& node_path) {
+  return run_dir / "resume" / "nodes" / folderName(node_path);
+}
+
+// The lines between the magic first line and "# end"; nullopt if the file is absent.
+std::optional<std::vector<std::string>> readRecord(const fs::path& p, const std::string& magic) {
+  std::error_code ec;
+  if (!fs::exists(p, ec)) return std::nullopt;
+  std::ifstream in(p, std::ios::binary);
+  std::vector<std::string> lines;
+  for (std::string l; std::getline(in, l);)
+    lines.push_back(l);
+  if (lines.empty() || lines.front() != magic)
+    throw CheckpointError(p.string() + " is not a powderbed resume record (its first line is not '" +
+                          magic + "')");
+  if (lines.back() != "# end")
+    throw CheckpointError(p.string() + " is truncated (it has no end line)");
+  lines.pop_back();
+  lines.erase(lines.begin());
+  return lines;
+}
+
+double parse(const std::string& s, const fs::path& p) {
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || *end != '\0')
+    throw CheckpointError(p.string() + " is damaged: '" + s + "' is not a number");
+  return v;
+}
+
+std::string metricLine(const RecordedMetric& m) {
+  return m.node + "\t" + std::to_string(m.iteration) + "\t" + m.metric.name + "\t" +
+         m.metric.unit + "\t" + number(m.metric.value);
+}
+
+RecordedMetric parseMetric(const std::vector<std::string>& f, std::size_t at, const fs::path& p) {
+  if (f.size() != at + 5) throw CheckpointError(p.string() + " is damaged: a metric line is cut");
+  RecordedMetric m;
+  m.node = f[at];
+  m.iteration = static_cast<int>(parse(f[at + 1], p));
+  m.metric = {f[at + 2], parse(f[at + 4], p), f[at + 3]};
+  return m;
+}
+
+}  // namespace
+
+void writeFileAtomically(const fs::path& p, const std::string& text) {
+  const fs::path tmp = p.string() + ".part";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error("cannot write " + tmp.string());
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+    if (n <= 0) {
+      ::close(fd);
+      throw std::runtime_error("cannot write " + tmp.string() + " (disk full?)");
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  const bool synced = ::fsync(fd) == 0;
+  ::close(fd);
+  if (!synced) throw std::runtime_error("cannot flush " + tmp.string() + " to the disk");
+  std::error_code ec;
+  fs::rename(tmp, p, ec);
+  if (ec) throw std::runtime_error("cannot rename " + tmp.string() + ": " + ec.message());
+}
+
+bool writeNodeRecord(const fs::path& run_dir, const std::string& node_path,
+                     const ModuleRegistry& registry, const MaterialTable& materials,
+                     const std::map<std::string, std::shared_ptr<const Product>>& outputs,
+                     const std::vector<RecordedMetric>& metrics, double wall_s) {
+  for (const auto& [port, p] : outputs)
+    if (!p || !registry.productCodec(p->typeName())) return false;
+  const fs::path dir = nodeFolder(run_dir, node_path);
+  fs::create_directories(dir);
+  std::string t = "# powderbed node record\nnode\t" + node_path + "\nwall\t" + number(wall_s) + "\n";
+  for (const auto& [port, p] : outputs) {
+    const ProductCodec* c = registry.productCodec(p->typeName());
+    const std::string file = folderName(port) + c->extension;
+    c->save(*p, materials, dir / file);
+    t += "output\t" + port + "\t" + p->typeName() + "\t" + file + "\n";
+  }
+  for (const auto& m : metrics)
+    t += "metric\t" + metricLine(m) + "\n";
+  writeFileAtomically(dir / "done.txt", t + "# end\n");
+  return true;
+}
+
+std::optional<NodeRecord> readNodeRecord(const fs::path& run_dir, const std::string& node_path) {
+  const fs::path dir = nodeFolder(run_dir, node_path);
+  const fs::path p = dir / "done.txt";
+  const auto lines = readRecord(p, "# powderbed node record");
+  if (!lines) return std::nullopt;
+  NodeRecord r;
+  bool named = false;
+  for (const auto& l : *lines) {
+    const auto f = fields(l);
+    if (f[0] == "node" && f.size() == 2) {
+      if (f[1] != node_path)
+        throw CheckpointError(p.string() + " belongs to node '" + f[1] + "', not '" + node_path + "'");
+      named = true;
+    } else if (f[0] == "wall" && f.size() == 2) {
+      r.wall_s = parse(f[1], p);
+    } else if (f[0] == "output" && f.size() == 4) {
+      r.outputs.push_back({f[1], f[2], dir / f[3]});
+    } else if (f[0] == "metric") {
+      r.metrics.push_back(parseMetric(f, 1, p));
+    } else {
+      throw CheckpointError(p.string() + " is damaged: a line starts with '" + f[0] + "'");
+    }
+  }
+  if (!named) throw CheckpointError(p.string() + " is damaged: it names no node");
+  return r;
+}
+
+void writeRunRecord(const fs::path& run_dir, const RunResult& r) {
+  fs::create_directories(run_dir / "resume");
+  std::string t = "# powderbed run record\nstatus\tok\n";
+  for (const auto& m : r.metrics)
+    t += "metric\t" + metricLine(m) + "\n";
+  for (const auto& [node, s] : r.wall_times)
+    t += "wall\t" + node + "\t" + number(s) + "\n";
+  writeFileAtomically(run_dir / "resume" / "result.txt", t + "# end\n");
+}
+
+std::optional<RunResult> readRunRecord(const fs::path& run_dir) {
+  const fs::path p = run_dir / "resume" / "result.txt";
+  const auto lines = readRecord(p, "# powderbed run record");
+  if (!lines) return std::nullopt;
+  RunResult r;
+  for (const auto& l : *lines) {
+    const auto f = fields(l);
+    if (f[0] == "status" && f.size() == 2 && f[1] == "ok") continue;
+    if (f[0] == "metric") {
+      r.metrics.push_back(parseMetric(f, 1, p));
+    } else if (f[0] == "wall" && f.size() == 3) {
+      r.wall_times.emplace_back(f[1], parse(f[2], p));
+    } else {
+      throw CheckpointError(p.string() + " is damaged: a line starts with '" + f[0] + "'");
+    }
+  }
+  return r;
+}
+
+}  // namespace resume_detail
+
+void writeInvocation(const std::filesystem::path& run_dir, const Invocation& inv) {
+  std::filesystem::create_directories(run_dir / "resume");
+  std::string t = "# powderbed invocation\nfile\t" + inv.file + "\n";
+  for (const auto& s : inv.sets)
+    t += "set\t" + s + "\n";
+  if (inv.seed) t += "seed\t" + std::to_string(*inv.seed) + "\n";
+  t += "config\t" + inv.config_hash + "\n";
+  resume_detail::writeFileAtomically(run_dir / "resume" / "invocation.txt", t + "# end\n");
+}
+
+void writeRunStatus(const std::filesystem::path& run_dir, RunResult::Status status) {
+  std::filesystem::create_directories(run_dir / "resume");
+  const char* word = status == RunResult::Status::kOk       ? "ok\n"
+                     : status == RunResult::Status::kFailed ? "failed\n"
+                                                            : "interrupted\n";
+  resume_detail::writeFileAtomically(run_dir / "resume" / "status", word);
+}
+
+Invocation readInvocation(const std::filesystem::path& run_dir) {
+  const std::filesystem::path p = run_dir / "resume" / "invocation.txt";
+  std::optional<std::vector<std::string>> lines;
+  try {
+    lines = resume_detail::readRecord(p, "# powderbed invocation");
+  } catch (const CheckpointError& e) {
+    throw RunFolderError(e.what());
+  }
+  if (!lines)
+    throw RunFolderError(run_dir.string() + " holds no run that can be resumed (no " + p.string() +
+                         "; a run started by an older powderbed cannot be resumed)");
+  Invocation inv;
+  for (const auto& l : *lines) {
+    const auto f = resume_detail::fields(l);
+    if (f[0] == "file" && f.size() == 2) {
+      inv.file = f[1];
+    } else if (f[0] == "set" && f.size() >= 2) {
+      std::string s = f[1];
+      for (std::size_t k = 2; k < f.size(); ++k)
+        s += "\t" + f[k];
+      inv.sets.push_back(s);
+    } else if (f[0] == "seed" && f.size() == 2) {
+      inv.seed = std::strtoull(f[1].c_str(), nullptr, 10);
+    } else if (f[0] == "config" && f.size() == 2) {
+      inv.config_hash = f[1];
+    } else {
+      throw RunFolderError(p.string() + " is damaged: a line starts with '" + f[0] + "'");
+    }
+  }
+  if (inv.file.empty()) throw RunFolderError(p.string() + " is damaged: it names no pipeline file");
+  return inv;
+}
+
+}  // namespace powderbed

@@ -1,0 +1,45 @@
+// What a run folder keeps so that `powderbed run --resume` can go on (runner-internal):
+// under <run>/resume/, one record per finished node (its metrics, wall time and saved
+// outputs) and, once the whole run has finished, its result.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "powderbed/module.hpp"
+#include "powderbed/runner.hpp"
+
+namespace powderbed::resume_detail {
+
+struct NodeRecord {
+  double wall_s = 0.0;
+  std::vector<RecordedMetric> metrics;
+  struct Output {
+    std::string port, type;
+    std::filesystem::path file;
+  };
+  std::vector<Output> outputs;
+};
+
+/// Saves the outputs and the metrics of a finished node. False (and nothing saved) when
+/// an output's type has no codec; throws std::runtime_error when a file cannot be written.
+bool writeNodeRecord(const std::filesystem::path& run_dir, const std::string& node_path,
+                     const ModuleRegistry& registry, const MaterialTable& materials,
+                     const std::map<std::string, std::shared_ptr<const Product>>& outputs,
+                     const std::vector<RecordedMetric>& metrics, double wall_s);
+/// The record of a node, if it finished in an earlier try; throws CheckpointError when
+/// the record is damaged.
+std::optional<NodeRecord> readNodeRecord(const std::filesystem::path& run_dir,
+                                         const std::string& node_path);
+
+/// The result of a run that finished (status ok), and reading it back.
+void writeRunRecord(const std::filesystem::path& run_dir, const RunResult& r);
+std::optional<RunResult> readRunRecord(const std::filesystem::path& run_dir);
+
+/// Writes `text` to `p` through a temporary file, flushed to the disk and renamed, so a
+/// kill during the write leaves the previous file.
+void writeFileAtomically(const std::filesystem::path& p, const std::string& text);
+
+}  // namespace powderbed::resume_detail
