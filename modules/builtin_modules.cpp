@@ -5,17 +5,17 @@
 #include "packing_density/packing_density.hpp"
 #include "particle_io/load_particles.hpp"
 #ifdef POWDERBED_HAVE_DEM
+#include "aor/aor.hpp"
 #include "bed_io/bed_io.hpp"
 #include "dem/dem_module.hpp"
 #include "spread/spread.hpp"
-#include "aor/aor.hpp"
 #endif
 #ifdef POWDERBED_HAVE_OPENVDB
 #include "vdb_analyser/analyser.hpp"
 #endif
 #ifdef POWDERBED_HAVE_EXPORT
-#include "export/export.hpp"
 #include "bed_viewer.hpp"
+#include "export/export.hpp"
 #include "render/render.hpp"
 #endif
 

@@ -203,10 +203,10 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
   if (threads == 0 || threads > cores.usable) threads = cores.usable;
 
   Loaded l;
-  const std::optional<std::uint64_t> seed_opt =
-      resuming          ? invocation.seed
-      : vm.count("seed") ? std::optional<std::uint64_t>(seed)
-                         : std::nullopt;
+  const std::optional<std::uint64_t> seed_opt = resuming ? invocation.seed
+                                                : vm.count("seed")
+                                                    ? std::optional<std::uint64_t>(seed)
+                                                    : std::nullopt;
   try {
     l = load(file, sets, seed_opt, registry);
   } catch (const ConfigError& e) {
@@ -215,8 +215,7 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
   }
   const std::string config_hash = configHash(l.spec.root);
   if (resuming && config_hash != invocation.config_hash) {
-    err << "powderbed run: " << file
-        << " has changed since the run in " << resume_dir
+    err << "powderbed run: " << file << " has changed since the run in " << resume_dir
         << " began; a resumed run must be the same pipeline (start a new run instead)\n";
     return kExitBadInput;
   }
@@ -227,8 +226,8 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
     try {
       prepareRunFolder(dir, vm.count("force") > 0);
       std::error_code ec;
-      writeInvocation(dir, {std::filesystem::absolute(file, ec).string(), sets, seed_opt,
-                            config_hash});
+      writeInvocation(dir,
+                      {std::filesystem::absolute(file, ec).string(), sets, seed_opt, config_hash});
     } catch (const std::exception& e) {
       err << "powderbed run: " << e.what() << "\n";
       return kExitBadInput;

@@ -22,7 +22,8 @@ std::string number(double v) {
 double parseNumber(const std::string& s, const fs::path& p) {
   char* end = nullptr;
   const double v = std::strtod(s.c_str(), &end);
-  if (s.empty() || *end != '\0') throw std::runtime_error(p.string() + ": '" + s + "' is not a number");
+  if (s.empty() || *end != '\0')
+    throw std::runtime_error(p.string() + ": '" + s + "' is not a number");
   return v;
 }
 
@@ -55,8 +56,7 @@ std::vector<std::string> readLines(const fs::path& p, const char* magic) {
     lines.push_back(l);
   if (lines.empty() || lines.front() != magic)
     throw std::runtime_error(p.string() + ": not a saved " + std::string(magic + 2) + " file");
-  if (lines.back() != "# end")
-    throw std::runtime_error(p.string() + ": truncated (no end line)");
+  if (lines.back() != "# end") throw std::runtime_error(p.string() + ": truncated (no end line)");
   lines.pop_back();
   lines.erase(lines.begin());
   return lines;
@@ -76,7 +76,8 @@ ProductCodec metricsCodec() {
     auto m = std::make_shared<MetricsProduct>();
     for (const auto& l : readLines(path, "# metrics")) {
       const auto f = splitTabs(l);
-      if (f.size() != 3) throw std::runtime_error(path.string() + ": a line is not name, unit, value");
+      if (f.size() != 3)
+        throw std::runtime_error(path.string() + ": a line is not name, unit, value");
       m->metrics.push_back({f[0], parseNumber(f[2], path), f[1]});
     }
     return m;

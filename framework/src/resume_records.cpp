@@ -59,8 +59,8 @@ std::optional<std::vector<std::string>> readRecord(const fs::path& p, const std:
   for (std::string l; std::getline(in, l);)
     lines.push_back(l);
   if (lines.empty() || lines.front() != magic)
-    throw CheckpointError(p.string() + " is not a powderbed resume record (its first line is not '" +
-                          magic + "')");
+    throw CheckpointError(
+        p.string() + " is not a powderbed resume record (its first line is not '" + magic + "')");
   if (lines.back() != "# end")
     throw CheckpointError(p.string() + " is truncated (it has no end line)");
   lines.pop_back();
@@ -77,8 +77,8 @@ double parse(const std::string& s, const fs::path& p) {
 }
 
 std::string metricLine(const RecordedMetric& m) {
-  return m.node + "\t" + std::to_string(m.iteration) + "\t" + m.metric.name + "\t" +
-         m.metric.unit + "\t" + number(m.metric.value);
+  return m.node + "\t" + std::to_string(m.iteration) + "\t" + m.metric.name + "\t" + m.metric.unit +
+         "\t" + number(m.metric.value);
 }
 
 RecordedMetric parseMetric(const std::vector<std::string>& f, std::size_t at, const fs::path& p) {
@@ -121,7 +121,8 @@ bool writeNodeRecord(const fs::path& run_dir, const std::string& node_path,
     if (!p || !registry.productCodec(p->typeName())) return false;
   const fs::path dir = nodeFolder(run_dir, node_path);
   fs::create_directories(dir);
-  std::string t = "# powderbed node record\nnode\t" + node_path + "\nwall\t" + number(wall_s) + "\n";
+  std::string t =
+      "# powderbed node record\nnode\t" + node_path + "\nwall\t" + number(wall_s) + "\n";
   for (const auto& [port, p] : outputs) {
     const ProductCodec* c = registry.productCodec(p->typeName());
     const std::string file = folderName(port) + c->extension;
@@ -145,7 +146,8 @@ std::optional<NodeRecord> readNodeRecord(const fs::path& run_dir, const std::str
     const auto f = fields(l);
     if (f[0] == "node" && f.size() == 2) {
       if (f[1] != node_path)
-        throw CheckpointError(p.string() + " belongs to node '" + f[1] + "', not '" + node_path + "'");
+        throw CheckpointError(p.string() + " belongs to node '" + f[1] + "', not '" + node_path +
+                              "'");
       named = true;
     } else if (f[0] == "wall" && f.size() == 2) {
       r.wall_s = parse(f[1], p);

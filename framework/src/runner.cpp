@@ -163,8 +163,9 @@ struct Executor {
                                        all.end());
       if (!resume_detail::writeNodeRecord(shared.run_dir, path, registry, *shared.materials,
                                           io.outputs(), mine, dt))
-        shared.logger->debug(path, "outputs of a type without a codec: the node runs again on "
-                                   "--resume");
+        shared.logger->debug(path,
+                             "outputs of a type without a codec: the node runs again on "
+                             "--resume");
     } catch (const std::exception& e) {
       shared.logger->warn(path, std::string("no resume record: ") + e.what());
     }

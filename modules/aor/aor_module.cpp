@@ -159,8 +159,8 @@ class AorModule final : public Module {
     std::unique_ptr<Engine> engine;
     try {
       if (ck)
-        engine = std::make_unique<Engine>(ck->bed.bodies, mats, s, walls,
-                                          ck->bed.engine_state.get());
+        engine =
+            std::make_unique<Engine>(ck->bed.bodies, mats, s, walls, ck->bed.engine_state.get());
       else
         engine = std::make_unique<Engine>(std::move(bodies), mats, s, walls);
     } catch (const std::invalid_argument& e) {
@@ -181,8 +181,8 @@ class AorModule final : public Module {
     std::size_t gone = 0;
     auto writeRow = [&](const std::vector<double>& row) {
       char buf[160];
-      std::snprintf(buf, sizeof buf, "%.10g,%d,%.10g,%.10g,%zu\n", row[0],
-                    static_cast<int>(row[1]), row[2], row[3], static_cast<std::size_t>(row[4]));
+      std::snprintf(buf, sizeof buf, "%.10g,%d,%.10g,%.10g,%zu\n", row[0], static_cast<int>(row[1]),
+                    row[2], row[3], static_cast<std::size_t>(row[4]));
       csv << buf;
       rows.push_back(row);
     };
@@ -250,7 +250,8 @@ class AorModule final : public Module {
       if (!ck) record();
       if (resumed_phase <= 0) {
         settle("filled tube", std::min(rule.max_time, std::max(rule.min_time, fall_wait)));
-        driver.setExpected(static_cast<std::uint64_t>(driver.doneSteps() + lift_steps + settle_steps));
+        driver.setExpected(
+            static_cast<std::uint64_t>(driver.doneSteps() + lift_steps + settle_steps));
         phase = 1;
         lift_k = 0;
         eng.setWallMotion(2, {0, 0, c_.lift_speed}, {0, 0, 0});

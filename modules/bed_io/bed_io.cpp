@@ -576,7 +576,8 @@ void registerBedCodecs(ModuleRegistry& registry) {
   bed.save = [](const Product& p, const MaterialTable& mats, const std::filesystem::path& f) {
     writeBedFile(dynamic_cast<const BedProduct&>(p), mats, f.string());
   };
-  bed.load = [](const std::filesystem::path& f, MaterialTable& mats) -> std::shared_ptr<const Product> {
+  bed.load = [](const std::filesystem::path& f,
+                MaterialTable& mats) -> std::shared_ptr<const Product> {
     return std::make_shared<BedProduct>(readBedFile(f.string(), mats));
   };
   registry.addProductCodec(product::kBed, bed);

@@ -76,8 +76,8 @@ class DemModule final : public Module {
     std::unique_ptr<Engine> engine;
     try {
       if (ck)
-        engine = std::make_unique<Engine>(ck->bed.bodies, mats, s, walls,
-                                          ck->bed.engine_state.get());
+        engine =
+            std::make_unique<Engine>(ck->bed.bodies, mats, s, walls, ck->bed.engine_state.get());
       else
         engine = std::make_unique<Engine>(std::move(bodies), mats, s, walls, resume);
     } catch (const std::invalid_argument& e) {

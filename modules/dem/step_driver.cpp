@@ -66,8 +66,8 @@ std::optional<Checkpoint> StepDriver::resumeFrom() const {
   const std::string* node = x.text("node");
   if (!module || !node) throw bad("has no module and node names (not a checkpoint?)");
   if (*module != module_ || *node != ctx_.nodePath())
-    throw bad("was written by node '" + *node + "' (" + *module + "), not by '" +
-              ctx_.nodePath() + "' (" + module_ + ")");
+    throw bad("was written by node '" + *node + "' (" + *module + "), not by '" + ctx_.nodePath() +
+              "' (" + module_ + ")");
   if (!ck.bed.engine_state) throw bad("holds no engine state");
   const std::vector<double>* names_ok = x.values("values");
   const std::string* names = x.text("value_names");
@@ -129,9 +129,9 @@ void StepDriver::resume(const Checkpoint& ck) {
   }
   progress_->setTotal(expected_);
   progress_->setStart(static_cast<std::uint64_t>(done_));
-  ctx_.info("going on from checkpoint " + ck.file + " at t = " +
-            formatQuantity(eng_->time(), UnitKind::kTime) + " (" + std::to_string(done_) +
-            " steps done)");
+  ctx_.info("going on from checkpoint " + ck.file +
+            " at t = " + formatQuantity(eng_->time(), UnitKind::kTime) + " (" +
+            std::to_string(done_) + " steps done)");
 }
 
 void StepDriver::setDone(long long steps) {
@@ -192,10 +192,9 @@ void StepDriver::checkpoint(long long left_of_advance) {
     rows.insert(rows.end(), r.begin(), r.end());
   x.numbers.emplace_back("rows", rows);
   x.numbers.emplace_back("row_width", std::vector<double>{static_cast<double>(w)});
-  x.numbers.emplace_back("driver",
-                         std::vector<double>{static_cast<double>(done_),
-                                             static_cast<double>(expected_),
-                                             static_cast<double>(left_of_advance)});
+  x.numbers.emplace_back(
+      "driver", std::vector<double>{static_cast<double>(done_), static_cast<double>(expected_),
+                                    static_cast<double>(left_of_advance)});
   x.numbers.emplace_back("loads", eng_->loadSums());
   const auto t0 = std::chrono::steady_clock::now();
   const fs::path path = ctx_.nodeDir() / kFile;

@@ -232,8 +232,8 @@ class SpreadModule final : public Module {
     std::unique_ptr<Engine> engine;
     try {
       if (ck)
-        engine = std::make_unique<Engine>(ck->bed.bodies, mats, s, walls,
-                                          ck->bed.engine_state.get());
+        engine =
+            std::make_unique<Engine>(ck->bed.bodies, mats, s, walls, ck->bed.engine_state.get());
       else if (reuse)
         engine = std::make_unique<Engine>(cached.bed.bodies, mats, s, walls,
                                           cached.bed.engine_state.get());
@@ -388,10 +388,11 @@ class SpreadModule final : public Module {
         for (std::size_t i = 0; i < eng.bodies().size(); ++i)
           if (!(eng.bodies().flags[i] & kBodyFrozen))
             high = std::max(high, eng.bodies().pz[i] - c_.substrate_z);
-        settle_wait = from_rest ? std::min(rule.max_time,
-                                           std::max(rule.min_time,
-                                                    dem::fallWaitTime(high, c_.engine.gravity)))
-                                : rule.min_time;
+        settle_wait =
+            from_rest
+                ? std::min(rule.max_time,
+                           std::max(rule.min_time, dem::fallWaitTime(high, c_.engine.gravity)))
+                : rule.min_time;
       }
       settle_resumed = false;
       while (driver.resumingInside() || eng.time() - settle_t0 < rule.max_time) {
@@ -479,9 +480,9 @@ class SpreadModule final : public Module {
         travel_steps = static_cast<long long>(std::ceil((end - start) / c_.speed / eng.dt()));
         travel_k = 0;
         // The estimate made before the start was known assumed a start at x0.
-        driver.setExpected(static_cast<std::uint64_t>(
-            driver.doneSteps() + travel_steps +
-            static_cast<long long>(c_.settle.max_time / eng.dt())));
+        driver.setExpected(
+            static_cast<std::uint64_t>(driver.doneSteps() + travel_steps +
+                                       static_cast<long long>(c_.settle.max_time / eng.dt())));
       }
       if (resumed_phase <= 1) {
         while (travel_k < travel_steps) {

@@ -9,8 +9,8 @@
 
 #include <cstdint>
 #include <filesystem>
-#include <iosfwd>
 #include <functional>
+#include <iosfwd>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -200,8 +200,7 @@ class CheckpointError : public std::runtime_error {
 struct ProductCodec {
   std::string extension;  // of the file, e.g. ".h5"
   std::function<void(const Product&, const MaterialTable&, const std::filesystem::path&)> save;
-  std::function<std::shared_ptr<const Product>(const std::filesystem::path&, MaterialTable&)>
-      load;
+  std::function<std::shared_ptr<const Product>(const std::filesystem::path&, MaterialTable&)> load;
 };
 
 class Module {
@@ -245,8 +244,7 @@ class ModuleRegistry {
   /// reports). `run` gets the arguments after the command name and returns the exit code.
   struct Command {
     std::string summary;  // "view BED_FILE [--view V] [--png OUT]   render a saved bed"
-    std::function<int(const std::vector<std::string>& args, std::ostream& out,
-                      std::ostream& err)>
+    std::function<int(const std::vector<std::string>& args, std::ostream& out, std::ostream& err)>
         run;
   };
   void addCommand(const std::string& name, Command c) { commands_[name] = std::move(c); }

@@ -38,8 +38,7 @@ class ProgressReporter {
   static std::string formatDuration(double seconds);
   /// The line shown, e.g. "spread: 42.0% 1.2e+04 steps/s ETA 1m 05s" (for tests too).
   static std::string formatLine(const std::string& stage, std::uint64_t done, std::uint64_t total,
-                                double elapsed_s, const std::string& unit,
-                                std::uint64_t start = 0);
+                                double elapsed_s, const std::string& unit, std::uint64_t start = 0);
 
  private:
   void print(bool final);
