@@ -26,6 +26,17 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 
 # Optional libraries, found here so their imported targets are seen by every folder
 # (modules and tests). A module whose library is missing is switched off with a message.
+# MPI (Open MPI: libopenmpi-dev): `mpirun -n N powderbed run SWEEP` spreads the cases over
+# the ranks. Without it the same binary runs sweeps in one process, as always.
+option(POWDERBED_WITH_MPI "Run a sweep's cases over MPI ranks" ON)
+if(POWDERBED_WITH_MPI)
+  find_package(MPI COMPONENTS C QUIET)
+  if(NOT MPI_C_FOUND)
+    message(STATUS "powderbed: MPI sweeps are off: no MPI C library (Debian: libopenmpi-dev)")
+    set(POWDERBED_WITH_MPI OFF)
+  endif()
+endif()
+
 option(POWDERBED_WITH_VTK "Build the modules that write VTK files and render (VTK 9)" ON)
 if(POWDERBED_WITH_VTK)
   # Debian's VTK 9.1 config needs MPI's C component found first. VTK before OpenVDB:

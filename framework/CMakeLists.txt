@@ -13,6 +13,7 @@ add_library(powderbed_framework
   src/mass_properties.cpp
   src/materials.cpp
   src/module.cpp
+  src/mpi_sweep.cpp
   src/params.cpp
   src/pipeline.cpp
   src/product_codecs.cpp
@@ -27,3 +28,7 @@ target_link_libraries(powderbed_framework
   PUBLIC Threads::Threads
   PRIVATE yaml-cpp Boost::program_options Eigen3::Eigen powderbed_warnings)
 target_compile_definitions(powderbed_framework PRIVATE POWDERBED_VERSION="${PROJECT_VERSION}")
+if(POWDERBED_WITH_MPI)
+  target_link_libraries(powderbed_framework PRIVATE MPI::MPI_C)
+  target_compile_definitions(powderbed_framework PRIVATE POWDERBED_HAVE_MPI=1)
+endif()

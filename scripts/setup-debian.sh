@@ -14,6 +14,7 @@ packages=(
   libgtest-dev libhdf5-dev
   libopenvdb-dev libtbb-dev libboost-iostreams-dev
   libvtk9-dev libxdmf-dev xvfb
+  libopenmpi-dev openmpi-bin
 )
 
 missing=()

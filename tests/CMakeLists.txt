@@ -111,3 +111,10 @@ if(TARGET powderbed::spread)
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/resume_after_kill.sh $<TARGET_FILE:powderbed> ${PROJECT_SOURCE_DIR})
   set_tests_properties(resume_after_kill PROPERTIES TIMEOUT 300)
 endif()
+# The MPI sweep, where this build has MPI and mpirun is there (.ci/run installs both).
+find_program(POWDERBED_MPIRUN NAMES mpirun mpiexec)
+if(POWDERBED_WITH_MPI AND POWDERBED_MPIRUN AND TARGET powderbed::dem)
+  add_test(NAME mpi_sweep
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/mpi_sweep.sh ${POWDERBED_MPIRUN} $<TARGET_FILE:powderbed> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(mpi_sweep PROPERTIES TIMEOUT 300)
+endif()

@@ -12,6 +12,7 @@
 
 #include "powderbed/core_budget.hpp"
 #include "powderbed/interrupt.hpp"
+#include "powderbed/mpi_sweep.hpp"
 #include "powderbed/runner.hpp"
 
 #ifndef POWDERBED_VERSION
@@ -219,24 +220,35 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
         << " began; a resumed run must be the same pipeline (start a new run instead)\n";
     return kExitBadInput;
   }
-  const std::filesystem::path dir = resuming          ? std::filesystem::path(resume_dir)
-                                    : out_dir.empty() ? defaultRunFolder(l.spec.name)
-                                                      : std::filesystem::path(out_dir);
-  if (!resuming) {
+  // Under mpirun every rank gets here; rank 0 makes the run folder, the others wait.
+  const MpiWorld world = mpiWorld();
+  const std::filesystem::path dir = mpiBroadcast(
+      resuming          ? resume_dir
+      : out_dir.empty() ? (world.rank == 0 ? defaultRunFolder(l.spec.name).string() : "")
+                        : out_dir);
+  std::string folder_error;
+  if (!resuming && world.rank == 0) {
     try {
       prepareRunFolder(dir, vm.count("force") > 0);
       std::error_code ec;
       writeInvocation(dir,
                       {std::filesystem::absolute(file, ec).string(), sets, seed_opt, config_hash});
     } catch (const std::exception& e) {
-      err << "powderbed run: " << e.what() << "\n";
-      return kExitBadInput;
+      folder_error = e.what();
     }
+  }
+  folder_error = mpiBroadcast(folder_error);
+  if (!folder_error.empty()) {
+    if (world.rank == 0) err << "powderbed run: " << folder_error << "\n";
+    return kExitBadInput;
   }
 
   Logger logger;
   logger.setStderrLevel(level);
-  logger.openFile((dir / "run.log").string());
+  if (world.active()) logger.setPrefix("[rank " + std::to_string(world.rank) + "] ");
+  logger.openFile((dir / (world.rank == 0 ? std::string("run.log")
+                                          : "run.rank" + std::to_string(world.rank) + ".log"))
+                      .string());
   const bool tty = isatty(2) && level <= LogLevel::kInfo;
   ProgressReporter progress(
       tty ? ProgressReporter::Mode::kTerminal : ProgressReporter::Mode::kPlain, &logger);
@@ -252,18 +264,34 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
                                  std::to_string(threads));
   if (resuming) logger.info("powderbed", "resuming the run in " + dir.string());
   RunOptions o{dir, threads, &logger, &progress, {}, resuming, vm.count("restart-unfinished") > 0};
+  if (world.active() && l.cases.empty()) {
+    // One pipeline is one process's work: rank 0 runs it.
+    if (world.rank != 0) {
+      logger.info("powderbed", "a pipeline without a sweep runs on rank 0 only");
+      return kExitOk;
+    }
+    logger.warn("powderbed", "mpirun with a pipeline that has no sweep: rank 0 runs it, " +
+                                 std::to_string(world.size - 1) + " rank(s) have nothing to do");
+  }
+  if (world.active() && !l.cases.empty())
+    logger.info("powderbed", "MPI: " + std::to_string(world.size) + " ranks, this is rank " +
+                                 std::to_string(world.rank));
   RunResult r;
   try {
-    r = l.cases.empty() ? runPipeline(l.spec, registry, o) : runSweep(l.spec, l.cases, registry, o);
+    r = l.cases.empty()  ? runPipeline(l.spec, registry, o)
+        : world.active() ? runSweepOverRanks(l.spec, l.cases, registry, o, world)
+                         : runSweep(l.spec, l.cases, registry, o);
   } catch (const ConfigError& e) {
     printDiagnostics(e, err);
     return kExitBadInput;
   }
   progress.clearLine();
-  try {
-    writeRunStatus(dir, r.status);
-  } catch (const std::exception& e) {
-    logger.warn("powderbed", e.what());
+  if (world.rank == 0) {
+    try {
+      writeRunStatus(dir, r.status);
+    } catch (const std::exception& e) {
+      logger.warn("powderbed", e.what());
+    }
   }
   switch (r.status) {
     case RunResult::Status::kOk:

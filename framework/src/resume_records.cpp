@@ -192,6 +192,49 @@ std::optional<RunResult> readRunRecord(const fs::path& run_dir) {
   return r;
 }
 
+std::string encodeResult(const RunResult& r) {
+  const char* status = r.status == RunResult::Status::kOk       ? "ok"
+                       : r.status == RunResult::Status::kFailed ? "failed"
+                                                                : "interrupted";
+  std::string t = std::string("status\t") + status + "\t" + (r.bad_input ? "1" : "0") + "\n";
+  std::string msg = r.message;
+  for (char& c : msg)
+    if (c == '\n' || c == '\t') c = ' ';
+  t += "message\t" + msg + "\n";
+  for (const auto& m : r.metrics)
+    t += "metric\t" + metricLine(m) + "\n";
+  for (const auto& [node, s] : r.wall_times)
+    t += "wall\t" + node + "\t" + number(s) + "\n";
+  return t;
+}
+
+RunResult decodeResult(const std::string& text) {
+  RunResult r;
+  const fs::path p = "(a rank's result)";
+  std::string line;
+  for (std::size_t at = 0; at < text.size();) {
+    const std::size_t nl = text.find('\n', at);
+    line = text.substr(at, nl == std::string::npos ? std::string::npos : nl - at);
+    at = nl == std::string::npos ? text.size() : nl + 1;
+    const auto f = fields(line);
+    if (f[0] == "status" && f.size() == 3) {
+      r.status = f[1] == "ok"       ? RunResult::Status::kOk
+                 : f[1] == "failed" ? RunResult::Status::kFailed
+                                    : RunResult::Status::kInterrupted;
+      r.bad_input = f[2] == "1";
+    } else if (f[0] == "message" && f.size() == 2) {
+      r.message = f[1];
+    } else if (f[0] == "metric") {
+      r.metrics.push_back(parseMetric(f, 1, p));
+    } else if (f[0] == "wall" && f.size() == 3) {
+      r.wall_times.emplace_back(f[1], parse(f[2], p));
+    } else if (!line.empty()) {
+      throw std::runtime_error("a rank's result has a line starting with '" + f[0] + "'");
+    }
+  }
+  return r;
+}
+
 }  // namespace resume_detail
 
 void writeInvocation(const std::filesystem::path& run_dir, const Invocation& inv) {

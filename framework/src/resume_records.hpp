@@ -38,6 +38,11 @@ std::optional<NodeRecord> readNodeRecord(const std::filesystem::path& run_dir,
 void writeRunRecord(const std::filesystem::path& run_dir, const RunResult& r);
 std::optional<RunResult> readRunRecord(const std::filesystem::path& run_dir);
 
+/// A run's result as text (status, message, metrics, wall times) and back, exactly: what
+/// an MPI rank sends the scheduler. decodeResult throws std::runtime_error.
+std::string encodeResult(const RunResult& r);
+RunResult decodeResult(const std::string& text);
+
 /// Writes `text` to `p` through a temporary file, flushed to the disk and renamed, so a
 /// kill during the write leaves the previous file.
 void writeFileAtomically(const std::filesystem::path& p, const std::string& text);

@@ -12,6 +12,7 @@
 
 #include "powderbed/interrupt.hpp"
 #include "resume_records.hpp"
+#include "sweep_parts.hpp"
 
 namespace powderbed {
 
@@ -357,103 +358,81 @@ std::string csvField(const std::string& s) {
   return q + "\"";
 }
 
-RunResult runSweep(const PipelineSpec& spec, const std::vector<SweepCase>& cases,
-                   const ModuleRegistry& registry, const RunOptions& options) {
-  const int threads = std::max(1, options.threads);
-  const int workers = std::max(1, std::min<int>(threads, static_cast<int>(cases.size())));
-  const int per_case = std::max(1, threads / workers);
-  options.logger->info("sweep", std::to_string(cases.size()) + " cases, " +
-                                    std::to_string(workers) + " at a time, " +
-                                    std::to_string(per_case) + " thread(s) each");
-  writeText(options.run_dir / "config.resolved.yaml",
-            "# " + spec.name + " sweep: the file as run (each case has its own resolved config)\n" +
-                emitYaml(spec.root));
+namespace sweep_detail {
 
-  std::mutex mutex;
-  std::vector<std::optional<RunResult>> results(cases.size());
-  auto writeSummary = [&]() {
-    // Columns: case, status, swept keys, then every metric seen in any finished case.
-    std::vector<std::pair<std::string, std::string>> metric_cols;  // (node.metric, unit)
-    for (const auto& r : results) {
-      if (!r) continue;
-      for (const auto& m : r->metrics) {
-        const std::string key = m.node + "." + m.metric.name;
-        bool have = false;
-        for (const auto& c : metric_cols)
-          have = have || c.first == key;
-        if (!have) metric_cols.emplace_back(key, m.metric.unit);
-      }
+void writeSummary(const fs::path& run_dir, const std::vector<SweepCase>& cases,
+                  const std::vector<std::optional<RunResult>>& results) {
+  // Columns: case, status, swept keys, then every metric seen in any finished case.
+  std::vector<std::pair<std::string, std::string>> metric_cols;  // (node.metric, unit)
+  for (const auto& r : results) {
+    if (!r) continue;
+    for (const auto& m : r->metrics) {
+      const std::string key = m.node + "." + m.metric.name;
+      bool have = false;
+      for (const auto& c : metric_cols)
+        have = have || c.first == key;
+      if (!have) metric_cols.emplace_back(key, m.metric.unit);
     }
-    std::string csv = "case,status";
-    for (const auto& [key, text] : cases.front().values)
-      csv += "," + csvField(key);
-    for (const auto& [key, unit] : metric_cols)
-      csv += "," + csvField(key + " [" + unit + "]");
+  }
+  std::string csv = "case,status";
+  for (const auto& [key, text] : cases.front().values)
+    csv += "," + csvField(key);
+  for (const auto& [key, unit] : metric_cols)
+    csv += "," + csvField(key + " [" + unit + "]");
+  csv += "\n";
+  for (std::size_t c = 0; c < cases.size(); ++c) {
+    if (!results[c]) continue;
+    csv += cases[c].name + "," + statusName(results[c]->status);
+    for (const auto& kv : cases[c].values)
+      csv += "," + csvField(kv.second);
+    for (const auto& col : metric_cols) {
+      csv += ",";
+      for (const auto& m : results[c]->metrics)
+        if (m.node + "." + m.metric.name == col.first) {
+          char buf[32];
+          std::snprintf(buf, sizeof buf, "%.10g", m.metric.value);
+          csv += buf;
+        }
+    }
     csv += "\n";
-    for (std::size_t c = 0; c < cases.size(); ++c) {
-      if (!results[c]) continue;
-      csv += cases[c].name + "," + statusName(results[c]->status);
-      for (const auto& kv : cases[c].values)
-        csv += "," + csvField(kv.second);
-      for (const auto& col : metric_cols) {
-        csv += ",";
-        for (const auto& m : results[c]->metrics)
-          if (m.node + "." + m.metric.name == col.first) {
-            char buf[32];
-            std::snprintf(buf, sizeof buf, "%.10g", m.metric.value);
-            csv += buf;
-          }
-      }
-      csv += "\n";
-    }
-    writeText(options.run_dir / "summary.csv", csv);
-  };
+  }
+  writeText(run_dir / "summary.csv", csv);
+}
 
-  std::atomic<std::size_t> next{0};
-  auto work = [&]() {
-    while (true) {
-      const std::size_t c = next.fetch_add(1);
-      if (c >= cases.size() || stopRequested()) return;
-      const SweepCase& sc = cases[c];
-      const fs::path dir = options.run_dir / sc.name;
-      Logger logger;
-      logger.setStderrLevel(options.logger->stderrLevel());
-      logger.setPrefix(sc.name + " ");
-      RunResult r;
-      try {
-        // On resume a case folder that exists goes on (or is kept, if it had finished).
-        if (!options.resume || !fs::exists(dir / "run.log")) prepareRunFolder(dir, false);
-        logger.openFile((dir / "run.log").string());
-        std::string what;
-        for (const auto& kv : sc.values)
-          what += " " + kv.first + "=" + kv.second;
-        logger.info("sweep", "case" + what);
-        ProgressReporter plain(ProgressReporter::Mode::kPlain, &logger);
-        RunOptions o{dir,
-                     per_case,
-                     &logger,
-                     workers == 1 ? options.progress : &plain,
-                     options.cache_dir.empty() ? options.run_dir / "cache" : options.cache_dir,
-                     options.resume,
-                     options.restart_unfinished};
-        r = runPipeline(sc.spec, registry, o);
-      } catch (const std::exception& e) {
-        r.status = RunResult::Status::kFailed;
-        r.message = e.what();
-      }
-      if (r.status != RunResult::Status::kOk) logger.error("sweep", r.message);
-      std::lock_guard<std::mutex> lock(mutex);
-      results[c] = std::move(r);
-      writeSummary();
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int w = 1; w < workers; ++w)
-    pool.emplace_back(work);
-  work();
-  for (auto& t : pool)
-    t.join();
+RunResult runCase(const SweepCase& sc, const ModuleRegistry& registry, const RunOptions& options,
+                  int threads, ProgressReporter* progress) {
+  const fs::path dir = options.run_dir / sc.name;
+  Logger logger;
+  logger.setStderrLevel(options.logger->stderrLevel());
+  logger.setPrefix(sc.name + " ");
+  RunResult r;
+  try {
+    // On resume a case folder that exists goes on (or is kept, if it had finished).
+    if (!options.resume || !fs::exists(dir / "run.log")) prepareRunFolder(dir, false);
+    logger.openFile((dir / "run.log").string());
+    std::string what;
+    for (const auto& kv : sc.values)
+      what += " " + kv.first + "=" + kv.second;
+    logger.info("sweep", "case" + what);
+    ProgressReporter plain(ProgressReporter::Mode::kPlain, &logger);
+    RunOptions o{dir,
+                 threads,
+                 &logger,
+                 progress ? progress : &plain,
+                 options.cache_dir.empty() ? options.run_dir / "cache" : options.cache_dir,
+                 options.resume,
+                 options.restart_unfinished};
+    r = runPipeline(sc.spec, registry, o);
+  } catch (const std::exception& e) {
+    r.status = RunResult::Status::kFailed;
+    r.message = e.what();
+  }
+  if (r.status != RunResult::Status::kOk) logger.error("sweep", r.message);
+  return r;
+}
 
+RunResult total(const std::vector<SweepCase>& cases,
+                const std::vector<std::optional<RunResult>>& results) {
   RunResult total;
   for (std::size_t c = 0; c < cases.size(); ++c) {
     if (!results[c]) {
@@ -476,10 +455,57 @@ RunResult runSweep(const PipelineSpec& spec, const std::vector<SweepCase>& cases
       total.metrics.push_back(std::move(m));
     }
   }
+  return total;
+}
+
+void writeResolved(const PipelineSpec& spec, const fs::path& run_dir) {
+  writeText(run_dir / "config.resolved.yaml",
+            "# " + spec.name + " sweep: the file as run (each case has its own resolved config)\n" +
+                emitYaml(spec.root));
+}
+
+void finish(const ModuleRegistry& registry, const RunOptions& options) {
+  runFinishers(registry, options, true);
+}
+
+}  // namespace sweep_detail
+
+RunResult runSweep(const PipelineSpec& spec, const std::vector<SweepCase>& cases,
+                   const ModuleRegistry& registry, const RunOptions& options) {
+  const int threads = std::max(1, options.threads);
+  const int workers = std::max(1, std::min<int>(threads, static_cast<int>(cases.size())));
+  const int per_case = std::max(1, threads / workers);
+  options.logger->info("sweep", std::to_string(cases.size()) + " cases, " +
+                                    std::to_string(workers) + " at a time, " +
+                                    std::to_string(per_case) + " thread(s) each");
+  sweep_detail::writeResolved(spec, options.run_dir);
+
+  std::mutex mutex;
+  std::vector<std::optional<RunResult>> results(cases.size());
+  std::atomic<std::size_t> next{0};
+  auto work = [&]() {
+    while (true) {
+      const std::size_t c = next.fetch_add(1);
+      if (c >= cases.size() || stopRequested()) return;
+      RunResult r = sweep_detail::runCase(cases[c], registry, options, per_case,
+                                          workers == 1 ? options.progress : nullptr);
+      std::lock_guard<std::mutex> lock(mutex);
+      results[c] = std::move(r);
+      sweep_detail::writeSummary(options.run_dir, cases, results);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int w = 1; w < workers; ++w)
+    pool.emplace_back(work);
+  work();
+  for (auto& t : pool)
+    t.join();
+
+  RunResult total = sweep_detail::total(cases, results);
   std::lock_guard<std::mutex> lock(mutex);
   if (std::any_of(results.begin(), results.end(), [](const auto& r) { return r.has_value(); })) {
-    writeSummary();
-    runFinishers(registry, options, true);
+    sweep_detail::writeSummary(options.run_dir, cases, results);
+    sweep_detail::finish(registry, options);
   }
   return total;
 }

@@ -375,6 +375,11 @@ void registerAorModule(ModuleRegistry& registry) {
     c.engine.cohesion = p.boolean("cohesion");
     return std::make_unique<AorModule>(std::move(c));
   };
+  m.cost = [](const Params& p) {
+    CostHint h;
+    h.simulated_time = 2.0 * p.real("settle_max");
+    return h;
+  };
   registry.add(std::move(m));
 }
 

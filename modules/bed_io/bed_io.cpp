@@ -39,7 +39,10 @@ struct Writer {
                hsize_t cols) const {
     const hsize_t dims[2] = {rows, cols};
     Id space(H5Screate_simple(cols == 1 ? 1 : 2, dims, nullptr), H5Sclose);
-    Id ds(H5Dcreate2(where, name, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
+    // No modification times in the file: the same bed gives the same bytes.
+    Id dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+    H5Pset_obj_track_times(dcpl, 0);
+    Id ds(H5Dcreate2(where, name, type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT), H5Dclose);
     if (ds.id < 0) throw std::runtime_error(path + ": cannot create dataset " + name);
     if (rows * cols > 0) check(H5Dwrite(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), name);
   }
@@ -84,6 +87,13 @@ struct Writer {
     check(H5Awrite(a, type, text.empty() ? " " : text.c_str()), name);
   }
 };
+
+// A group without modification times (see Writer::dataset).
+hid_t makeGroup(hid_t where, const char* name) {
+  Id gcpl(H5Pcreate(H5P_GROUP_CREATE), H5Pclose);
+  H5Pset_obj_track_times(gcpl, 0);
+  return H5Gcreate2(where, name, H5P_DEFAULT, gcpl, H5P_DEFAULT);
+}
 
 struct Reader {
   hid_t file;
@@ -162,7 +172,7 @@ std::vector<std::string> splitLines(const std::string& s) {
 
 // The engine's state (powderbed/engine_state.hpp), group engine_state.
 void writeEngineState(const Writer& w, hid_t file, const EngineState& st) {
-  Id g(H5Gcreate2(file, "engine_state", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+  Id g(makeGroup(file, "engine_state"), H5Gclose);
   const double counters[5] = {st.time, st.dt, static_cast<double>(st.steps),
                               static_cast<double>(st.rebuilds), st.force_rebuild ? 1.0 : 0.0};
   w.attr(g, "time_dt_steps_rebuilds_force_rebuild", counters, 5);
@@ -236,7 +246,7 @@ std::shared_ptr<const EngineState> readEngineState(const Reader& r, hid_t file) 
 // Group `extra`: each text an attribute, each array a dataset; their order in attribute
 // `order` (name and kind per line).
 void writeExtra(const Writer& w, hid_t file, const BedExtra& x) {
-  Id g(H5Gcreate2(file, "extra", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+  Id g(makeGroup(file, "extra"), H5Gclose);
   std::string order;
   for (const auto& [name, text] : x.texts) {
     w.attr(g, ("t_" + name).c_str(), text);
@@ -310,7 +320,7 @@ void writeBedFile(const BedProduct& bed, const MaterialTable& mats, const std::s
                                 double(bed.periodic[2])};
     w.attr(file, "periodic", periodic, 3);
     {
-      Id g(H5Gcreate2(file, "bodies", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+      Id g(makeGroup(file, "bodies"), H5Gclose);
       w.longs(g, "id", b.id);
       std::vector<std::uint8_t> kind(b.size());
       for (std::size_t i = 0; i < b.size(); ++i)
@@ -333,13 +343,13 @@ void writeBedFile(const BedProduct& bed, const MaterialTable& mats, const std::s
       w.ints(g, "fibre", b.fibre);
     }
     {
-      Id g(H5Gcreate2(file, "members", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+      Id g(makeGroup(file, "members"), H5Gclose);
       w.vec3(g, "offset", b.member_ox, b.member_oy, b.member_oz);
       w.doubles(g, "radius", b.member_r);
       w.ints(g, "body", b.member_body);
     }
     {
-      Id g(H5Gcreate2(file, "fibres", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+      Id g(makeGroup(file, "fibres"), H5Gclose);
       w.longs(g, "id", b.fibre_id);
       w.ints(g, "first_bond", b.fibre_first_bond);
       w.ints(g, "bond_count", b.fibre_bond_count);
@@ -351,7 +361,7 @@ void writeBedFile(const BedProduct& bed, const MaterialTable& mats, const std::s
       w.ints(g, "bond_fibre", b.bond_fibre);
     }
     {
-      Id g(H5Gcreate2(file, "contacts", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+      Id g(makeGroup(file, "contacts"), H5Gclose);
       const ContactList& c = bed.contacts;
       w.ints(g, "body_a", c.body_a);
       w.ints(g, "body_b", c.body_b);
@@ -360,7 +370,7 @@ void writeBedFile(const BedProduct& bed, const MaterialTable& mats, const std::s
       w.arrays3(g, "tangential_force", c.tangential_force);
     }
     {
-      Id g(H5Gcreate2(file, "walls", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+      Id g(makeGroup(file, "walls"), H5Gclose);
       std::string names, shapes;
       std::vector<std::array<double, 3>> pos, force, torque, dir, half, geom;
       for (const auto& wall : bed.walls) {
@@ -383,7 +393,7 @@ void writeBedFile(const BedProduct& bed, const MaterialTable& mats, const std::s
       w.arrays3(g, "torque", torque);
     }
     {
-      Id g(H5Gcreate2(file, "materials", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+      Id g(makeGroup(file, "materials"), H5Gclose);
       std::string names;
       std::vector<double> rho, e, nu, rest, mu, gamma, mur;
       for (std::size_t i = 0; i < mats.size(); ++i) {

@@ -374,6 +374,11 @@ void registerDemModule(ModuleRegistry& registry) {
     }
     return std::make_unique<DemModule>(std::move(c));
   };
+  m.cost = [](const Params& p) {
+    CostHint h;
+    h.simulated_time = p.real("duration");
+    return h;
+  };
   registry.add(std::move(m));
 }
 

@@ -825,6 +825,16 @@ void registerPowderGeneratorModule(ModuleRegistry& registry) {
     s.placement.attempts = static_cast<int>(p.integer("insert_attempts"));
     return std::make_unique<PowderGenerator>(std::move(s));
   };
+  m.cost = [](const Params& p) {
+    // Fibres add about 2.5 bodies per polymer particle and unit weight fraction (the
+    // spec's 4,500 PA12 particles at w = 20 % come with about 2,200 fibres).
+    CostHint h;
+    const double polymers =
+        p.isAuto("polymer_count") ? 1000.0 : static_cast<double>(p.integer("polymer_count"));
+    h.bodies = p.isAuto("fibre_count") ? polymers * (1.0 + 2.5 * p.real("fibre_weight_fraction"))
+                                       : polymers + static_cast<double>(p.integer("fibre_count"));
+    return h;
+  };
   registry.add(std::move(m));
 }
 

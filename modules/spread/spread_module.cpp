@@ -716,6 +716,15 @@ void registerSpreadModule(ModuleRegistry& registry) {
     c.engine.bond_damping = p.real("bond_damping");
     return std::make_unique<SpreadModule>(std::move(c));
   };
+  m.cost = [](const Params& p) {
+    // The settles at most, and the pass over the substrate.
+    CostHint h;
+    const auto& dx = p.realList("domain_x");
+    const double span = dx.size() == 2 ? dx[1] - dx[0] : 0.0;
+    h.simulated_time =
+        (p.boolean("settle_pile") ? 2.0 : 1.0) * p.real("settle_max") + span / p.real("speed");
+    return h;
+  };
   registry.add(std::move(m));
 }
 

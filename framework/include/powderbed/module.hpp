@@ -215,12 +215,22 @@ class Module {
 /// throw ParamError for invalid combinations of values.
 using ModuleFactory = std::function<std::unique_ptr<Module>(const Params&)>;
 
+/// What a node will cost, roughly, for scheduling a sweep's cases longest first: the
+/// bodies it brings onto the graph and the simulated time it steps. A case costs the
+/// sum of its nodes' bodies times the sum of their simulated times.
+struct CostHint {
+  double bodies = 0.0;
+  double simulated_time = 0.0;  // s
+};
+
 struct ModuleInfo {
   std::string name;
   std::string summary;
   std::vector<PortSpec> inputs, outputs;
   std::vector<ParamSpec> params;
   ModuleFactory make;
+  /// Optional: the node's cost hint from its resolved parameters.
+  std::function<CostHint(const Params&)> cost;
 };
 
 class ModuleRegistry {

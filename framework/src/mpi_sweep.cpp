@@ -1,0 +1,260 @@
+#include "powderbed/mpi_sweep.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <deque>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include "powderbed/interrupt.hpp"
+#include "resume_records.hpp"
+#include "sweep_parts.hpp"
+
+#ifdef POWDERBED_HAVE_MPI
+// The C API only (no C++ bindings, which Open MPI would otherwise pull in).
+#define OMPI_SKIP_MPICXX 1
+#define MPICH_SKIP_MPICXX 1
+#include <mpi.h>
+#endif
+
+namespace powderbed {
+
+namespace {
+
+// A node's cost hint, or none.
+CostHint nodeCost(const NodeSpec& n, const ModuleRegistry& registry, const VariableScope& scope) {
+  const ModuleInfo* info = registry.find(n.module);
+  if (!info || !info->cost) return {};
+  std::vector<Diagnostic> errors;
+  const Params p = resolveParams(info->params, &n.params, scope, n.name, n.mark, errors);
+  if (!errors.empty()) return {};
+  try {
+    return info->cost(p);
+  } catch (const std::exception&) {
+    return {};
+  }
+}
+
+double caseCost(const SweepCase& c, const ModuleRegistry& registry) {
+  std::vector<Diagnostic> errors;
+  const VariableScope scope = pipelineVariables(c.spec, errors);
+  if (!errors.empty()) return 0.0;
+  double bodies = 0.0, time = 0.0;
+  for (const NodeSpec& n : c.spec.nodes) {
+    if (n.is_repeat) {
+      // The iterations' cost is the first iteration's times the count.
+      const long long count = repeatCount(n, scope, errors);
+      const VariableScope first = repeatScope(n, 0, std::max(1LL, count), scope, errors);
+      if (!errors.empty()) return 0.0;
+      for (const NodeSpec& ch : n.children) {
+        const CostHint h = nodeCost(ch, registry, first);
+        bodies += h.bodies * static_cast<double>(count);
+        time += h.simulated_time * static_cast<double>(count);
+      }
+      continue;
+    }
+    const CostHint h = nodeCost(n, registry, scope);
+    bodies += h.bodies;
+    time += h.simulated_time;
+  }
+  return std::max(bodies, 1.0) * time;
+}
+
+}  // namespace
+
+std::vector<std::size_t> caseOrder(const std::vector<SweepCase>& cases,
+                                   const ModuleRegistry& registry) {
+  std::vector<double> cost(cases.size());
+  for (std::size_t c = 0; c < cases.size(); ++c)
+    cost[c] = caseCost(cases[c], registry);
+  std::vector<std::size_t> order(cases.size());
+  for (std::size_t c = 0; c < order.size(); ++c)
+    order[c] = c;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return cost[a] > cost[b]; });
+  return order;
+}
+
+#ifdef POWDERBED_HAVE_MPI
+
+bool mpiBuilt() {
+  return true;
+}
+
+namespace {
+constexpr int kTagToRoot = 11, kTagToWorker = 12;
+
+bool launchedByMpi() {
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "PMI_RANK"})
+    if (std::getenv(v)) return true;
+  return false;
+}
+
+void finalize() {
+  int done = 0;
+  MPI_Finalized(&done);
+  if (!done) MPI_Finalize();
+}
+
+// Waits for a message with `tag` without spinning a core (MPI's blocking receive polls).
+MPI_Status waitFor(int source, int tag) {
+  MPI_Status st;
+  for (int flag = 0;;) {
+    MPI_Iprobe(source, tag, MPI_COMM_WORLD, &flag, &st);
+    if (flag) return st;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
+std::string receiveText(int source, int tag, int* from) {
+  const MPI_Status st = waitFor(source, tag);
+  int n = 0;
+  MPI_Get_count(&st, MPI_CHAR, &n);
+  std::string s(static_cast<std::size_t>(n), '\0');
+  MPI_Recv(s.data(), n, MPI_CHAR, st.MPI_SOURCE, tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+  if (from) *from = st.MPI_SOURCE;
+  return s;
+}
+
+void sendText(const std::string& s, int dest, int tag) {
+  MPI_Send(s.data(), static_cast<int>(s.size()), MPI_CHAR, dest, tag, MPI_COMM_WORLD);
+}
+}  // namespace
+
+MpiWorld mpiWorld() {
+  static const MpiWorld world = [] {
+    MpiWorld w;
+    if (!launchedByMpi()) return w;
+    int ready = 0;
+    MPI_Initialized(&ready);
+    if (!ready) {
+      int provided = 0;
+      // Only the main thread calls MPI; the cases run on other threads.
+      MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided);
+      std::atexit(finalize);
+    }
+    MPI_Comm_rank(MPI_COMM_WORLD, &w.rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &w.size);
+    return w;
+  }();
+  return world;
+}
+
+void mpiBarrier() {
+  if (mpiWorld().active()) MPI_Barrier(MPI_COMM_WORLD);
+}
+
+std::string mpiBroadcast(const std::string& text) {
+  if (!mpiWorld().active()) return text;
+  int n = static_cast<int>(text.size());
+  MPI_Bcast(&n, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  std::string out = text;
+  out.resize(static_cast<std::size_t>(n));
+  MPI_Bcast(out.data(), n, MPI_CHAR, 0, MPI_COMM_WORLD);
+  return out;
+}
+
+RunResult runSweepOverRanks(const PipelineSpec& spec, const std::vector<SweepCase>& cases,
+                            const ModuleRegistry& registry, const RunOptions& options,
+                            const MpiWorld& world) {
+  const int threads = std::max(1, options.threads);
+  if (world.rank != 0) {
+    // Ask for a case, run it, send its result with the next request, until told to stop.
+    std::string msg = "ready";
+    while (true) {
+      sendText(msg, 0, kTagToRoot);
+      const std::string reply = receiveText(0, kTagToWorker, nullptr);
+      const long long c = std::atoll(reply.c_str());
+      if (c < 0 || c >= static_cast<long long>(cases.size())) break;
+      const RunResult r = sweep_detail::runCase(cases[static_cast<std::size_t>(c)], registry,
+                                                options, threads, nullptr);
+      msg = "done " + std::to_string(c) + "\n" + resume_detail::encodeResult(r);
+    }
+    const std::string total = receiveText(0, kTagToWorker, nullptr);
+    return resume_detail::decodeResult(total);
+  }
+
+  const std::vector<std::size_t> order = caseOrder(cases, registry);
+  options.logger->info("sweep", std::to_string(cases.size()) + " cases over " +
+                                    std::to_string(world.size) + " MPI ranks, " +
+                                    std::to_string(threads) +
+                                    " thread(s) each, longest first by the cost hints");
+  sweep_detail::writeResolved(spec, options.run_dir);
+  std::mutex mutex;
+  std::deque<std::size_t> queue(order.begin(), order.end());
+  std::vector<std::optional<RunResult>> results(cases.size());
+  auto take = [&]() -> std::optional<std::size_t> {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (queue.empty() || stopRequested()) return std::nullopt;
+    const std::size_t c = queue.front();
+    queue.pop_front();
+    return c;
+  };
+  auto store = [&](std::size_t c, RunResult r) {
+    std::lock_guard<std::mutex> lock(mutex);
+    results[c] = std::move(r);
+    sweep_detail::writeSummary(options.run_dir, cases, results);
+  };
+  // Rank 0 works too, on a thread that makes no MPI call.
+  std::thread local([&] {
+    while (auto c = take())
+      store(*c, sweep_detail::runCase(cases[*c], registry, options, threads, nullptr));
+  });
+  for (int active = world.size - 1; active > 0;) {
+    int from = 0;
+    const std::string msg = receiveText(MPI_ANY_SOURCE, kTagToRoot, &from);
+    if (msg.rfind("done ", 0) == 0) {
+      const std::size_t nl = msg.find('\n');
+      const auto c = static_cast<std::size_t>(std::atoll(msg.c_str() + 5));
+      try {
+        store(c, resume_detail::decodeResult(nl == std::string::npos ? "" : msg.substr(nl + 1)));
+      } catch (const std::exception& e) {
+        RunResult bad;
+        bad.status = RunResult::Status::kFailed;
+        bad.message = "rank " + std::to_string(from) + ": " + e.what();
+        store(c, bad);
+      }
+    }
+    const auto next = take();
+    if (next)
+      options.logger->info("sweep", cases[*next].name + " on rank " + std::to_string(from));
+    else
+      --active;
+    sendText(next ? std::to_string(*next) : "-1", from, kTagToWorker);
+  }
+  local.join();
+  RunResult total = sweep_detail::total(cases, results);
+  if (std::any_of(results.begin(), results.end(), [](const auto& r) { return r.has_value(); })) {
+    sweep_detail::writeSummary(options.run_dir, cases, results);
+    sweep_detail::finish(registry, options);
+  }
+  // Every rank exits with the sweep's status.
+  const std::string text = resume_detail::encodeResult(total);
+  for (int r = 1; r < world.size; ++r)
+    sendText(text, r, kTagToWorker);
+  return total;
+}
+
+#else
+
+bool mpiBuilt() {
+  return false;
+}
+MpiWorld mpiWorld() {
+  return {};
+}
+void mpiBarrier() {}
+std::string mpiBroadcast(const std::string& text) {
+  return text;
+}
+RunResult runSweepOverRanks(const PipelineSpec& spec, const std::vector<SweepCase>& cases,
+                            const ModuleRegistry& registry, const RunOptions& options,
+                            const MpiWorld&) {
+  return runSweep(spec, cases, registry, options);
+}
+
+#endif
+
+}  // namespace powderbed

@@ -1,0 +1,28 @@
+// The parts of a sweep that the threaded runner (runner.cpp) and the MPI one
+// (mpi_sweep.cpp) share: one case run in its folder, summary.csv, the total.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <vector>
+
+#include "powderbed/runner.hpp"
+
+namespace powderbed::sweep_detail {
+
+/// Runs case `sc` in <run_dir>/<case> with `threads` threads (`progress` null: a plain
+/// reporter into the case's log). Never throws: a failure is in the result.
+RunResult runCase(const SweepCase& sc, const ModuleRegistry& registry, const RunOptions& options,
+                  int threads, ProgressReporter* progress);
+/// summary.csv of the cases finished so far (the others have no row).
+void writeSummary(const std::filesystem::path& run_dir, const std::vector<SweepCase>& cases,
+                  const std::vector<std::optional<RunResult>>& results);
+/// The worst status over the cases, and every metric under "<case>/<node>".
+RunResult total(const std::vector<SweepCase>& cases,
+                const std::vector<std::optional<RunResult>>& results);
+/// config.resolved.yaml of the sweep folder.
+void writeResolved(const PipelineSpec& spec, const std::filesystem::path& run_dir);
+/// The run finishers (the sweep's report).
+void finish(const ModuleRegistry& registry, const RunOptions& options);
+
+}  // namespace powderbed::sweep_detail

@@ -1,0 +1,27 @@
+#!/bin/sh
+# `mpirun -n 2 powderbed run SWEEP` gives the serial run's summary.csv and per-case bed
+# files, byte for byte, with cases on both ranks and the longest case handed out first.
+# usage: mpi_sweep.sh MPIRUN POWDERBED_BINARY SOURCE_DIR
+set -eu
+mpirun=$1
+bin=$2
+pipe=$3/tests/data/mpi_sweep.yaml
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+# CI runs as root; Open MPI refuses that unless told.
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+"$bin" run "$pipe" --out "$work/serial" -j1 --log-level warn
+"$mpirun" -n 2 --oversubscribe "$bin" run "$pipe" --out "$work/mpi" -j1 --log-level warn
+cmp "$work/serial/summary.csv" "$work/mpi/summary.csv"
+for c in 000 001 002 003; do
+  cmp "$work/serial/case_$c/drop/bed_final.h5" "$work/mpi/case_$c/drop/bed_final.h5"
+  cmp "$work/serial/case_$c/drop/timeseries.csv" "$work/mpi/case_$c/drop/timeseries.csv"
+done
+[ "$(grep -c ',ok,' "$work/mpi/summary.csv")" = 4 ] || { echo "not every case ok"; exit 1; }
+# Both ranks worked, and the costliest case (100 bodies) went out first, to rank 0.
+grep -q "on rank 1" "$work/mpi/run.log" || { echo "rank 1 ran no case"; exit 1; }
+first=$(grep -o "case_00[0-3] sweep: case" "$work/mpi"/case_00*/run.log | head -1)
+grep -q "sweep: 4 cases over 2 MPI ranks" "$work/mpi/run.log"
+grep -q "case_001 on rank 1\|case_002 on rank 1" "$work/mpi/run.log" || {
+  echo "rank 1's first case was not the second longest"; grep "on rank" "$work/mpi/run.log"; exit 1; }
+echo "mpirun -n 2: summary, beds and series as the serial run ($first)"
