@@ -7,6 +7,7 @@
 
 #include <boost/program_options.hpp>
 #include <iostream>
+#include <memory>
 #include <set>
 #include <sstream>
 
@@ -227,9 +228,20 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
       : out_dir.empty() ? (world.rank == 0 ? defaultRunFolder(l.spec.name).string() : "")
                         : out_dir);
   std::string folder_error;
-  if (!resuming && world.rank == 0) {
+  std::unique_ptr<RunFolderLock> folder_lock;  // held for the whole run (rank 0)
+  if (world.rank == 0) {
+    try {
+      // A folder another run is using is neither resumed nor cleared by --force.
+      if (std::filesystem::is_directory(dir)) RunFolderLock::checkFree(dir);
+      if (resuming) folder_lock = std::make_unique<RunFolderLock>(dir);
+    } catch (const std::exception& e) {
+      folder_error = e.what();
+    }
+  }
+  if (folder_error.empty() && !resuming && world.rank == 0) {
     try {
       prepareRunFolder(dir, vm.count("force") > 0);
+      folder_lock = std::make_unique<RunFolderLock>(dir);
       std::error_code ec;
       writeInvocation(dir,
                       {std::filesystem::absolute(file, ec).string(), sets, seed_opt, config_hash});

@@ -1,6 +1,7 @@
 #include "resume_records.hpp"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <cctype>
@@ -245,6 +246,52 @@ void writeInvocation(const std::filesystem::path& run_dir, const Invocation& inv
   if (inv.seed) t += "seed\t" + std::to_string(*inv.seed) + "\n";
   t += "config\t" + inv.config_hash + "\n";
   resume_detail::writeFileAtomically(run_dir / "resume" / "invocation.txt", t + "# end\n");
+}
+
+namespace {
+// Opens <dir>/resume/lock and tries the lock; the fd (>= 0) on success, -1 when another
+// process holds it (`holder` then says which).
+int tryLock(const std::filesystem::path& dir, bool create, std::string& holder) {
+  const std::filesystem::path p = dir / "resume" / "lock";
+  if (create) std::filesystem::create_directories(p.parent_path());
+  const int fd = ::open(p.c_str(), (create ? O_CREAT : 0) | O_RDWR | O_CLOEXEC, 0644);
+  if (fd < 0) return -2;  // no lock file: nobody holds it
+  if (::flock(fd, LOCK_EX | LOCK_NB) == 0) return fd;
+  char buf[64] = {0};
+  const ssize_t n = ::pread(fd, buf, sizeof buf - 1, 0);
+  holder = n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : std::string("another process");
+  while (!holder.empty() && (holder.back() == '\n' || holder.back() == ' '))
+    holder.pop_back();
+  ::close(fd);
+  return -1;
+}
+
+std::string inUse(const std::filesystem::path& dir, const std::string& holder) {
+  return "run folder " + dir.string() + " is in use by " + holder +
+         "; wait for it to end, or stop it first (a resume goes on from where it stops)";
+}
+}  // namespace
+
+RunFolderLock::RunFolderLock(const std::filesystem::path& dir) {
+  std::string holder;
+  fd_ = tryLock(dir, true, holder);
+  if (fd_ == -1) throw RunFolderError(inUse(dir, holder));
+  if (fd_ < 0) throw RunFolderError("cannot create " + (dir / "resume" / "lock").string());
+  const std::string me = "process " + std::to_string(::getpid()) + "\n";
+  if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, me.data(), me.size(), 0) < 0) {
+    // The lock holds without the note of who holds it.
+  }
+}
+
+RunFolderLock::~RunFolderLock() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void RunFolderLock::checkFree(const std::filesystem::path& dir) {
+  std::string holder;
+  const int fd = tryLock(dir, false, holder);
+  if (fd == -1) throw RunFolderError(inUse(dir, holder));
+  if (fd >= 0) ::close(fd);
 }
 
 void writeRunStatus(const std::filesystem::path& run_dir, RunResult::Status status) {

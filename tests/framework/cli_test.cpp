@@ -7,6 +7,7 @@
 #include "powderbed/cli.hpp"
 #include "powderbed/core_budget.hpp"
 #include "powderbed/interrupt.hpp"
+#include "powderbed/runner.hpp"
 #include "test_modules.hpp"
 #include "test_util.hpp"
 
@@ -311,4 +312,22 @@ TEST_F(Cli, ResumedSweepKeepsFinishedCasesAndEndsWithEveryCase) {
   const std::string summary = slurp(dir / "summary.csv");
   for (const char* row : {"\ncase_000,ok,2,1,2,", "\ncase_001,ok,3,1,3,", "\ncase_002,ok,4,1,4,"})
     EXPECT_NE(summary.find(row), std::string::npos) << summary;
+}
+
+// A folder a run is using (its lock held) is neither resumed nor cleared by --force.
+TEST_F(Cli, AFolderInUseIsNeitherResumedNorCleared) {
+  registry.addProductCodec(product::kParticles, sphereCodec());
+  const std::string file = tmp.write("stopping.yaml", kStopping);
+  const fs::path dir = tmp.path() / "run";
+  EXPECT_EQ(cli({"run", file, "--out", dir.string(), "--log-level", "off"}), kExitRunFailed);
+  clearStopRequest();
+  {
+    RunFolderLock held(dir);  // as the run that is still going would hold it
+    EXPECT_EQ(cli({"run", "--resume", dir.string()}), kExitBadInput);
+    EXPECT_NE(err.str().find("is in use by process"), std::string::npos) << err.str();
+    EXPECT_EQ(cli({"run", file, "--out", dir.string(), "--force"}), kExitBadInput);
+    EXPECT_NE(err.str().find("is in use by process"), std::string::npos) << err.str();
+    EXPECT_TRUE(fs::exists(dir / "metrics.json"));  // nothing was cleared
+  }
+  EXPECT_EQ(cli({"run", "--resume", dir.string(), "--log-level", "off"}), kExitOk) << err.str();
 }

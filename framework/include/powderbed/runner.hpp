@@ -19,6 +19,24 @@ class RunFolderError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// Holds <dir>/resume/lock (an flock, released when the process ends, however it ends)
+/// while a run uses the folder, so that a second run or resume of the same folder, or a
+/// --force over it, is refused while the first goes on.
+class RunFolderLock {
+ public:
+  /// Takes the lock, creating the file. Throws RunFolderError naming the process that
+  /// holds it.
+  explicit RunFolderLock(const std::filesystem::path& dir);
+  ~RunFolderLock();
+  RunFolderLock(const RunFolderLock&) = delete;
+  RunFolderLock& operator=(const RunFolderLock&) = delete;
+  /// Throws RunFolderError if a live process holds `dir`'s lock; takes nothing.
+  static void checkFree(const std::filesystem::path& dir);
+
+ private:
+  int fd_ = -1;
+};
+
 /// Creates `dir` for a run. A folder that exists and is not empty is refused unless
 /// `force` and it holds an earlier run (a run.log or config.resolved.yaml), in which case
 /// its contents are removed first.
