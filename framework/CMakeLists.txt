@@ -28,6 +28,15 @@ target_link_libraries(powderbed_framework
   PUBLIC Threads::Threads
   PRIVATE yaml-cpp Boost::program_options Eigen3::Eigen powderbed_warnings)
 target_compile_definitions(powderbed_framework PRIVATE POWDERBED_VERSION="${PROJECT_VERSION}")
+# The git commit of the sources, refreshed at every build (metrics.json, summary.csv).
+set(POWDERBED_COMMIT_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/powderbed_commit.h)
+add_custom_target(powderbed_git_commit
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${POWDERBED_COMMIT_HEADER}
+          -P ${PROJECT_SOURCE_DIR}/cmake/git_commit.cmake
+  BYPRODUCTS ${POWDERBED_COMMIT_HEADER}
+  COMMENT "powderbed: git commit")
+add_dependencies(powderbed_framework powderbed_git_commit)
+target_include_directories(powderbed_framework PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 if(POWDERBED_WITH_MPI)
   target_link_libraries(powderbed_framework PRIVATE MPI::MPI_C)
   target_compile_definitions(powderbed_framework PRIVATE POWDERBED_HAVE_MPI=1)

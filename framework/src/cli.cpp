@@ -1,5 +1,7 @@
 #include "powderbed/cli.hpp"
 
+#include "powderbed_commit.h"
+
 #include <unistd.h>
 #include <cerrno>
 #include <cstdio>
@@ -21,6 +23,10 @@
 #endif
 
 namespace powderbed {
+
+const char* commitString() {
+  return POWDERBED_GIT_COMMIT;
+}
 
 const char* versionString() {
   return POWDERBED_VERSION;
@@ -266,9 +272,10 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
       tty ? ProgressReporter::Mode::kTerminal : ProgressReporter::Mode::kPlain, &logger);
   logger.setStderrHook([](void* p) { static_cast<ProgressReporter*>(p)->clearLine(); }, &progress);
   installInterruptHandlers();
-  logger.info("powderbed", std::string("version ") + versionString() + ", pipeline " + l.spec.name +
-                               ", seed " + std::to_string(l.spec.seed) + ", " +
-                               std::to_string(threads) + " thread(s), output in " + dir.string());
+  logger.info("powderbed", std::string("version ") + versionString() + " (" + commitString() +
+                               "), pipeline " + l.spec.name + ", seed " +
+                               std::to_string(l.spec.seed) + ", " + std::to_string(threads) +
+                               " thread(s), output in " + dir.string());
   logger.info("powderbed", "threads: " + std::to_string(threads) + " of " + cores.describe());
   if (asked > threads)
     logger.warn("powderbed", "--threads " + std::to_string(asked) + " is more than the " +
@@ -482,7 +489,7 @@ int runCli(int argc, const char* const* argv, const ModuleRegistry& registry, st
       return kExitOk;
     }
     if (cmd == "--version" || cmd == "version") {
-      out << "powderbed " << versionString() << "\n";
+      out << "powderbed " << versionString() << " (" << commitString() << ")\n";
       return kExitOk;
     }
     if (cmd == "run") return cmdRun(args, registry, out, err);

@@ -10,6 +10,7 @@
 #include <optional>
 #include <thread>
 
+#include "powderbed/cli.hpp"
 #include "powderbed/interrupt.hpp"
 #include "resume_records.hpp"
 #include "sweep_parts.hpp"
@@ -256,6 +257,7 @@ Json metricsJson(const PipelineSpec& spec, const RunResult& r) {
   j["status"] = statusName(r.status);
   if (!r.message.empty()) j["message"] = r.message;
   j["seed"] = static_cast<long long>(spec.seed);
+  j["commit"] = commitString();
   Json& m = j["metrics"];
   m = Json::object();
   for (const auto& rm : r.metrics) {
@@ -379,7 +381,7 @@ void writeSummary(const fs::path& run_dir, const std::vector<SweepCase>& cases,
     csv += "," + csvField(key);
   for (const auto& [key, unit] : metric_cols)
     csv += "," + csvField(key + " [" + unit + "]");
-  csv += "\n";
+  csv += ",wall_time [s],commit\n";
   for (std::size_t c = 0; c < cases.size(); ++c) {
     if (!results[c]) continue;
     csv += cases[c].name + "," + statusName(results[c]->status);
@@ -394,7 +396,13 @@ void writeSummary(const fs::path& run_dir, const std::vector<SweepCase>& cases,
           csv += buf;
         }
     }
-    csv += "\n";
+    // The case's wall time (its nodes', as each last ran) and the build that made it.
+    double wall = 0.0;
+    for (const auto& [node, s] : results[c]->wall_times)
+      wall += s;
+    char buf[32];
+    std::snprintf(buf, sizeof buf, ",%.1f,", wall);
+    csv += buf + csvField(commitString()) + "\n";
   }
   writeText(run_dir / "summary.csv", csv);
 }

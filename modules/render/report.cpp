@@ -235,12 +235,17 @@ std::string writeSweepReport(const fs::path& dir) {
   while (std::getline(in, line))
     if (!line.empty()) rows.push_back(splitCsvLine(line));
   // Swept parameters: the columns between `status` and the first metric (`node.name [unit]`).
+  // After the metrics come the case's wall time and the commit, which are neither.
   std::vector<std::size_t> params, metrics;
-  for (std::size_t c = 2; c < header.size(); ++c)
-    (header[c].size() > 1 && header[c].back() == ']' && header[c].find(" [") != std::string::npos
-         ? metrics
-         : params)
-        .push_back(c);
+  for (std::size_t c = 2; c < header.size(); ++c) {
+    if (header[c] == "wall_time [s]" || header[c] == "commit") continue;
+    const bool metric = header[c].size() > 1 && header[c].back() == ']' &&
+                        header[c].find(" [") != std::string::npos;
+    if (metric)
+      metrics.push_back(c);
+    else if (metrics.empty())
+      params.push_back(c);
+  }
   const fs::path rep = dir / "report";
   fs::create_directories(rep);
   // The bed-quality metrics (Figures 11, 13, 15 (a)) against every numeric parameter.

@@ -12,7 +12,11 @@ trap 'rm -rf "$work"' EXIT
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 "$bin" run "$pipe" --out "$work/serial" -j1 --log-level warn
 "$mpirun" -n 2 --oversubscribe "$bin" run "$pipe" --out "$work/mpi" -j1 --log-level warn
-cmp "$work/serial/summary.csv" "$work/mpi/summary.csv"
+# summary.csv, but for each case's wall time (its next-to-last column).
+for run in serial mpi; do
+  sed -E 's/,[0-9.]+,([^,]*)$/,\1/' "$work/$run/summary.csv" > "$work/$run.csv"
+done
+cmp "$work/serial.csv" "$work/mpi.csv"
 for c in 000 001 002 003; do
   cmp "$work/serial/case_$c/drop/bed_final.h5" "$work/mpi/case_$c/drop/bed_final.h5"
   cmp "$work/serial/case_$c/drop/timeseries.csv" "$work/mpi/case_$c/drop/timeseries.csv"

@@ -47,7 +47,8 @@ nodes:
 
 TEST_F(Cli, VersionHelpAndUnknownCommand) {
   EXPECT_EQ(cli({"--version"}), kExitOk);
-  EXPECT_EQ(out.str(), std::string("powderbed ") + versionString() + "\n");
+  EXPECT_EQ(out.str(),
+            std::string("powderbed ") + versionString() + " (" + commitString() + ")\n");
   EXPECT_EQ(cli({"--help"}), kExitOk);
   EXPECT_NE(out.str().find("validate FILE"), std::string::npos);
   EXPECT_EQ(cli({"run", "--help"}), kExitOk);

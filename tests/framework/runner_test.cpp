@@ -3,6 +3,7 @@
 
 #include <fstream>
 
+#include "powderbed/cli.hpp"
 #include "powderbed/interrupt.hpp"
 #include "powderbed/runner.hpp"
 #include "test_modules.hpp"
@@ -176,7 +177,13 @@ sweep:
   for (std::string l; std::getline(ss, l);)
     lines.push_back(l);
   ASSERT_EQ(lines.size(), 7u) << csv;
-  EXPECT_EQ(lines[0], "case,status,h,src.count,grow.count [1],grow.z [m]");
-  EXPECT_EQ(lines[1], "case_000,ok,1 um,1,2,1e-06");
-  EXPECT_EQ(lines[6], "case_005,ok,2 um,10,11,2e-06");
+  EXPECT_EQ(lines[0], "case,status,h,src.count,grow.count [1],grow.z [m],wall_time [s],commit");
+  // Each row ends with the case's wall time and the build's commit.
+  const std::string tail = std::string(",") + commitString();
+  for (std::size_t k : {1u, 6u}) {
+    ASSERT_GT(lines[k].size(), tail.size());
+    EXPECT_EQ(lines[k].substr(lines[k].size() - tail.size()), tail) << lines[k];
+  }
+  EXPECT_EQ(lines[1].substr(0, 28), "case_000,ok,1 um,1,2,1e-06,0");
+  EXPECT_EQ(lines[6].substr(0, 30), "case_005,ok,2 um,10,11,2e-06,0");
 }

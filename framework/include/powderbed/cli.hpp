@@ -18,5 +18,7 @@ int runCli(int argc, const char* const* argv, const ModuleRegistry& registry, st
 
 /// The version string ("0.1.0").
 const char* versionString();
+/// The git commit the build was made from ("unknown" outside a git checkout).
+const char* commitString();
 
 }  // namespace powderbed

@@ -1,0 +1,75 @@
+# The spec's layer-thickness study (Section 3.3.1, Figures 10-11): H = 100, 120, 150,
+# 170 um at v = 0.1 m/s, w = 20 %.
+#
+# The reduced variant: --set reduced=1 halves the periodic width (650 -> 325 um, still
+# 2.7 of the longest fibres) and the particle count with it, so the pile keeps its
+# height and length and the substrate its 5 mm; what changes is the statistics across
+# the width (half the particles in every cross-section: larger seed-to-seed scatter)
+# and the fibres' room to lie across y. Every case of the study shares every parameter
+# but the swept one; the seed is a sweep axis (3 seeds). Cost on this project's 2-core
+# machine, one thread per case: docs/paper-reproduction.md.
+pipeline:
+  name: figure11_layer_thickness
+  seed: 1
+
+variables:
+  reduced: 0              # 1: the reduced variant (half the width and the particles)
+  H: 150 um
+  v: 0.1 m/s
+  w: 20 %
+  width: 650 um - 325 um * reduced
+  polymers: 4500 - 2250 * reduced
+
+nodes:
+  cloud:
+    module: powder_generator
+    params:
+      polymer_count: polymers
+      fibre_weight_fraction: w
+      fibre_diameter: 8 um
+      fibre_length_min: 80 um
+      fibre_length_max: 120 um
+      region_x: [500 um, 1500 um]
+      region_y: [0 um, width]
+      region_z_min: 0 um
+      solid_fraction: 45 %
+
+  spread:
+    module: spread
+    inputs:
+      powder: cloud.particles
+    params:
+      recoater: roller
+      roller_radius: 10 mm
+      rotation: counter
+      speed: v
+      layer_thickness: H
+      domain_x: [0 um, 5000 um]
+      width: width
+      settle_max: 30 ms
+      output_interval: 0.1 ms
+
+  # The bed behind the pile's start, as the spec measures it (Eqs. 17-19).
+  analyse:
+    module: bed_analyser
+    inputs:
+      bed: spread.bed
+    params:
+      x_range: [1500 um, 4500 um]
+      layer_thickness: H
+      profile_y: [0.5 * width, 0.77 * width]
+  render:
+    module: render
+    inputs:
+      bed: spread.bed
+      grids: analyse.grids
+      timeseries: spread.timeseries
+      profile: analyse.profile
+    params:
+      slab_y: [0.5 * width, 0.77 * width]
+
+sweep:
+  mode: grid
+  parameters:
+    H: [100 um, 120 um, 150 um, 170 um]
+    pipeline.seed: [1, 2, 3]

@@ -1,0 +1,201 @@
+// The spec's studies (pipelines/paper/): every pipeline validates in its full and its
+// reduced variant, and one tiny case of each study runs to the end with every column the
+// study's summary.csv needs (issue 17): packing density exact and voxel, roughness, Sa,
+// Sq, mean height, coordination number, the roller force peak and mean, bodies kept and
+// lost (the angle and its error for the AoR study), the wall time and the commit.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <tuple>
+
+#include "powderbed/builtin_modules.hpp"
+#include "powderbed/interrupt.hpp"
+#include "powderbed/pipeline.hpp"
+#include "powderbed/runner.hpp"
+#include "test_util.hpp"
+
+using namespace powderbed;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kDir = POWDERBED_SOURCE_DIR "/pipelines/paper/";
+
+PipelineSpec load(const std::string& name, const std::vector<std::string>& sets) {
+  const std::string file = kDir + name;
+  ConfigNode root = loadConfigFile(file);
+  for (const auto& s : sets) {
+    auto [key, value] = parseAssignment(s, "test");
+    applyOverride(root, key, value, {"test", 0, 0});
+  }
+  return parsePipeline(root, file);
+}
+
+std::vector<std::string> header(const fs::path& csv) {
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> cols(1);
+  for (char c : line) {
+    if (c == ',')
+      cols.emplace_back();
+    else
+      cols.back() += c;
+  }
+  return cols;
+}
+
+// Runs the one case of the study whose swept value `key` is written `value`, and
+// returns summary.csv's header and its row's status.
+std::pair<std::vector<std::string>, std::string> runTinyCase(const PipelineSpec& spec,
+                                                             const std::string& key,
+                                                             const std::string& value,
+                                                             const fs::path& dir) {
+  ModuleRegistry reg;
+  initialize(reg);
+  auto cases = expandSweep(spec);
+  std::vector<SweepCase> one;
+  for (const auto& c : cases)
+    for (const auto& [k, v] : c.values)
+      if (k == key && v == value && one.empty()) one.push_back(c);
+  EXPECT_EQ(one.size(), 1u) << key << " = " << value;
+  if (one.empty()) return {};
+  for (const auto& d : validatePipeline(one.front().spec, reg))
+    ADD_FAILURE() << d.str();
+  Logger log;
+  log.setStderrLevel(LogLevel::kOff);
+  prepareRunFolder(dir, true);
+  const RunResult r = runSweep(spec, one, reg, {dir, 2, &log, nullptr, {}});
+  EXPECT_EQ(r.status, RunResult::Status::kOk) << r.message;
+  std::ifstream in(dir / "summary.csv");
+  std::string line, row;
+  std::getline(in, line);
+  std::getline(in, row);
+  const std::string status =
+      row.substr(row.find(',') + 1, row.find(',', row.find(',') + 1) - row.find(',') - 1);
+  return {header(dir / "summary.csv"), status};
+}
+
+void expectColumns(const std::vector<std::string>& cols, const std::vector<std::string>& want) {
+  for (const auto& w : want) {
+    bool found = false;
+    for (const auto& c : cols)
+      found = found || c == w;
+    EXPECT_TRUE(found) << "summary.csv has no column '" << w << "'";
+  }
+}
+
+// A spreading study's case made tiny: 200 PA12 particles of one size (60 um; no fibres
+// and no small particles, whose steps are 4-15 times shorter), a 250 um periodic width,
+// a 1.2 mm substrate, a 1 mm roller at 0.3 m/s, 1 ms settles: a few seconds.
+std::vector<std::string> tinySpread(bool set_w, bool set_v = true) {
+  std::vector<std::string> s = {"polymers=200",
+                                "width=250 um",
+                                "cloud.size_distribution=fixed",
+                                "cloud.size=60 um",
+                                "cloud.small_size_limit=100 um",
+                                "cloud.region_x=[150 um, 600 um]",
+                                "spread.domain_x=[0 um, 1200 um]",
+                                "spread.roller_radius=1 mm",
+                                "spread.settle_max=1 ms",
+                                "spread.settle_min=0.5 ms",
+                                "spread.output_interval=0.5 ms",
+                                "analyse.x_range=[600 um, 1100 um]",
+                                "render.views=top"};
+  if (set_w) s.push_back("w=0 %");
+  if (set_v) s.push_back("v=0.3 m/s");
+  return s;
+}
+
+const std::vector<std::string> kSpreadColumns = {"analyse.packing_density [1]",
+                                                 "analyse.packing_density_voxel [1]",
+                                                 "analyse.surface_roughness_um [um]",
+                                                 "analyse.sa_um [um]",
+                                                 "analyse.sq_um [um]",
+                                                 "analyse.mean_height_um [um]",
+                                                 "analyse.coordination_number [1]",
+                                                 "spread.recoater_force_peak [N]",
+                                                 "spread.recoater_force_mean [N]",
+                                                 "spread.bodies_in_bed [1]",
+                                                 "spread.bodies_left_domain [1]",
+                                                 "spread.bodies_lost_behind [1]",
+                                                 "cloud.fibre_weight_fraction [1]",
+                                                 "cloud.fibre_count [1]",
+                                                 "wall_time [s]",
+                                                 "commit"};
+
+}  // namespace
+
+TEST(PaperPipelines, EveryStudyValidatesInBothVariantsWithThreeSeeds) {
+  ModuleRegistry reg;
+  initialize(reg);
+  const std::vector<std::pair<std::string, std::size_t>> studies = {
+      {"figure11_layer_thickness.yaml", 12},
+      {"figure13_roller_speed.yaml", 12},
+      {"figure15_fibre_fraction.yaml", 15},
+      {"figure15_fibre_count.yaml", 15},
+      {"figure5_aor.yaml", 12}};
+  for (const auto& [name, count] : studies)
+    for (const char* reduced : {"reduced=0", "reduced=1"}) {
+      const PipelineSpec spec = load(name, {reduced});
+      const auto cases = expandSweep(spec);
+      ASSERT_EQ(cases.size(), count) << name;
+      std::set<std::string> seeds;
+      for (const auto& c : cases) {
+        for (const auto& d : validatePipeline(c.spec, reg))
+          ADD_FAILURE() << name << " " << reduced << " " << c.name << ": " << d.str();
+        seeds.insert(std::to_string(c.spec.seed));
+      }
+      EXPECT_EQ(seeds.size(), 3u) << name;
+    }
+}
+
+TEST(PaperPipelines, TinyLayerThicknessCaseHasEveryColumn) {
+  clearStopRequest();
+  powderbed::testing::TempDir tmp("paper");
+  const auto [cols, status] = runTinyCase(load("figure11_layer_thickness.yaml", tinySpread(true)),
+                                          "H", "100 um", tmp.path() / "run");
+  EXPECT_EQ(status, "ok");
+  expectColumns(cols, kSpreadColumns);
+  expectColumns(cols, {"H", "pipeline.seed"});
+}
+
+TEST(PaperPipelines, TinyRollerSpeedCaseHasEveryColumn) {
+  clearStopRequest();
+  powderbed::testing::TempDir tmp("paper");
+  const auto [cols, status] =
+      runTinyCase(load("figure13_roller_speed.yaml", tinySpread(true, false)), "v", "0.3 m/s",
+                  tmp.path() / "run");
+  EXPECT_EQ(status, "ok");
+  expectColumns(cols, kSpreadColumns);
+}
+
+TEST(PaperPipelines, TinyFibreFractionCasesHaveEveryColumn) {
+  clearStopRequest();
+  powderbed::testing::TempDir tmp("paper");
+  auto [cols, status] = runTinyCase(load("figure15_fibre_fraction.yaml", tinySpread(false)), "w",
+                                    "0 %", tmp.path() / "run");
+  EXPECT_EQ(status, "ok");
+  expectColumns(cols, kSpreadColumns);
+  std::tie(cols, status) = runTinyCase(load("figure15_fibre_count.yaml", tinySpread(false)),
+                                       "fibres", "0", tmp.path() / "count");
+  EXPECT_EQ(status, "ok");
+  expectColumns(cols, kSpreadColumns);
+}
+
+TEST(PaperPipelines, TinyAngleOfReposeCaseHasEveryColumn) {
+  clearStopRequest();
+  powderbed::testing::TempDir tmp("paper");
+  const auto [cols, status] = runTinyCase(
+      load("figure5_aor.yaml",
+           {"reduced=1", "polymers=150", "fill.d10=55 um", "fill.d50=60 um", "fill.d90=66 um",
+            "aor.settle_max=5 ms", "lift=200 mm/s", "render.views=side"}),
+      "w", "0 %", tmp.path() / "run");
+  EXPECT_EQ(status, "ok");
+  expectColumns(
+      cols, {"aor.angle_of_repose_deg [1]", "aor.angle_of_repose_error_deg [1]",
+             "aor.pile_radius [m]", "aor.bodies_left_plate [1]", "fill.fibre_weight_fraction [1]",
+             "w", "pipeline.seed", "wall_time [s]", "commit"});
+}
