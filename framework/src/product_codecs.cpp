@@ -7,17 +7,14 @@
 #include <sstream>
 
 #include "powderbed/module.hpp"
+#include "resume_records.hpp"
 
 namespace powderbed {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string number(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+using resume_detail::exactNumber;
 
 double parseNumber(const std::string& s, const fs::path& p) {
   char* end = nullptr;
@@ -69,7 +66,7 @@ ProductCodec metricsCodec() {
     const auto& m = dynamic_cast<const MetricsProduct&>(p);
     std::string t = "# metrics\n";
     for (const auto& x : m.metrics)
-      t += x.name + "\t" + x.unit + "\t" + number(x.value) + "\n";
+      t += x.name + "\t" + x.unit + "\t" + exactNumber(x.value) + "\n";
     writeAll(path, t + "# end\n");
   };
   c.load = [](const fs::path& path, MaterialTable&) -> std::shared_ptr<const Product> {
@@ -100,7 +97,7 @@ ProductCodec seriesCodec() {
     const std::size_t rows = s.columns.empty() ? 0 : s.columns.front().size();
     for (std::size_t r = 0; r < rows; ++r) {
       for (std::size_t k = 0; k < s.columns.size(); ++k)
-        t += (k ? "\t" : "") + number(s.columns[k].at(r));
+        t += (k ? "\t" : "") + exactNumber(s.columns[k].at(r));
       t += "\n";
     }
     writeAll(path, t + "# end\n");

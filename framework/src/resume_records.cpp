@@ -15,12 +15,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string number(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
 std::vector<std::string> fields(const std::string& line) {
   std::vector<std::string> out(1);
   for (char c : line) {
@@ -79,7 +73,7 @@ double parse(const std::string& s, const fs::path& p) {
 
 std::string metricLine(const RecordedMetric& m) {
   return m.node + "\t" + std::to_string(m.iteration) + "\t" + m.metric.name + "\t" + m.metric.unit +
-         "\t" + number(m.metric.value);
+         "\t" + exactNumber(m.metric.value);
 }
 
 RecordedMetric parseMetric(const std::vector<std::string>& f, std::size_t at, const fs::path& p) {
@@ -92,6 +86,12 @@ RecordedMetric parseMetric(const std::vector<std::string>& f, std::size_t at, co
 }
 
 }  // namespace
+
+std::string exactNumber(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
 
 void writeFileAtomically(const fs::path& p, const std::string& text) {
   const fs::path tmp = p.string() + ".part";
@@ -123,7 +123,7 @@ bool writeNodeRecord(const fs::path& run_dir, const std::string& node_path,
   const fs::path dir = nodeFolder(run_dir, node_path);
   fs::create_directories(dir);
   std::string t =
-      "# powderbed node record\nnode\t" + node_path + "\nwall\t" + number(wall_s) + "\n";
+      "# powderbed node record\nnode\t" + node_path + "\nwall\t" + exactNumber(wall_s) + "\n";
   for (const auto& [port, p] : outputs) {
     const ProductCodec* c = registry.productCodec(p->typeName());
     const std::string file = folderName(port) + c->extension;
@@ -170,7 +170,7 @@ void writeRunRecord(const fs::path& run_dir, const RunResult& r) {
   for (const auto& m : r.metrics)
     t += "metric\t" + metricLine(m) + "\n";
   for (const auto& [node, s] : r.wall_times)
-    t += "wall\t" + node + "\t" + number(s) + "\n";
+    t += "wall\t" + node + "\t" + exactNumber(s) + "\n";
   writeFileAtomically(run_dir / "resume" / "result.txt", t + "# end\n");
 }
 
@@ -205,7 +205,7 @@ std::string encodeResult(const RunResult& r) {
   for (const auto& m : r.metrics)
     t += "metric\t" + metricLine(m) + "\n";
   for (const auto& [node, s] : r.wall_times)
-    t += "wall\t" + node + "\t" + number(s) + "\n";
+    t += "wall\t" + node + "\t" + exactNumber(s) + "\n";
   return t;
 }
 

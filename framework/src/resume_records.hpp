@@ -43,6 +43,9 @@ std::optional<RunResult> readRunRecord(const std::filesystem::path& run_dir);
 std::string encodeResult(const RunResult& r);
 RunResult decodeResult(const std::string& text);
 
+/// `v` with 17 significant digits: read back, the same double.
+std::string exactNumber(double v);
+
 /// Writes `text` to `p` through a temporary file, flushed to the disk and renamed, so a
 /// kill during the write leaves the previous file.
 void writeFileAtomically(const std::filesystem::path& p, const std::string& text);

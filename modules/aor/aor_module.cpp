@@ -221,19 +221,7 @@ class AorModule final : public Module {
     auto settle = [&](const char* what, double wait) {
       if (!settle_resumed) settle_t0 = eng.time();
       settle_resumed = false;
-      while (driver.resumingInside() || eng.time() - settle_t0 < rule.max_time) {
-        driver.advance(per_output);
-        record();
-        if (eng.time() - settle_t0 >= wait && rule.met(eng)) {
-          ctx.info(std::string(what) + " settled in " +
-                   formatQuantity(eng.time() - settle_t0, UnitKind::kTime) + " (" +
-                   rule.describe(rule.value(eng)) + ")");
-          return;
-        }
-      }
-      ctx.warn(std::string(what) + " not settled after " +
-               formatQuantity(rule.max_time, UnitKind::kTime) + " (" +
-               rule.describe(rule.value(eng)) + ")");
+      driver.settle(rule, what, per_output, settle_t0, wait, record);
     };
     int resumed_phase = -1;
     if (ck) {
@@ -270,11 +258,8 @@ class AorModule final : public Module {
       }
       settle("pile", rule.min_time);
     } catch (const dem::EngineError& e) {
-      const std::string saved = (dir / "last_good.h5").string();
-      BedProduct last;
-      last.bodies = eng.lastGoodState();
-      writeBedFile(last, mats, saved);
-      throw std::runtime_error(std::string(e.what()) + " Saved to " + saved + ".");
+      csv.flush();
+      throw driver.lastGood(e);
     }
     BedProduct snap = eng.snapshot();
     std::vector<char> keep(snap.bodies.size());

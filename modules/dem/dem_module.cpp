@@ -117,15 +117,7 @@ class DemModule final : public Module {
       csv << (k ? "," : "") << series->names[k] << " [" << series->units[k] << "]";
     csv << "\n";
     int snapshot_index = 0;
-    auto writeRow = [&](const std::vector<double>& row) {
-      char buf[32];
-      for (std::size_t k = 0; k < row.size() && k < series->columns.size(); ++k) {
-        series->columns[k].push_back(row[k]);
-        std::snprintf(buf, sizeof buf, "%.10g", row[k]);
-        csv << (k ? "," : "") << buf;
-      }
-      csv << "\n";
-    };
+    auto writeRow = [&](const std::vector<double>& row) { dem::appendRow(*series, csv, row); };
     auto record = [&]() {
       std::vector<double> row = {eng.time(), eng.kineticEnergy(), eng.coordinationNumber(),
                                  static_cast<double>(eng.contactCount())};
@@ -210,11 +202,7 @@ class DemModule final : public Module {
       }
     } catch (const dem::EngineError& e) {
       csv.flush();
-      const std::string saved = (dir / "last_good.h5").string();
-      BedProduct last;
-      last.bodies = eng.lastGoodState();
-      writeBedFile(last, mats, saved);
-      throw std::runtime_error(std::string(e.what()) + " Saved to " + saved + ".");
+      throw driver.lastGood(e);
     }
     ctx.info("stopped at t = " + formatQuantity(eng.time(), UnitKind::kTime) + " (" + why_stopped +
              "), " + std::to_string(eng.stepCount()) + " steps, " +

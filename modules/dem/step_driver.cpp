@@ -1,6 +1,8 @@
 #include "dem/step_driver.hpp"
 
+#include <cstdio>
 #include <filesystem>
+#include <ostream>
 
 #include "bed_io/bed_io.hpp"
 #include "powderbed/interrupt.hpp"
@@ -172,6 +174,32 @@ void StepDriver::advance(long long n) {
   }
 }
 
+bool StepDriver::settle(const SettleRule& rule, const char* what, long long per_output, double t0,
+                        double wait, const std::function<void()>& record) {
+  while (resumingInside() || eng_->time() - t0 < rule.max_time) {
+    advance(per_output);
+    record();
+    if (eng_->time() - t0 >= wait && rule.met(*eng_)) {
+      ctx_.info(std::string(what) + " settled in " +
+                formatQuantity(eng_->time() - t0, UnitKind::kTime) + " (" +
+                rule.describe(rule.value(*eng_)) + ")");
+      return true;
+    }
+  }
+  ctx_.warn(std::string(what) + " not settled after " +
+            formatQuantity(rule.max_time, UnitKind::kTime) + " (" +
+            rule.describe(rule.value(*eng_)) + ")");
+  return false;
+}
+
+std::runtime_error StepDriver::lastGood(const EngineError& e) {
+  const std::string saved = (ctx_.nodeDir() / "last_good.h5").string();
+  BedProduct last;
+  last.bodies = eng_->lastGoodState();
+  writeBedFile(last, mats_, saved);
+  return std::runtime_error(std::string(e.what()) + " Saved to " + saved + ".");
+}
+
 void StepDriver::checkpoint(long long left_of_advance) {
   LoopState st;
   if (save_) save_(st);
@@ -213,6 +241,16 @@ void StepDriver::checkpoint(long long left_of_advance) {
 void StepDriver::finish() {
   std::error_code ec;
   fs::remove(ctx_.nodeDir() / kFile, ec);
+}
+
+void appendRow(TimeSeriesProduct& series, std::ostream& csv, const std::vector<double>& row) {
+  char buf[32];
+  for (std::size_t k = 0; k < row.size() && k < series.columns.size(); ++k) {
+    series.columns[k].push_back(row[k]);
+    std::snprintf(buf, sizeof buf, "%.10g", row[k]);
+    csv << (k ? "," : "") << buf;
+  }
+  csv << "\n";
 }
 
 std::vector<std::vector<double>> seriesRows(const TimeSeriesProduct& series) {

@@ -16,6 +16,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <iosfwd>
 #include <memory>
 #include <optional>
 #include <string>
@@ -24,6 +25,7 @@
 
 #include "dem/contention_watch.hpp"
 #include "dem/engine.hpp"
+#include "dem/settle_rule.hpp"
 #include "powderbed/module.hpp"
 #include "powderbed/progress.hpp"
 
@@ -79,6 +81,14 @@ class StepDriver {
   /// Throws Interrupted, after writing a checkpoint, when a stop was requested.
   void advance(long long n);
   bool resumingInside() const { return pending_.has_value(); }
+  /// A settle: batches of `per_output` steps, `record` after each, until `rule` is met
+  /// (once `wait` has passed since `t0`, the settle's start) or `rule.max_time` has
+  /// passed since `t0`; the outcome is logged with `what`. True when it settled.
+  bool settle(const SettleRule& rule, const char* what, long long per_output, double t0,
+              double wait, const std::function<void()>& record);
+  /// Writes the engine's last good state to <node>/last_good.h5 and returns the error to
+  /// throw for `e`: its message and where the state went.
+  std::runtime_error lastGood(const EngineError& e);
   /// Steps run by this node (across tries).
   long long doneSteps() const { return done_; }
   /// Counts `steps` as done already (a settled pile taken from the cache).
@@ -107,6 +117,9 @@ class StepDriver {
   std::optional<long long> pending_;
   std::chrono::steady_clock::time_point last_checkpoint_;
 };
+
+/// Appends `row` to the series' columns and to `csv` (10 significant digits).
+void appendRow(TimeSeriesProduct& series, std::ostream& csv, const std::vector<double>& row);
 
 /// A time series' rows (the loop state keeps rows; the product keeps columns).
 std::vector<std::vector<double>> seriesRows(const TimeSeriesProduct& series);

@@ -291,15 +291,7 @@ class SpreadModule final : public Module {
       });
       return gone_count;
     };
-    auto writeRow = [&](const std::vector<double>& row) {
-      char buf[32];
-      for (std::size_t k = 0; k < row.size() && k < series->columns.size(); ++k) {
-        series->columns[k].push_back(row[k]);
-        std::snprintf(buf, sizeof buf, "%.10g", row[k]);
-        csv << (k ? "," : "") << buf;
-      }
-      csv << "\n";
-    };
+    auto writeRow = [&](const std::vector<double>& row) { dem::appendRow(*series, csv, row); };
     // The loop state: what a checkpoint keeps beside the engine (save() below).
     int phase = 0, snapshot = 0;
     double peak = 0.0, force_sum = 0.0;
@@ -395,19 +387,7 @@ class SpreadModule final : public Module {
                 : rule.min_time;
       }
       settle_resumed = false;
-      while (driver.resumingInside() || eng.time() - settle_t0 < rule.max_time) {
-        driver.advance(per_output);
-        record();
-        if (eng.time() - settle_t0 >= settle_wait && rule.met(eng)) {
-          ctx.info(std::string(what) + " settled in " +
-                   formatQuantity(eng.time() - settle_t0, UnitKind::kTime) + " (" +
-                   rule.describe(rule.value(eng)) + ")");
-          return;
-        }
-      }
-      ctx.warn(std::string(what) + " not settled after " +
-               formatQuantity(rule.max_time, UnitKind::kTime) + " (" +
-               rule.describe(rule.value(eng)) + ")");
+      driver.settle(rule, what, per_output, settle_t0, settle_wait, record);
     };
     int resumed_phase = -1;
     if (ck) {
@@ -498,11 +478,7 @@ class SpreadModule final : public Module {
       settle("layer", false);
     } catch (const dem::EngineError& e) {
       csv.flush();
-      BedProduct last;
-      last.bodies = eng.lastGoodState();
-      writeBedFile(last, mats, (dir / "last_good.h5").string());
-      throw std::runtime_error(std::string(e.what()) + " Saved to " +
-                               (dir / "last_good.h5").string() + ".");
+      throw driver.lastGood(e);
     }
     // The layer: bodies still on the substrate; the ones pushed past its end (or fallen)
     // are counted and left out of the bed.

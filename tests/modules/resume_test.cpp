@@ -112,6 +112,19 @@ std::thread stopWhen(fs::path csv, std::size_t col, std::string value, std::size
   });
 }
 
+// Asks the run to stop once `csv` holds `rows` lines (header included).
+std::thread stopAfterRows(fs::path csv, std::size_t rows, std::atomic<bool>& armed) {
+  return std::thread([=, &armed] {
+    while (armed) {
+      if (csvRows(csv).size() >= rows) {
+        requestStop();
+        return;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  });
+}
+
 void expectSameBeds(const fs::path& a, const fs::path& b) {
   MaterialTable ma, mb;
   const BedProduct x = readBedFile(a.string(), ma), y = readBedFile(b.string(), mb);
@@ -196,16 +209,8 @@ TEST(Resume, DemStoppedMidIntervalGoesOnBitForBitAndADamagedCheckpointIsRefused)
   const fs::path series = stopped / "drop" / "timeseries.csv";
   {
     std::atomic<bool> armed{true};
-    // Column 3 is the contact count: stop once contacts have formed, anywhere in a row.
-    std::thread stopper = std::thread([&] {
-      while (armed) {
-        if (csvRows(series).size() >= 5) {
-          requestStop();
-          return;
-        }
-        std::this_thread::sleep_for(std::chrono::milliseconds(1));
-      }
-    });
+    // Stop four rows in, anywhere in the fifth interval.
+    std::thread stopper = stopAfterRows(series, 5, armed);
     const RunResult r = runIn(spec, stopped, 1, false);
     armed = false;
     stopper.join();
@@ -242,15 +247,7 @@ TEST(Resume, ADamagedCheckpointStartsOverWhenAsked) {
   ASSERT_EQ(runIn(spec, straight, 1, false).status, RunResult::Status::kOk);
   // Stop once two rows are there, then spoil the checkpoint entirely.
   std::atomic<bool> armed{true};
-  std::thread stopper([&] {
-    while (armed) {
-      if (csvRows(stopped / "drop" / "timeseries.csv").size() >= 3) {
-        requestStop();
-        return;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    }
-  });
+  std::thread stopper = stopAfterRows(stopped / "drop" / "timeseries.csv", 3, armed);
   ASSERT_EQ(runIn(spec, stopped, 1, false).status, RunResult::Status::kInterrupted);
   armed = false;
   stopper.join();
