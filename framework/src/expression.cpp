@@ -134,7 +134,23 @@ class Parser {
     return q;
   }
 
+  // Every recursion (parentheses, signs, powers, calls) passes through unary(): the depth
+  // is bounded here, so that no input overflows the stack.
+  static constexpr int kMaxDepth = 256;
+  struct Deeper {
+    int& d;
+    Deeper(int& depth, const Token& at) : d(depth) {
+      if (++d > kMaxDepth)
+        throw ExpressionError("the expression is nested more than " + std::to_string(kMaxDepth) +
+                                  " deep (parentheses, signs or powers)",
+                              at.column);
+    }
+    ~Deeper() { --d; }
+  };
+  int depth_ = 0;
+
   Quantity unary() {
+    const Deeper guard(depth_, peek());
     if (isOp(peek(), '-')) {
       next();
       Quantity q = unary();

@@ -1,3 +1,5 @@
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -797,6 +799,25 @@ void registerPowderGeneratorModule(ModuleRegistry& registry) {
                        "fibres must be longer than their diameter " +
                            formatQuantity(s.fibre_diameter, UnitKind::kLength));
     s.segments = static_cast<int>(p.integer("fibre_segments"));
+    // Counts that cannot fit in this machine's memory are refused now, not after hours of
+    // placement: a body costs about 3 kB once the engine holds it (its state, members,
+    // neighbour lists; 0.8 kB of it is the Figure 7 checkpoint's per body).
+    {
+      const double bodies =
+          (s.polymer_count ? static_cast<double>(*s.polymer_count) : 0.0) +
+          (s.fibre_count ? static_cast<double>(*s.fibre_count) * (s.segments + 1) : 0.0);
+      const double need = bodies * 3e3;
+      const double have = static_cast<double>(sysconf(_SC_PHYS_PAGES)) *
+                          static_cast<double>(sysconf(_SC_PAGE_SIZE));
+      if (have > 0 && need > have) {
+        char msg[240];
+        std::snprintf(msg, sizeof msg,
+                      "%.3g bodies need about %.3g GB (about 3 kB each in the engine); this "
+                      "machine has %.3g GB",
+                      bodies, need / 1e9, have / 1e9);
+        throw ParamError(s.polymer_count ? "polymer_count" : "fibre_count", msg);
+      }
+    }
     // region
     const auto& rx = p.realList("region_x");
     const auto& ry = p.realList("region_y");

@@ -86,3 +86,17 @@ TEST(Expression, EveryErrorPathNamesTheProblemAndColumn) {
   e = errorOf("sqrt(1, 2)");
   EXPECT_NE(e.first.find("takes 1 argument"), std::string::npos);
 }
+
+// 10,000 parentheses or 400,000 signs are refused with a sentence, not a stack overflow;
+// 200 levels are still fine.
+TEST(Expression, DeepNestingIsRefusedNotAStackOverflow) {
+  const std::string parens = std::string(10000, '(') + "1" + std::string(10000, ')');
+  auto e = errorOf(parens.c_str());
+  EXPECT_NE(e.first.find("nested more than 256 deep"), std::string::npos) << e.first.substr(0, 200);
+  const std::string signs = std::string(400000, '-') + "1";
+  e = errorOf(signs.c_str());
+  EXPECT_NE(e.first.find("nested more than 256 deep"), std::string::npos);
+  const std::string ok = std::string(200, '(') + "2 m" + std::string(200, ')');
+  EXPECT_DOUBLE_EQ(evaluateExpression(ok).value, 2.0);
+  EXPECT_DOUBLE_EQ(evaluateExpression(std::string(201, '-') + "1").value, -1.0);
+}

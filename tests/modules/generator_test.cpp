@@ -435,4 +435,9 @@ TEST(PowderGenerator, BadInputsGetOneClearSentence) {
                 "70 %\nregion_x: [0 um, 200 um]\nregion_y: [0 um, 200 um]\n")
                 .find("jammed"),
             std::string::npos);
+  // A count no machine here could hold is refused when the node is built, so `validate`
+  // names it by file, line and key (it used to run for minutes, deaf to Ctrl-C, and end
+  // in bad_alloc).
+  const std::string huge = err("polymer_count: 1e12\n" + region);
+  EXPECT_NE(huge.find("1e+12 bodies need about 3e+06 GB"), std::string::npos) << huge;
 }
