@@ -251,6 +251,25 @@ class SpreadModule final : public Module {
       throw CheckpointError("checkpoint " + ck->file +
                             " does not fit this node's bodies, walls or time step");
     const std::size_t nrec = eng.wallCount() - static_cast<std::size_t>(rec);
+    {
+      // A recoater that moves more than a twentieth of the smallest contact sphere's
+      // radius in one step (or whose surface does) jumps over particles instead of
+      // pushing them: refuse it rather than report a layer it never spread.
+      double rmin = 1e300;
+      const BodyStore& b = eng.bodies();
+      for (std::size_t i = 0; i < b.size(); ++i)
+        if (b.kind[i] != BodyKind::kClump) rmin = std::min(rmin, b.radius[i]);
+      for (double r : b.member_r)
+        rmin = std::min(rmin, r);
+      const double per_step = c_.speed * eng.dt() * (c_.blade || c_.rotation == "none" ? 1 : 2);
+      if (rmin < 1e300 && per_step > 0.05 * rmin)
+        throw std::runtime_error(
+            "key 'speed': at " + formatQuantity(c_.speed, UnitKind::kVelocity) +
+            " the recoater's surface moves " + formatQuantity(per_step, UnitKind::kLength) +
+            " per step of " + formatQuantity(eng.dt(), UnitKind::kTime) +
+            ", more than a twentieth of the smallest particle radius " +
+            formatQuantity(rmin, UnitKind::kLength) + "; lower the speed or the time step");
+    }
     ctx.info("layer " + std::to_string(c_.layer_index) + ": " + std::to_string(generated) +
              " bodies (" + std::to_string(frozen) + " frozen), " + (c_.blade ? "blade" : "roller") +
              " lowest point at z = " + formatQuantity(lowest, UnitKind::kLength) + ", dt " +

@@ -459,6 +459,23 @@ TEST(Spread, SettleParametersThatDoNotBelongTogetherAreRefused) {
   EXPECT_EQ(errors("settle_on: kinetic_energy, settle_ke: 1e-12 J, back_wall: box"), "");
 }
 
+// A recoater so fast that it would jump over the particles in one step is refused by key
+// before a step is taken (at 1e30 m/s it used to "finish" with a layer it never spread).
+TEST(Spread, ARecoaterThatWouldJumpOverParticlesIsRefused) {
+  TempDir tmp("spread");
+  std::string yaml = kSmall;
+  yaml.replace(yaml.find("      output_interval: 0.5 ms"), 0, "      speed: 1e30 m/s\n");
+  try {
+    runPileAndSpread(tmp, "fast.yaml", yaml, tmp.path(), 3);
+    ADD_FAILURE() << "no error";
+  } catch (const std::exception& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("key 'speed'"), std::string::npos) << what;
+    EXPECT_NE(what.find("more than a twentieth of the smallest particle radius"), std::string::npos)
+        << what;
+  }
+}
+
 // The pile cache (issue 15, item 4): a sweep over H settles the pile once. With two
 // workers one case settles it while the other waits, then reuses it; the reusing case
 // ends bit for bit where the same case run alone, settling its own pile, does.
