@@ -157,8 +157,17 @@ struct Executor {
     const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     result.wall_times.emplace_back(path, dt);
     shared.logger->info(path, "done in " + ProgressReporter::formatDuration(dt));
-    // The node's record, for --resume: its outputs (where every type can be saved) and
-    // metrics. A record that cannot be written costs a resume only time.
+    for (const auto& out : info->outputs) {
+      auto it = io.outputs().find(out.name);
+      if (it == io.outputs().end() || !it->second)
+        throw NodeFailure("node '" + path + "' (" + n.module + ") produced no '" + out.name + "'");
+      if (it->second->typeName() != out.types[0])
+        throw NodeFailure("node '" + path + "' put a " + it->second->typeName() + " on '" +
+                          out.name + "', declared " + out.types[0]);
+    }
+    // The node's record, for --resume, once its outputs are known good: the outputs
+    // (where every type can be saved) and metrics. A record that cannot be written costs a resume
+    // only time.
     try {
       auto all = shared.metrics->snapshot();
       std::vector<RecordedMetric> mine(all.begin() + static_cast<std::ptrdiff_t>(metrics_before),
@@ -170,14 +179,6 @@ struct Executor {
                              "--resume");
     } catch (const std::exception& e) {
       shared.logger->warn(path, std::string("no resume record: ") + e.what());
-    }
-    for (const auto& out : info->outputs) {
-      auto it = io.outputs().find(out.name);
-      if (it == io.outputs().end() || !it->second)
-        throw NodeFailure("node '" + path + "' (" + n.module + ") produced no '" + out.name + "'");
-      if (it->second->typeName() != out.types[0])
-        throw NodeFailure("node '" + path + "' put a " + it->second->typeName() + " on '" +
-                          out.name + "', declared " + out.types[0]);
     }
     f.store[n.name] = io.outputs();
   }
