@@ -1,6 +1,7 @@
 #!/bin/sh
 # `mpirun -n 2 powderbed run SWEEP` gives the serial run's summary.csv and per-case bed
-# files, byte for byte, with cases on both ranks and the longest case handed out first.
+# files, byte for byte, with cases on both ranks (the order they are handed out in is
+# PaperPipelines.SweepCasesAreHandedOutLongestFirst).
 # usage: mpi_sweep.sh MPIRUN POWDERBED_BINARY SOURCE_DIR
 set -eu
 mpirun=$1
@@ -22,10 +23,7 @@ for c in 000 001 002 003; do
   cmp "$work/serial/case_$c/drop/timeseries.csv" "$work/mpi/case_$c/drop/timeseries.csv"
 done
 [ "$(grep -c ',ok,' "$work/mpi/summary.csv")" = 4 ] || { echo "not every case ok"; exit 1; }
-# Both ranks worked, and the costliest case (100 bodies) went out first, to rank 0.
+# Both ranks worked.
 grep -q "on rank 1" "$work/mpi/run.log" || { echo "rank 1 ran no case"; exit 1; }
-first=$(grep -o "case_00[0-3] sweep: case" "$work/mpi"/case_00*/run.log | head -1)
 grep -q "sweep: 4 cases over 2 MPI ranks" "$work/mpi/run.log"
-grep -q "case_001 on rank 1\|case_002 on rank 1" "$work/mpi/run.log" || {
-  echo "rank 1's first case was not the second longest"; grep "on rank" "$work/mpi/run.log"; exit 1; }
-echo "mpirun -n 2: summary, beds and series as the serial run ($first)"
+echo "mpirun -n 2: summary, beds and series as the serial run"

@@ -12,6 +12,7 @@
 
 #include "powderbed/builtin_modules.hpp"
 #include "powderbed/interrupt.hpp"
+#include "powderbed/mpi_sweep.hpp"
 #include "powderbed/pipeline.hpp"
 #include "powderbed/runner.hpp"
 #include "test_util.hpp"
@@ -198,4 +199,22 @@ TEST(PaperPipelines, TinyAngleOfReposeCaseHasEveryColumn) {
       cols, {"aor.angle_of_repose_deg [1]", "aor.angle_of_repose_error_deg [1]",
              "aor.pile_radius [m]", "aor.bodies_left_plate [1]", "fill.fibre_weight_fraction [1]",
              "w", "pipeline.seed", "wall_time [s]", "commit"});
+}
+
+// The order an MPI sweep hands its cases out in: longest first by the modules' cost hints
+// (bodies x simulated time), the case order where they tie.
+TEST(PaperPipelines, SweepCasesAreHandedOutLongestFirst) {
+  ModuleRegistry reg;
+  initialize(reg);
+  const std::string file = POWDERBED_SOURCE_DIR "/tests/data/mpi_sweep.yaml";
+  const auto cases = expandSweep(parsePipeline(loadConfigFile(file), file));
+  // polymer_count 40, 100, 70, 55 over the same 1.5 ms.
+  EXPECT_EQ(caseOrder(cases, reg), (std::vector<std::size_t>{1, 2, 3, 0}));
+  // The roller-speed study: the slowest roller travels longest; seeds tie.
+  const auto speed = expandSweep(load("figure13_roller_speed.yaml", {}));
+  const auto order = caseOrder(speed, reg);
+  ASSERT_EQ(order.size(), 12u);
+  const std::vector<std::string> slowest_first = {"0.05 m/s", "0.1 m/s", "0.15 m/s", "0.3 m/s"};
+  for (std::size_t k = 0; k < 12; ++k)
+    EXPECT_EQ(speed[order[k]].values.front().second, slowest_first[k / 3]) << k;
 }
