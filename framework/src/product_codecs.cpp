@@ -15,6 +15,7 @@ namespace {
 namespace fs = std::filesystem;
 
 using resume_detail::exactNumber;
+using resume_detail::splitTabs;
 
 double parseNumber(const std::string& s, const fs::path& p) {
   char* end = nullptr;
@@ -22,21 +23,6 @@ double parseNumber(const std::string& s, const fs::path& p) {
   if (s.empty() || *end != '\0')
     throw std::runtime_error(p.string() + ": '" + s + "' is not a number");
   return v;
-}
-
-std::vector<std::string> splitTabs(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char c : line) {
-    if (c == '\t') {
-      out.push_back(cur);
-      cur.clear();
-    } else {
-      cur += c;
-    }
-  }
-  out.push_back(cur);
-  return out;
 }
 
 void writeAll(const fs::path& p, const std::string& text) {

@@ -15,17 +15,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::vector<std::string> fields(const std::string& line) {
-  std::vector<std::string> out(1);
-  for (char c : line) {
-    if (c == '\t')
-      out.emplace_back();
-    else
-      out.back() += c;
-  }
-  return out;
-}
-
 // A node path as a folder name: letters, digits, '_', '-' and '.' stay; the rest as %XX.
 std::string folderName(const std::string& path) {
   std::string out;
@@ -87,6 +76,17 @@ RecordedMetric parseMetric(const std::vector<std::string>& f, std::size_t at, co
 
 }  // namespace
 
+std::vector<std::string> splitTabs(const std::string& line) {
+  std::vector<std::string> out(1);
+  for (char c : line) {
+    if (c == '\t')
+      out.emplace_back();
+    else
+      out.back() += c;
+  }
+  return out;
+}
+
 std::string exactNumber(double v) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.17g", v);
@@ -144,7 +144,7 @@ std::optional<NodeRecord> readNodeRecord(const fs::path& run_dir, const std::str
   NodeRecord r;
   bool named = false;
   for (const auto& l : *lines) {
-    const auto f = fields(l);
+    const auto f = splitTabs(l);
     if (f[0] == "node" && f.size() == 2) {
       if (f[1] != node_path)
         throw CheckpointError(p.string() + " belongs to node '" + f[1] + "', not '" + node_path +
@@ -180,7 +180,7 @@ std::optional<RunResult> readRunRecord(const fs::path& run_dir) {
   if (!lines) return std::nullopt;
   RunResult r;
   for (const auto& l : *lines) {
-    const auto f = fields(l);
+    const auto f = splitTabs(l);
     if (f[0] == "status" && f.size() == 2 && f[1] == "ok") continue;
     if (f[0] == "metric") {
       r.metrics.push_back(parseMetric(f, 1, p));
@@ -217,7 +217,7 @@ RunResult decodeResult(const std::string& text) {
     const std::size_t nl = text.find('\n', at);
     line = text.substr(at, nl == std::string::npos ? std::string::npos : nl - at);
     at = nl == std::string::npos ? text.size() : nl + 1;
-    const auto f = fields(line);
+    const auto f = splitTabs(line);
     if (f[0] == "status" && f.size() == 3) {
       r.status = f[1] == "ok"       ? RunResult::Status::kOk
                  : f[1] == "failed" ? RunResult::Status::kFailed
@@ -315,7 +315,7 @@ Invocation readInvocation(const std::filesystem::path& run_dir) {
                          "; a run started by an older powderbed cannot be resumed)");
   Invocation inv;
   for (const auto& l : *lines) {
-    const auto f = resume_detail::fields(l);
+    const auto f = resume_detail::splitTabs(l);
     if (f[0] == "file" && f.size() == 2) {
       inv.file = f[1];
     } else if (f[0] == "set" && f.size() >= 2) {

@@ -43,6 +43,9 @@ std::optional<RunResult> readRunRecord(const std::filesystem::path& run_dir);
 std::string encodeResult(const RunResult& r);
 RunResult decodeResult(const std::string& text);
 
+/// The tab-separated fields of a line of a record (one field for a line without tabs).
+std::vector<std::string> splitTabs(const std::string& line);
+
 /// `v` with 17 significant digits: read back, the same double.
 std::string exactNumber(double v);
 

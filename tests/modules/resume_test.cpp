@@ -125,6 +125,18 @@ std::thread stopAfterRows(fs::path csv, std::size_t rows, std::atomic<bool>& arm
   });
 }
 
+// `spec` run straight through in <tmp>/straight on `threads` threads (it must end ok),
+// and the folder <tmp>/stopped for the run that is stopped and resumed.
+std::pair<fs::path, fs::path> straightRun(const TempDir& tmp, const PipelineSpec& spec,
+                                          int threads) {
+  const fs::path straight = tmp.path() / "straight", stopped = tmp.path() / "stopped";
+  fs::create_directories(straight);
+  fs::create_directories(stopped);
+  const RunResult r = runIn(spec, straight, threads, false);
+  EXPECT_EQ(r.status, RunResult::Status::kOk) << r.message;
+  return {straight, stopped};
+}
+
 void expectSameBeds(const fs::path& a, const fs::path& b) {
   MaterialTable ma, mb;
   const BedProduct x = readBedFile(a.string(), ma), y = readBedFile(b.string(), mb);
@@ -202,10 +214,7 @@ TEST(Resume, DemStoppedMidIntervalGoesOnBitForBitAndADamagedCheckpointIsRefused)
   clearStopRequest();
   TempDir tmp("resume");
   const PipelineSpec spec = parse(tmp, "dem.yaml", kDem);
-  const fs::path straight = tmp.path() / "straight", stopped = tmp.path() / "stopped";
-  fs::create_directories(straight);
-  fs::create_directories(stopped);
-  ASSERT_EQ(runIn(spec, straight, 2, false).status, RunResult::Status::kOk);
+  const auto [straight, stopped] = straightRun(tmp, spec, 2);
   const fs::path series = stopped / "drop" / "timeseries.csv";
   {
     std::atomic<bool> armed{true};
@@ -241,10 +250,7 @@ TEST(Resume, ADamagedCheckpointStartsOverWhenAsked) {
   clearStopRequest();
   TempDir tmp("resume");
   const PipelineSpec spec = parse(tmp, "dem.yaml", kDem);
-  const fs::path straight = tmp.path() / "straight", stopped = tmp.path() / "stopped";
-  fs::create_directories(straight);
-  fs::create_directories(stopped);
-  ASSERT_EQ(runIn(spec, straight, 1, false).status, RunResult::Status::kOk);
+  const auto [straight, stopped] = straightRun(tmp, spec, 1);
   // Stop once two rows are there, then spoil the checkpoint entirely.
   std::atomic<bool> armed{true};
   std::thread stopper = stopAfterRows(stopped / "drop" / "timeseries.csv", 3, armed);
