@@ -14,14 +14,14 @@
 
 namespace powderbed {
 
-ReposeAngle measureReposeAngle(const BodyStore& bodies, double cx, double cy, double z0,
-                               double r_lo, double r_hi, double bin, int sectors) {
-  if (!(r_hi > r_lo) || !(bin > 0) || sectors < 1)
-    throw std::invalid_argument("angle of repose: bad fit range, bin or sector count");
+namespace {
+// The highest contact-sphere surface above z0 in each (sector, radial bin) around the
+// axis (cx, cy), sector-major; -1 where a cell holds nothing.
+std::vector<double> surfaceTops(const BodyStore& bodies, double cx, double cy, double z0,
+                                double bin, int nbins, int sectors) {
   std::vector<Primitive> prims;
   std::vector<std::int32_t> owner;
   storePrimitives(bodies, prims, owner);
-  const int nbins = static_cast<int>(std::ceil(r_hi / bin));
   std::vector<double> top(static_cast<std::size_t>(nbins * sectors), -1.0);
   for (const auto& p : prims)
     for (const auto& e : {p.a, p.b}) {
@@ -35,6 +35,16 @@ ReposeAngle measureReposeAngle(const BodyStore& bodies, double cx, double cy, do
       auto& h = top[static_cast<std::size_t>(s * nbins + k)];
       h = std::max(h, e[2] + p.r - z0);
     }
+  return top;
+}
+}  // namespace
+
+ReposeAngle measureReposeAngle(const BodyStore& bodies, double cx, double cy, double z0,
+                               double r_lo, double r_hi, double bin, int sectors) {
+  if (!(r_hi > r_lo) || !(bin > 0) || sectors < 1)
+    throw std::invalid_argument("angle of repose: bad fit range, bin or sector count");
+  const int nbins = static_cast<int>(std::ceil(r_hi / bin));
+  const std::vector<double> top = surfaceTops(bodies, cx, cy, z0, bin, nbins, sectors);
   ReposeAngle out;
   for (int s = 0; s < sectors; ++s) {
     double n = 0, sr = 0, sh = 0, srr = 0, srh = 0;
@@ -75,9 +85,30 @@ ReposeAngle measureReposeAngle(const BodyStore& bodies, double cx, double cy, do
 PileAngle measurePile(const BodyStore& bodies, double plate_radius, double bin, double fit_lo,
                       double fit_hi, int sectors) {
   PileAngle out;
-  const ReposeAngle prof = measureReposeAngle(bodies, 0, 0, 0, 0.0, plate_radius, bin, 1);
-  for (std::size_t k = 0; k < prof.radius.size(); ++k)
-    if (prof.height[k] > bin) out.pile_radius = prof.radius[k];
+  // The pile's edge: going out from the axis, the last radial bin of the first run of
+  // bins that are pile: whose highest top exceeds one bin (two particle radii) and
+  // where at least half of 16 sectors hold powder, ended by two bins running that are
+  // not. Lone particles that rolled out farther are not the pile: they used to set its
+  // radius, which moved the fit range onto the plate (a pile of 35 deg measured 0 deg).
+  constexpr int kSectors = 16;
+  const int nbins = static_cast<int>(std::ceil(plate_radius / bin));
+  const std::vector<double> top = surfaceTops(bodies, 0, 0, 0, bin, nbins, kSectors);
+  int below = 0;
+  for (int k = 0; k < nbins && below < 2; ++k) {
+    double highest = -1;
+    int occupied = 0;
+    for (int s = 0; s < kSectors; ++s) {
+      const double t = top[static_cast<std::size_t>(s * nbins + k)];
+      highest = std::max(highest, t);
+      occupied += t >= 0;
+    }
+    if (highest > bin && 2 * occupied >= kSectors) {
+      out.pile_radius = (k + 0.5) * bin;
+      below = 0;
+    } else if (out.pile_radius > 0) {
+      ++below;
+    }
+  }
   if (out.pile_radius <= 0)
     throw std::runtime_error("no pile formed (the powder ran off the plate)");
   out.angle = measureReposeAngle(bodies, 0, 0, 0, fit_lo * out.pile_radius,

@@ -31,6 +31,28 @@ TEST(Aor, SurfaceFitRecoversTheAngleOfAConeOfSpheres) {
   }
 }
 
+// A cone of spheres with particles that rolled far out onto the plate, alone: the pile's
+// radius is the cone's, and its angle is the cone's (the lone particles once set the
+// radius, and a 30 deg cone measured about 0 deg).
+TEST(Aor, LoneParticlesFarOutDoNotMoveThePileEdge) {
+  BodyStore b;
+  const double R = 1e-3, r = 10e-6, t = std::tan(30 * M_PI / 180);
+  for (double x = -R; x <= R; x += 20e-6)
+    for (double y = -R; y <= R; y += 20e-6) {
+      const double rho = std::hypot(x, y);
+      if (rho < R) b.addSphere({x, y, t * (R - rho) - r}, r, 0, 1000.0);
+    }
+  // Clumps of three stacked spheres (60 um tall) at 1.6-2.8 mm, every 45 deg.
+  for (int k = 0; k < 8; ++k)
+    for (double rho : {1.6e-3, 2.2e-3, 2.8e-3})
+      for (int z = 0; z < 3; ++z)
+        b.addSphere({rho * std::cos(k * M_PI / 4), rho * std::sin(k * M_PI / 4), r + 2 * r * z}, r,
+                    0, 1000.0);
+  const PileAngle p = measurePile(b, 3e-3, 40e-6, 0.25, 0.8, 8);
+  EXPECT_NEAR(p.pile_radius, R, 60e-6);
+  EXPECT_NEAR(p.angle.angle * 180 / M_PI, 30.0, 1.0);
+}
+
 TEST(Aor, LiftedTubeLeavesAPileWhoseAngleIsMeasured) {
   powderbed::testing::TempDir tmp("aor");
   const std::string file = tmp.write("aor.yaml", R"(pipeline: {name: aor_small, seed: 5}
