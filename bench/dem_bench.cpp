@@ -424,8 +424,9 @@ void runFigure7(const std::string& file, long long steps, int repeat, bool check
         }
       fingerprint = h;
       if (k == 0 && threads == 1)
-        std::printf("figure7 dt=%.4g s rebuilds=%lld in %lld steps\n", eng.dt(),
-                    eng.stats().rebuilds, steps);
+        std::printf("figure7 dt=%.4g s rebuilds=%lld in %lld steps pairs=%zu segment_pairs=%zu\n",
+                    eng.dt(), eng.stats().rebuilds, steps, eng.stats().pairs,
+                    eng.stats().segment_pairs);
     }
     if (threads == 1) px1 = px;
     // Where the best run's time went, per step (what scales and what does not).

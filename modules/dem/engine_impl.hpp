@@ -259,9 +259,12 @@ struct Engine::Impl {
     v[2] = b.vz[i] + b.wx[i] * ay - b.wy[i] * ax;
   }
 
+  // An offset shorter than a quarter of the box is its own minimum image (the rounded
+  // quotient is 0): the test spares the division for every segment and pair offset.
   inline void minImage(double d[3]) const {
     for (int k = 0; k < 3; ++k)
-      if (s.periodic[k]) d[k] -= box_len[k] * std::nearbyint(d[k] / box_len[k]);
+      if (s.periodic[k] && std::abs(d[k]) > 0.25 * box_len[k])
+        d[k] -= box_len[k] * std::nearbyint(d[k] / box_len[k]);
   }
   // Segment k: node a's position and the vector to node b (minimum image).
   inline void segment(std::size_t k, double A[3], double d[3]) const {
@@ -281,7 +284,9 @@ struct Engine::Impl {
   inline double elementOnSegment(std::size_t e, std::size_t k, double A[3], double d[3],
                                  double X[3]) const {
     segment(k, A, d);
-    X[0] = ex[e] - A[0], X[1] = ey[e] - A[1], X[2] = ez[e] - A[2];
+    // es[e] holds ex, ey, ez too, in the cache line that has the radius.
+    const ElementState& E = es[e];
+    X[0] = E.x - A[0], X[1] = E.y - A[1], X[2] = E.z - A[2];
     minImage(X);
     return closestParameterOnSegment({0, 0, 0}, {d[0], d[1], d[2]}, {X[0], X[1], X[2]});
   }

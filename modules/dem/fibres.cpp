@@ -199,6 +199,14 @@ void Engine::Impl::rebuildSegmentPairs() {
   ss_res.assign(ss_pairs.size(), SegResult{});
 }
 
+// Whether spheres at ca and cb with radii summing to `reach` miss each other (or sit at
+// the same point), exactly as contactPair decides it.
+inline bool apart(const double ca[3], const double cb[3], double reach) {
+  const double dv[3] = {cb[0] - ca[0], cb[1] - ca[1], cb[2] - ca[2]};
+  const double d2 = dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2];
+  return d2 >= reach * reach || d2 <= 0.0;
+}
+
 // Hertz-Mindlin-DMT between two spheres given by centre offsets from a common origin;
 // fills R (without touch bookkeeping). Returns false if apart.
 inline bool Engine::Impl::contactPair(const double ca[3], double ra, const double va[3],
@@ -256,11 +264,13 @@ void Engine::Impl::segmentForces() {
     bool touch = false;
     // A node shared by two segments of a fibre is the first one's end: the second
     // does not take contacts there again.
-    if (!(seg_index[k] > 0 && xi <= 0.0)) {
-      const ElementState& E = es[P.a];
+    const ElementState& E = es[P.a];
+    const double ca[3] = {A[0] + X[0], A[1] + X[1], A[2] + X[2]};
+    const double cb[3] = {A[0] + xi * d[0], A[1] + xi * d[1], A[2] + xi * d[2]};
+    // Most pairs of the list are apart: they stop here, before the virtual sphere's
+    // motion and mass (contactPair's own test, the same arithmetic).
+    if (!(seg_index[k] > 0 && xi <= 0.0) && !apart(ca, cb, E.r + b.radius[b.bond_a[k]])) {
       const std::int32_t ia = e_body[P.a];
-      const double ca[3] = {A[0] + X[0], A[1] + X[1], A[2] + X[2]};
-      const double cb[3] = {A[0] + xi * d[0], A[1] + xi * d[1], A[2] + xi * d[2]};
       const double va[3] = {E.vx, E.vy, E.vz}, wa[3] = {E.wx, E.wy, E.wz},
                    oa[3] = {E.ox, E.oy, E.oz};
       double vb[3], wb[3];
@@ -289,10 +299,11 @@ void Engine::Impl::segmentForces() {
     double A1[3], d1[3], off[3], d2[3];
     const SegmentClosest c = segmentsClosest(k1, k2, A1, d1, off, d2);
     bool touch = false;
-    if (!(seg_index[k1] > 0 && c.s <= 0.0) && !(seg_index[k2] > 0 && c.t <= 0.0)) {
-      const double ca[3] = {A1[0] + c.s * d1[0], A1[1] + c.s * d1[1], A1[2] + c.s * d1[2]};
-      const double cb[3] = {A1[0] + off[0] + c.t * d2[0], A1[1] + off[1] + c.t * d2[1],
-                            A1[2] + off[2] + c.t * d2[2]};
+    const double ca[3] = {A1[0] + c.s * d1[0], A1[1] + c.s * d1[1], A1[2] + c.s * d1[2]};
+    const double cb[3] = {A1[0] + off[0] + c.t * d2[0], A1[1] + off[1] + c.t * d2[1],
+                          A1[2] + off[2] + c.t * d2[2]};
+    if (!(seg_index[k1] > 0 && c.s <= 0.0) && !(seg_index[k2] > 0 && c.t <= 0.0) &&
+        !apart(ca, cb, b.radius[b.bond_a[k1]] + b.radius[b.bond_a[k2]])) {
       double va[3], wa[3], vb[3], wb[3];
       virtualMotion(k1, c.s, va, wa);
       virtualMotion(k2, c.t, vb, wb);

@@ -10,19 +10,36 @@
 
 namespace powderbed::dem {
 
+/// sin and cos of x. A clump turns by |w| dt / 2, about 1e-5 rad a step, where libm's
+/// sincos is most of the integrator's time; below 0.01 rad the Taylor series to x^7 and
+/// x^8 is exact to well below an ulp (the next terms are under 1e-22 of the result).
+inline void sinCos(double x, double& s, double& c) {
+  if (std::abs(x) < 0.01) {
+    constexpr double s3 = -1.0 / 6.0, s5 = 1.0 / 120.0, s7 = -1.0 / 5040.0;
+    constexpr double c2 = -0.5, c4 = 1.0 / 24.0, c6 = -1.0 / 720.0, c8 = 1.0 / 40320.0;
+    const double x2 = x * x;
+    s = x + x * x2 * (s3 + x2 * (s5 + x2 * s7));
+    c = 1.0 + x2 * (c2 + x2 * (c4 + x2 * (c6 + x2 * c8)));
+  } else {
+    s = std::sin(x);
+    c = std::cos(x);
+  }
+}
+
 /// q: body -> world unit quaternion (w, x, y, z); pi: body-frame angular momentum;
 /// inv_i: inverse principal moments. Advances both by `dt`.
 inline void freeRotation(double q[4], double pi[3], const double inv_i[3], double dt) {
   auto sub = [&](int axis, double h) {
     const double phi = h * pi[axis] * inv_i[axis];
-    const double c = std::cos(phi), s = std::sin(phi);
+    double c, s, ch, sh;
+    sinCos(phi, s, c);
+    sinCos(0.5 * phi, sh, ch);
     // pi <- R_axis(-phi) pi (the other two components rotate).
     const int a = (axis + 1) % 3, b = (axis + 2) % 3;
     const double pa = pi[a], pb = pi[b];
     pi[a] = c * pa + s * pb;
     pi[b] = -s * pa + c * pb;
     // q <- q * (cos(phi/2), sin(phi/2) e_axis)
-    const double ch = std::cos(0.5 * phi), sh = std::sin(0.5 * phi);
     double r[4] = {ch, 0, 0, 0};
     r[1 + axis] = sh;
     const double w = q[0] * r[0] - q[1] * r[1] - q[2] * r[2] - q[3] * r[3];
