@@ -827,6 +827,28 @@ void registerPowderGeneratorModule(ModuleRegistry& registry) {
       throw ParamError("region_y", "region_y must be two values [y0, y1] with y0 < y1");
     s.region.lo = {rx[0], ry[0], 0.0};
     s.region.hi = {rx[1], ry[1], 0.0};
+    // A particle wider than the region cannot be placed in it (and in a periodic width it
+    // would overlap its own image): refused here, so that `validate` names the key.
+    {
+      const double dx = rx[1] - rx[0], dy = ry[1] - ry[0];
+      const std::string footprint =
+          formatQuantity(dx, UnitKind::kLength) + " x " + formatQuantity(dy, UnitKind::kLength);
+      auto mustFit = [&](double size, double room, const char* key, const char* what) {
+        if (size > room)
+          throw ParamError(key, std::string(what) + " of " +
+                                    formatQuantity(size, UnitKind::kLength) +
+                                    " does not fit in the region's " + footprint + " footprint");
+      };
+      const double narrow = std::min(dx, dy), wide = std::max(dx, dy);
+      if (s.distribution == "fixed") mustFit(s.fixed_size, narrow, "size", "a particle");
+      if (s.distribution == "lognormal")
+        mustFit(s.size_hi, narrow, p.isAuto("size_max") ? "d50" : "size_max",
+                "the largest particle (size_max, or d50 x exp(3.09 sigma))");
+      if (s.weight_fraction > 0 || (s.fibre_count && *s.fibre_count > 0))
+        mustFit(s.length_distribution == "fixed" ? s.length_mean : s.length_max, wide,
+                s.length_distribution == "fixed" ? "fibre_length_mean" : "fibre_length_max",
+                "a fibre");
+    }
     s.z_auto = p.isAuto("region_z_min");
     if (!s.z_auto) s.region.lo[2] = p.real("region_z_min");
     s.height_auto = p.isAuto("region_height");

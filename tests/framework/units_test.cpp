@@ -70,6 +70,10 @@ TEST(Units, FormatsInTheKindsDisplayUnitAndRoundTrips) {
   EXPECT_EQ(formatQuantity(3.9e6, UnitKind::kPressure), "3.9 MPa");
   EXPECT_EQ(formatQuantity(0.2, UnitKind::kFraction), "20 %");
   EXPECT_EQ(formatQuantity(2e-5, UnitKind::kSurfaceEnergy), "0.02 mJ/m^2");
+  // 1e-3 / 1e-6 is 1000.0000000000001, but "1000 um" reads back to 1e-3 exactly.
+  EXPECT_EQ(formatQuantity(1e-3, UnitKind::kLength), "1000 um");
+  EXPECT_EQ(q("1000 um").value, 1e-3);
+  EXPECT_EQ(formatQuantity(0.3, UnitKind::kLength), "300000 um");
   for (double v : {1.0 / 3.0, 123.456e-6, 7.1e-9}) {
     const std::string s = formatQuantity(v, UnitKind::kLength);
     EXPECT_NEAR(q(s.c_str()).value, v, 1e-15 * v) << s;

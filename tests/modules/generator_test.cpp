@@ -440,4 +440,18 @@ TEST(PowderGenerator, BadInputsGetOneClearSentence) {
   // in bad_alloc).
   const std::string huge = err("polymer_count: 1e12\n" + region);
   EXPECT_NE(huge.find("1e+12 bodies need about 3e+06 GB"), std::string::npos) << huge;
+  // A particle or fibre wider than the region (radius 1e300 m used to run with status ok
+  // and solid fraction null).
+  const std::string giant =
+      err("polymer_count: 10\nsize_distribution: fixed\nsize: 1e300 m\n" + region);
+  EXPECT_NE(giant.find("does not fit in the region's 300 um x 300 um footprint"), std::string::npos)
+      << giant;
+  const std::string broad =
+      err("polymer_count: 10\nsize_distribution: lognormal\nd50: 50 um\nsigma: 0.2\nsize_max: "
+          "400 um\n" +
+          region);
+  EXPECT_NE(broad.find("the largest particle (size_max"), std::string::npos) << broad;
+  const std::string pole =
+      err("polymer_count: 10\nfibre_count: 3\nfibre_length_max: 1 mm\n" + region);
+  EXPECT_NE(pole.find("a fibre of 1000 um does not fit"), std::string::npos) << pole;
 }
