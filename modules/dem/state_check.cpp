@@ -9,6 +9,9 @@ using engine_detail::elementKey;
 void Engine::Impl::checkState() {
   const std::size_t n = b.size();
   const double vmax2 = s.max_speed * s.max_speed;
+  // A body that moves more than its radius in one step passes through walls and other
+  // bodies unseen (with force_dt, or a max_speed set very high): that is unstable too.
+  const double dt2 = dt * dt;
   long long bad = -1;
   // Smallest bad index, so the report does not depend on the thread count.
   std::size_t first = n;
@@ -16,7 +19,8 @@ void Engine::Impl::checkState() {
     const double v2 = b.vx[i] * b.vx[i] + b.vy[i] * b.vy[i] + b.vz[i] * b.vz[i];
     const double w2 = b.wx[i] * b.wx[i] + b.wy[i] * b.wy[i] + b.wz[i] * b.wz[i];
     return !std::isfinite(v2) || !std::isfinite(w2) ||
-           !std::isfinite(b.px[i] + b.py[i] + b.pz[i]) || v2 > vmax2;
+           !std::isfinite(b.px[i] + b.py[i] + b.pz[i]) || v2 > vmax2 ||
+           v2 * dt2 > b.radius[i] * b.radius[i];
   };
   if (parallel) {
 #pragma omp parallel for schedule(static) num_threads(threads) reduction(min : first)
@@ -41,8 +45,11 @@ void Engine::Impl::checkState() {
       << " s): ";
   if (!std::isfinite(v))
     msg << "its velocity is not a number";
-  else
+  else if (v > s.max_speed)
     msg << "its speed " << v << " m/s exceeds max_speed " << s.max_speed << " m/s";
+  else
+    msg << "at " << v << " m/s it moves " << v * dt << " m in one step, more than its radius "
+        << b.radius[i] << " m, and would pass through walls and other particles unseen";
   msg << ". Likely cause: the time step (" << dt << " s; stable estimate "
       << ruleTimeStep(b, mats, s.dt_rule, s.dt_fraction)
       << " s) is too large for the contact stiffness";

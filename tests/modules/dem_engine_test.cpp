@@ -266,6 +266,36 @@ TEST(DemEngine, ExplodingOverlapIsReportedWithTheLikelyCause) {
   }
 }
 
+// With force_dt and max_speed set out of the way, a sphere falling onto a plate at a
+// step of 2e-4 s used to fall 40 m through it with status ok (issue 19): a body that moves
+// more than its radius in one step stops the run.
+TEST(DemEngine, ABodyMovingMoreThanItsRadiusInAStepStopsTheRun) {
+  MaterialTable t;
+  const auto mat = t.find("PA12");
+  BodyStore b;
+  b.addSphere({0, 0, 100e-6}, 20e-6, mat, 1020.0);
+  EngineSettings s = settings(2e-4);
+  s.force_dt = true;
+  s.max_speed = 1e300;
+  WallSpec plate;
+  plate.shape = WallSpec::Shape::kPlane;
+  plate.position = {0, 0, 0};
+  plate.direction = {0, 0, 1};
+  plate.material = mat;
+  Engine eng(b, t, s, {plate});
+  try {
+    eng.step(1000);
+    FAIL() << "the sphere fell to z = " << eng.bodies().pz[0] << " m unchecked";
+  } catch (const EngineError& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("more than its radius"), std::string::npos) << w;
+    EXPECT_NE(w.find("time step"), std::string::npos) << w;
+  }
+  // Stopped before it passed the plate.
+  EXPECT_GT(eng.bodies().pz[0], -20e-6);
+  EXPECT_GT(eng.lastGoodState().pz[0], 0.0);
+}
+
 TEST(DemEngine, FrozenBodiesDoNotMoveButStillPush) {
   MaterialTable t;
   const auto mat = t.find("PA12");
