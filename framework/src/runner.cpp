@@ -19,6 +19,47 @@ namespace powderbed {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+// The entries of a run folder's top level that a run writes: its log(s), resolved
+// configuration, metrics, report, sweep summary and cases, resume records, pile cache,
+// one folder per node of the pipeline, and files in the middle of an atomic write.
+std::vector<std::string> foreignEntries(const fs::path& dir) {
+  std::vector<std::string> nodes;
+  try {
+    const PipelineSpec spec = parsePipeline(loadConfigFile((dir / "config.resolved.yaml").string()),
+                                            "config.resolved.yaml");
+    for (const auto& n : spec.nodes)
+      nodes.push_back(n.name);
+  } catch (const std::exception&) {
+    // No readable resolved configuration: only the fixed names are the run's.
+  }
+  auto digitsAfter = [](const std::string& name, const std::string& prefix,
+                        const std::string& suffix) {
+    if (name.size() <= prefix.size() + suffix.size() || name.rfind(prefix, 0) != 0 ||
+        name.compare(name.size() - suffix.size(), suffix.size(), suffix) != 0)
+      return false;
+    const std::string mid = name.substr(prefix.size(), name.size() - prefix.size() - suffix.size());
+    return std::all_of(mid.begin(), mid.end(), [](char c) { return c >= '0' && c <= '9'; });
+  };
+  std::vector<std::string> foreign;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    const std::string name = entry.path().filename().string();
+    static const char* const kFixed[] = {
+        "run.log", "config.resolved.yaml", "metrics.json", "report.html",
+        "report",  "summary.csv",          "resume",       "cache"};
+    const bool ours = std::find(std::begin(kFixed), std::end(kFixed), name) != std::end(kFixed) ||
+                      std::find(nodes.begin(), nodes.end(), name) != nodes.end() ||
+                      digitsAfter(name, "run.rank", ".log") || digitsAfter(name, "case_", "") ||
+                      (name.size() > 5 && name.compare(name.size() - 5, 5, ".part") == 0);
+    if (!ours) foreign.push_back(name + (entry.is_directory() ? "/" : ""));
+  }
+  std::sort(foreign.begin(), foreign.end());
+  return foreign;
+}
+
+}  // namespace
+
 void prepareRunFolder(const fs::path& dir, bool force) {
   std::error_code ec;
   if (fs::exists(dir, ec)) {
@@ -34,6 +75,19 @@ void prepareRunFolder(const fs::path& dir, bool force) {
         throw RunFolderError("folder " + dir.string() +
                              " is not empty and holds no earlier powderbed run (no run.log or "
                              "config.resolved.yaml); --force will not clear it");
+      // Only a run's own files: anything else there (a user's notes, photos) is kept, and
+      // the folder is refused rather than cleared around it.
+      const std::vector<std::string> foreign = foreignEntries(dir);
+      if (!foreign.empty()) {
+        std::string list;
+        for (std::size_t k = 0; k < foreign.size() && k < 5; ++k)
+          list += (k ? ", " : "") + foreign[k];
+        if (foreign.size() > 5) list += " and " + std::to_string(foreign.size() - 5) + " more";
+        throw RunFolderError("folder " + dir.string() + " holds an earlier run and also " + list +
+                             ", which no run wrote; --force clears only a run's own files, so "
+                             "it will not clear this folder: move those out or choose another "
+                             "--out");
+      }
       for (const auto& entry : fs::directory_iterator(dir))
         fs::remove_all(entry.path(), ec);
       if (ec) throw RunFolderError("cannot clear " + dir.string() + ": " + ec.message());

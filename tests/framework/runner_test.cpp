@@ -142,10 +142,41 @@ TEST_F(Runner, RunFolderIsNeverOverwrittenWithoutForce) {
   // Not an earlier run: even --force leaves it alone.
   EXPECT_THROW(prepareRunFolder(dir, true), RunFolderError);
   EXPECT_TRUE(fs::exists(dir / "keep.txt"));
+  // An earlier run with a user's files beside it (issue 19: --force used to clear them
+  // with the run): refused, naming them, and nothing is removed.
   std::ofstream(dir / "run.log") << "an earlier run";
+  fs::create_directories(dir / "photos");
+  std::ofstream(dir / "photos" / "rig.jpg") << "jpeg";
+  try {
+    prepareRunFolder(dir, true);
+    ADD_FAILURE() << "a user's files were cleared with the run";
+  } catch (const RunFolderError& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("keep.txt, photos/, which no run wrote"), std::string::npos) << w;
+  }
+  EXPECT_TRUE(fs::exists(dir / "keep.txt"));
+  EXPECT_TRUE(fs::exists(dir / "photos" / "rig.jpg"));
+  EXPECT_TRUE(fs::exists(dir / "run.log"));
+  // Only what a run writes: logs, resolved configuration (its nodes name their folders),
+  // metrics, report, sweep cases, resume records, cache, a file mid-write.
+  fs::remove(dir / "keep.txt");
+  fs::remove_all(dir / "photos");
+  std::ofstream(dir / "config.resolved.yaml")
+      << "pipeline: {name: old}\nnodes:\n  src: {module: t_source, params: {count: 2}}\n";
+  for (const char* d : {"src", "case_000", "case_013", "resume", "cache", "report"})
+    fs::create_directories(dir / d);
+  for (const char* f :
+       {"metrics.json", "report.html", "summary.csv", "run.rank1.log", "metrics.json.part"})
+    std::ofstream(dir / f) << "x";
   prepareRunFolder(dir, true);
-  EXPECT_FALSE(fs::exists(dir / "keep.txt"));
   EXPECT_TRUE(fs::is_empty(dir));
+  // A folder not named by the resolved configuration is not the run's.
+  std::ofstream(dir / "run.log") << "an earlier run";
+  fs::create_directories(dir / "case_1x");
+  EXPECT_THROW(prepareRunFolder(dir, true), RunFolderError);
+  EXPECT_TRUE(fs::exists(dir / "case_1x"));
+  fs::remove_all(dir / "case_1x");
+  fs::remove(dir / "run.log");
   const fs::path d1 = defaultRunFolder("quick", tmp.path());
   EXPECT_EQ(d1.parent_path(), tmp.path());
   EXPECT_EQ(d1.filename().string().rfind("quick-", 0), 0u);

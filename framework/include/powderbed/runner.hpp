@@ -38,8 +38,10 @@ class RunFolderLock {
 };
 
 /// Creates `dir` for a run. A folder that exists and is not empty is refused unless
-/// `force` and it holds an earlier run (a run.log or config.resolved.yaml), in which case
-/// its contents are removed first.
+/// `force` and it holds an earlier run (a run.log or config.resolved.yaml) and nothing
+/// else (only the names a run writes: its logs, resolved configuration, metrics, report,
+/// summary, cases, resume records, cache and node folders), in which case its contents are
+/// removed first.
 void prepareRunFolder(const std::filesystem::path& dir, bool force);
 /// "runs/<pipeline>-<YYYYmmdd-HHMMSS>" under `base`.
 std::filesystem::path defaultRunFolder(const std::string& pipeline_name,
