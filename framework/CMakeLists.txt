@@ -16,6 +16,7 @@ add_library(powderbed_framework
   src/mpi_sweep.cpp
   src/params.cpp
   src/pipeline.cpp
+  src/output_file.cpp
   src/product_codecs.cpp
   src/progress.cpp
   src/resume_records.cpp

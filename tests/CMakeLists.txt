@@ -30,6 +30,7 @@ powderbed_add_test(framework_tests
   framework/misc_test.cpp
   framework/core_budget_test.cpp
   framework/mass_properties_test.cpp
+  framework/output_file_test.cpp
 )
 
 powderbed_add_test(module_tests
@@ -111,6 +112,10 @@ if(TARGET powderbed::spread)
   add_test(NAME resume_after_kill
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/resume_after_kill.sh $<TARGET_FILE:powderbed> ${PROJECT_SOURCE_DIR})
   set_tests_properties(resume_after_kill PROPERTIES TIMEOUT 300)
+  # Needs root to mount a small tmpfs; skipped where it cannot.
+  add_test(NAME disk_full
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/disk_full.sh $<TARGET_FILE:powderbed> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(disk_full PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 endif()
 # The MPI sweep, where this build has MPI and mpirun is there (.ci/run installs both).
 find_program(POWDERBED_MPIRUN NAMES mpirun mpiexec)

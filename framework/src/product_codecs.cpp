@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "powderbed/module.hpp"
+#include "powderbed/output_file.hpp"
 #include "resume_records.hpp"
 
 namespace powderbed {
@@ -26,9 +27,7 @@ double parseNumber(const std::string& s, const fs::path& p) {
 }
 
 void writeAll(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary | std::ios::trunc);
-  out << text;
-  if (!out) throw std::runtime_error("cannot write " + p.string());
+  writeFileAtomically(p, text);
 }
 
 std::vector<std::string> readLines(const fs::path& p, const char* magic) {

@@ -93,27 +93,6 @@ std::string exactNumber(double v) {
   return buf;
 }
 
-void writeFileAtomically(const fs::path& p, const std::string& text) {
-  const fs::path tmp = p.string() + ".part";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw std::runtime_error("cannot write " + tmp.string());
-  std::size_t done = 0;
-  while (done < text.size()) {
-    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
-    if (n <= 0) {
-      ::close(fd);
-      throw std::runtime_error("cannot write " + tmp.string() + " (disk full?)");
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  const bool synced = ::fsync(fd) == 0;
-  ::close(fd);
-  if (!synced) throw std::runtime_error("cannot flush " + tmp.string() + " to the disk");
-  std::error_code ec;
-  fs::rename(tmp, p, ec);
-  if (ec) throw std::runtime_error("cannot rename " + tmp.string() + ": " + ec.message());
-}
-
 bool writeNodeRecord(const fs::path& run_dir, const std::string& node_path,
                      const ModuleRegistry& registry, const MaterialTable& materials,
                      const std::map<std::string, std::shared_ptr<const Product>>& outputs,

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "powderbed/output_file.hpp"
+
 #include "powderbed/module.hpp"
 #include "powderbed/runner.hpp"
 
@@ -49,8 +51,7 @@ std::vector<std::string> splitTabs(const std::string& line);
 /// `v` with 17 significant digits: read back, the same double.
 std::string exactNumber(double v);
 
-/// Writes `text` to `p` through a temporary file, flushed to the disk and renamed, so a
-/// kill during the write leaves the previous file.
-void writeFileAtomically(const std::filesystem::path& p, const std::string& text);
+/// Records are written whole or not at all (powderbed/output_file.hpp).
+using powderbed::writeFileAtomically;
 
 }  // namespace powderbed::resume_detail

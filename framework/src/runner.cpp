@@ -12,6 +12,7 @@
 
 #include "powderbed/cli.hpp"
 #include "powderbed/interrupt.hpp"
+#include "powderbed/output_file.hpp"
 #include "resume_records.hpp"
 #include "sweep_parts.hpp"
 
@@ -287,9 +288,7 @@ struct Executor {
 };
 
 void writeText(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary | std::ios::trunc);
-  out << text;
-  if (!out) throw std::runtime_error("cannot write " + p.string());
+  writeFileAtomically(p, text);
 }
 
 const char* statusName(RunResult::Status s) {
@@ -395,7 +394,14 @@ RunResult runPipeline(const PipelineSpec& spec, const ModuleRegistry& registry,
     result.message = e.what();
   }
   result.metrics = sink.snapshot();
-  writeText(options.run_dir / "metrics.json", metricsJson(spec, result).dump() + "\n");
+  try {
+    writeText(options.run_dir / "metrics.json", metricsJson(spec, result).dump() + "\n");
+  } catch (const std::exception& e) {
+    // A full disk: the run's own failure (if any) stays the first thing said.
+    result.message =
+        result.message.empty() ? std::string(e.what()) : result.message + "; and " + e.what();
+    result.status = RunResult::Status::kFailed;
+  }
   if (result.status == RunResult::Status::kOk) {
     try {
       resume_detail::writeRunRecord(options.run_dir, result);

@@ -11,6 +11,7 @@
 #include "dem/time_step_params.hpp"
 #include "generator/placement.hpp"
 #include "powderbed/interrupt.hpp"
+#include "powderbed/output_file.hpp"
 
 namespace powderbed {
 
@@ -215,6 +216,7 @@ class AorModule final : public Module {
       std::snprintf(buf, sizeof buf, "%.10g,%d,%.10g,%.10g,%zu\n", row[0], static_cast<int>(row[1]),
                     row[2], row[3], static_cast<std::size_t>(row[4]));
       csv << buf;
+      if (!csv) throw std::runtime_error(dem::seriesWriteError());
       rows.push_back(row);
     };
     auto record = [&]() {
@@ -308,10 +310,11 @@ class AorModule final : public Module {
     const ReposeAngle& a = pile.angle;
     const double pile_r = pile.pile_radius;
     {
-      std::ofstream prof(dir / "profile.csv");
+      OutputFile prof(dir / "profile.csv");
       prof << "radius [m],mean surface height [m]\n";
       for (std::size_t k = 0; k < a.radius.size(); ++k)
         prof << a.radius[k] << ',' << a.height[k] << '\n';
+      prof.commit();
     }
     const double deg = 180.0 / M_PI;
     char msg[200];

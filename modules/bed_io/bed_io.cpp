@@ -4,7 +4,9 @@
 #include <hdf5.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <sstream>
 #include <vector>
@@ -25,6 +27,11 @@ struct Id {
   Id(const Id&) = delete;
   Id& operator=(const Id&) = delete;
   operator hid_t() const { return id; }
+  hid_t release() {
+    const hid_t i = id;
+    id = -1;
+    return i;
+  }
 };
 
 struct Writer {
@@ -302,6 +309,16 @@ void writeBedFile(const BedProduct& bed, const MaterialTable& mats, const std::s
   // Write to a temporary name and rename, so an interrupted write never leaves a
   // truncated file under the real name.
   const std::string tmp = path + ".part";
+  // A write that fails half-way (a full disk) leaves no partial file, and whatever was
+  // under the real name before stays as it was.
+  struct RemoveOnFailure {
+    const std::string& p;
+    bool done = false;
+    ~RemoveOnFailure() {
+      std::error_code ec;
+      if (!done) std::filesystem::remove(p, ec);
+    }
+  } cleanup{tmp};
   {
     Id file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
     if (file.id < 0) throw std::runtime_error(path + ": cannot create the file");
@@ -414,13 +431,18 @@ void writeBedFile(const BedProduct& bed, const MaterialTable& mats, const std::s
     }
     if (bed.engine_state) writeEngineState(w, file, *bed.engine_state);
     if (extra) writeExtra(w, file, *extra);
-    if (H5Fflush(file, H5F_SCOPE_GLOBAL) < 0) throw std::runtime_error(path + ": cannot flush");
+    if (H5Fflush(file, H5F_SCOPE_GLOBAL) < 0)
+      throw std::runtime_error(path + ": cannot be written (" + std::strerror(errno) +
+                               "; a full disk?)");
+    if (H5Fclose(file.release()) < 0)
+      throw std::runtime_error(path + ": cannot be closed (" + std::strerror(errno) + ")");
   }
   if (extra) syncFile(tmp);
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
   if (ec)
     throw std::runtime_error(path + ": cannot move the finished file into place: " + ec.message());
+  cleanup.done = true;
 }
 
 BedProduct readBedFile(const std::string& path, MaterialTable& mats, BedExtra* extra) {

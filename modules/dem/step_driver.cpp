@@ -1,6 +1,8 @@
 #include "dem/step_driver.hpp"
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <ostream>
 
@@ -251,6 +253,12 @@ void appendRow(TimeSeriesProduct& series, std::ostream& csv, const std::vector<d
     csv << (k ? "," : "") << buf;
   }
   csv << "\n";
+  if (!csv) throw std::runtime_error(seriesWriteError());
+}
+
+std::string seriesWriteError() {
+  return std::string("the node's timeseries.csv cannot be written (") + std::strerror(errno) +
+         "); the run stops here";
 }
 
 std::vector<std::vector<double>> seriesRows(const TimeSeriesProduct& series) {

@@ -120,6 +120,8 @@ class StepDriver {
 
 /// Appends `row` to the series' columns and to `csv` (10 significant digits).
 void appendRow(TimeSeriesProduct& series, std::ostream& csv, const std::vector<double>& row);
+/// The sentence for a time-series row that cannot be written (a full disk).
+std::string seriesWriteError();
 
 /// A time series' rows (the loop state keeps rows; the product keeps columns).
 std::vector<std::vector<double>> seriesRows(const TimeSeriesProduct& series);

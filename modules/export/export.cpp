@@ -1,10 +1,14 @@
 #include "export/export.hpp"
 
+#include "powderbed/output_file.hpp"
+
 #include <hdf5.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -85,8 +89,7 @@ std::vector<ListSphere> expandToSpheres(const BodyStore& b, const vdb::PeriodicF
 
 void writeLiggghtsDump(const std::vector<ListSphere>& s, const BedProduct& bed, double scale,
                        const std::string& path) {
-  std::ofstream f(path);
-  if (!f) throw fileError(path, "cannot be written");
+  OutputFile f(path);
   std::array<double, 3> lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
   for (const auto& q : s)
     for (int k = 0; k < 3; ++k) {
@@ -118,12 +121,11 @@ void writeLiggghtsDump(const std::vector<ListSphere>& s, const BedProduct& bed, 
                   q.material + 1);
     f << buf;
   }
-  if (!f) throw fileError(path, "write failed");
+  f.commit();
 }
 
 void writeParticleCsv(const std::vector<ListSphere>& s, double scale, const std::string& path) {
-  std::ofstream f(path);
-  if (!f) throw fileError(path, "cannot be written");
+  OutputFile f(path);
   f << "x,y,z,r\n";
   char buf[160];
   for (const auto& q : s) {
@@ -131,7 +133,7 @@ void writeParticleCsv(const std::vector<ListSphere>& s, double scale, const std:
                   q.p[2] * scale, q.r * scale);
     f << buf;
   }
-  if (!f) throw fileError(path, "write failed");
+  f.commit();
 }
 
 void writeParticlesVtp(const std::vector<ListSphere>& s, const std::string& path) {
@@ -168,11 +170,12 @@ void writeParticlesVtp(const std::vector<ListSphere>& s, const std::string& path
   pd->GetPointData()->AddArray(kind);
   pd->GetPointData()->AddArray(mat);
   vtkNew<vtkXMLPolyDataWriter> w;
-  w->SetFileName(path.c_str());
   w->SetInputData(pd);
   w->SetDataModeToAppended();
   w->SetCompressorTypeToZLib();
+  w->WriteToOutputStringOn();  // then written whole, or not at all
   if (w->Write() != 1) throw fileError(path, "VTK could not write it");
+  writeFileAtomically(path, w->GetOutputString());
 }
 
 DenseBlock denseBlock(const openvdb::FloatGrid& grid, const vdb::BoxUm& box) {
@@ -218,14 +221,36 @@ void writeVdb(const vdb::BedGrids& g, const std::string& path) {
   meta.insertMeta("analysis_box_max_um",
                   openvdb::Vec3DMetadata(openvdb::Vec3d(g.box.hi[0], g.box.hi[1], g.box.hi[2])));
   meta.insertMeta("writer", openvdb::StringMetadata("powderbed"));
+  // Written under a temporary name and read back (its header, metadata and grid
+  // descriptors) before it takes the real name: a full disk leaves no truncated file.
+  const std::string part = path + ".part";
   try {
-    openvdb::io::File file(path);
-    file.setCompression(openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK);
-    file.write(grids, meta);
-    file.close();
+    {
+      openvdb::io::File file(part);
+      file.setCompression(openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK);
+      file.write(grids, meta);
+      file.close();
+    }
+    std::size_t found = 0;
+    try {
+      openvdb::io::File check(part);
+      check.open(/*delayLoad=*/true);
+      found = check.readAllGridMetadata()->size();
+      check.close();
+    } catch (const openvdb::Exception&) {
+      // What a truncated file makes the reader say is no help (and may hold its bytes).
+    }
+    if (found != grids.size())
+      throw openvdb::IoError("it does not read back whole (" + std::to_string(found) + " of " +
+                             std::to_string(grids.size()) + " grids; a full disk?)");
   } catch (const openvdb::Exception& e) {
+    std::error_code ec;
+    std::filesystem::remove(part, ec);
     throw fileError(path, std::string("OpenVDB could not write it: ") + e.what());
   }
+  std::error_code ec;
+  std::filesystem::rename(part, path, ec);
+  if (ec) throw fileError(path, "cannot be moved into place: " + ec.message());
 }
 
 namespace {
@@ -252,8 +277,15 @@ void h5Attr(hid_t obj, const char* name, const std::string& s) {
 
 void writeHdf5WithXdmf(const std::vector<DenseBlock>& blocks, int layer, const std::string& h5_path,
                        const std::string& xdmf_path) {
-  const hid_t f = H5Fcreate(h5_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // failures are reported by exception
+  // Under a temporary name until HDF5 has closed it without error.
+  const std::string part = h5_path + ".part";
+  const hid_t f = H5Fcreate(part.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
   if (f < 0) throw fileError(h5_path, "HDF5 could not create it");
+  auto dropPart = [&]() {
+    std::error_code ec;
+    std::filesystem::remove(part, ec);
+  };
   h5Attr(f, "units", std::string("um"));
   const double lay = layer;
   h5Attr(f, "layer_index", &lay, 1);
@@ -276,7 +308,8 @@ void writeHdf5WithXdmf(const std::vector<DenseBlock>& blocks, int layer, const s
     if (d < 0 ||
         H5Dwrite(d, H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, b.values.data()) < 0) {
       H5Fclose(f);
-      throw fileError(h5_path, "HDF5 could not write dataset " + b.name);
+      dropPart();
+      throw fileError(h5_path, "HDF5 could not write dataset " + b.name + " (a full disk?)");
     }
     const double spacing[3] = {b.voxel_um, b.voxel_um, b.voxel_um};
     h5Attr(d, "origin_um", b.i0_world.data(), 3);
@@ -288,11 +321,19 @@ void writeHdf5WithXdmf(const std::vector<DenseBlock>& blocks, int layer, const s
     H5Pclose(dcpl);
     H5Sclose(sp);
   }
-  H5Fclose(f);
+  if (H5Fclose(f) < 0) {
+    dropPart();
+    throw fileError(h5_path, std::string("HDF5 could not finish it (") + std::strerror(errno) +
+                                 "; a full disk?)");
+  }
+  {
+    std::error_code ec;
+    std::filesystem::rename(part, h5_path, ec);
+    if (ec) throw fileError(h5_path, "cannot be moved into place: " + ec.message());
+  }
 
   // XDMF 2 (read by ParaView's XDMF readers): one uniform grid per resolution.
-  std::ofstream x(xdmf_path);
-  if (!x) throw fileError(xdmf_path, "cannot be written");
+  OutputFile x(xdmf_path);
   const std::string h5_name = std::filesystem::path(h5_path).filename().string();
   x << "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n"
     << "<Xdmf Version=\"2.0\">\n  <Domain>\n";
@@ -326,7 +367,7 @@ void writeHdf5WithXdmf(const std::vector<DenseBlock>& blocks, int layer, const s
     x << "    </Grid>\n";
   }
   x << "  </Domain>\n</Xdmf>\n";
-  if (!x) throw fileError(xdmf_path, "write failed");
+  x.commit();
 }
 
 void writeVti(const std::vector<DenseBlock>& blocks, const std::string& path) {
@@ -347,11 +388,12 @@ void writeVti(const std::vector<DenseBlock>& blocks, const std::string& path) {
     img->GetPointData()->AddArray(a);
   }
   vtkNew<vtkXMLImageDataWriter> w;
-  w->SetFileName(path.c_str());
   w->SetInputData(img);
   w->SetDataModeToAppended();
   w->SetCompressorTypeToZLib();
+  w->WriteToOutputStringOn();  // then written whole, or not at all
   if (w->Write() != 1) throw fileError(path, "VTK could not write it");
+  writeFileAtomically(path, w->GetOutputString());
 }
 
 }  // namespace powderbed::exporter

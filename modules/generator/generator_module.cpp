@@ -14,6 +14,7 @@
 #include "generator/size_distribution.hpp"
 #include "powderbed/interrupt.hpp"
 #include "powderbed/mass_properties.hpp"
+#include "powderbed/output_file.hpp"
 
 namespace powderbed {
 
@@ -433,7 +434,7 @@ void PowderGenerator::run(RunContext& ctx, PortData& io) {
     return s.empty() ? 0.0 : s.back();
   };
   {
-    std::ofstream csv(ctx.nodeDir() / "size_distribution.csv");
+    OutputFile csv(ctx.nodeDir() / "size_distribution.csv");
     csv << "# realised polymer size distribution against the target; size = enclosing diameter\n"
         << "# Q0 cumulative by number, Q3 by volume (d^3 weights)\n"
         << "size_um,target_Q0,realised_Q0,target_Q3,realised_Q3\n";
@@ -463,9 +464,10 @@ void PowderGenerator::run(RunContext& ctx, PortData& io) {
           << (dist ? dist->cdfVolume(d) : 1.0) << ',' << r3 << '\n';
     }
     if (!csv) throw std::runtime_error("cannot write size_distribution.csv");
+    csv.commit();
   }
   {
-    std::ofstream csv(ctx.nodeDir() / "shapes.csv");
+    OutputFile csv(ctx.nodeDir() / "shapes.csv");
     csv << "# shape templates at unit enclosing diameter and unit density (scale: V d^3, "
            "I rho d^5)\n"
         << "shape,source,members,min_member_radius,volume,com_x,com_y,com_z,I1,I2,I3,"
@@ -481,6 +483,7 @@ void PowderGenerator::run(RunContext& ctx, PortData& io) {
     }
     csv << "sphere_fallback,,1,0.5," << M_PI / 6 << ",0,0,0,,,,," << fallback_count[0] << '\n';
     if (!csv) throw std::runtime_error("cannot write shapes.csv");
+    csv.commit();
   }
   std::ostringstream counts;
   for (std::size_t k = 0; k < shapes.size(); ++k)

@@ -1,5 +1,7 @@
 #include "lattice/lattice.hpp"
 
+#include "powderbed/output_file.hpp"
+
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -98,14 +100,14 @@ class LatticeModule final : public Module {
              formatQuantity(a, UnitKind::kLength));
     ctx.metric("particle_count", static_cast<double>(out->bodies.size()), "1");
     ctx.metric("lattice_solid_fraction", latticeSolidFraction(spec_.type, spec_.radius, a), "1");
-    std::ofstream csv(ctx.nodeDir() / "particles.csv");
+    OutputFile csv(ctx.nodeDir() / "particles.csv");
     csv << "# x y z r in m\nid,x,y,z,r\n";
     csv.precision(17);
     const BodyStore& bs = out->bodies;
     for (std::size_t i = 0; i < bs.size(); ++i)
       csv << bs.id[i] << ',' << bs.px[i] << ',' << bs.py[i] << ',' << bs.pz[i] << ','
           << bs.radius[i] << '\n';
-    if (!csv) throw std::runtime_error("cannot write particles.csv");
+    csv.commit();
     io.setOutput("particles", out);
   }
 

@@ -17,9 +17,12 @@
 #include <vtkRenderer.h>
 #include <vtkTable.h>
 #include <vtkTextProperty.h>
+#include <vtkUnsignedCharArray.h>
 #include <vtkWindowToImageFilter.h>
 
 #include "render/display.hpp"
+
+#include "powderbed/output_file.hpp"
 
 namespace powderbed::render {
 
@@ -88,11 +91,17 @@ void saveWindowPng(vtkRenderWindow* win, const std::string& png) {
   grab->SetInputBufferTypeToRGB();
   grab->ReadFrontBufferOff();
   grab->Update();
+  // Encoded in memory and written whole (powderbed/output_file.hpp): a full disk or a
+  // missing folder gets the system's reason, not VTK's "Ran out of disk space".
   vtkNew<vtkPNGWriter> w;
-  w->SetFileName(png.c_str());
+  w->WriteToMemoryOn();
   w->SetInputConnection(grab->GetOutputPort());
   w->Write();
-  if (w->GetErrorCode() != 0) throw std::runtime_error(png + ": the PNG could not be written");
+  vtkUnsignedCharArray* bytes = w->GetResult();
+  if (w->GetErrorCode() != 0 || !bytes || bytes->GetNumberOfValues() == 0)
+    throw std::runtime_error(png + ": the PNG could not be encoded");
+  writeFileAtomically(png, std::string(reinterpret_cast<const char*>(bytes->GetPointer(0)),
+                                       static_cast<std::size_t>(bytes->GetNumberOfValues())));
 }
 
 }  // namespace powderbed::render

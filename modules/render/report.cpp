@@ -15,6 +15,8 @@
 
 #include "render/charts.hpp"
 
+#include "powderbed/output_file.hpp"
+
 #ifndef POWDERBED_VERSION
 #define POWDERBED_VERSION "unknown"
 #endif
@@ -218,9 +220,7 @@ std::string writeRunReport(const fs::path& run_dir) {
       << "</pre>\n";
   o << "<h2>Versions</h2>\n" << versions() << "\n</body></html>\n";
   const fs::path out = run_dir / "report.html";
-  std::ofstream f(out);
-  f << o.str();
-  if (!f) throw std::runtime_error(out.string() + ": cannot be written");
+  writeFileAtomically(out, o.str());
   return out.string();
 }
 
@@ -326,9 +326,7 @@ std::string writeSweepReport(const fs::path& dir) {
   }
   o << "</table>\n<h2>Versions</h2>\n" << versions() << "\n</body></html>\n";
   const fs::path out = dir / "report.html";
-  std::ofstream f(out);
-  f << o.str();
-  if (!f) throw std::runtime_error(out.string() + ": cannot be written");
+  writeFileAtomically(out, o.str());
   return out.string();
 }
 

@@ -1,5 +1,7 @@
 #include "spread/pile_cache.hpp"
 
+#include "powderbed/output_file.hpp"
+
 #include <fcntl.h>
 #include <signal.h>
 #include <unistd.h>
@@ -83,8 +85,7 @@ void storePile(const std::filesystem::path& dir, const std::string& key, const B
   std::filesystem::create_directories(dir);
   const auto csv = dir / ("pile_" + key + ".csv");
   {
-    const auto part = csv.string() + ".part";
-    std::ofstream out(part);
+    OutputFile out(csv);
     out << "# the series rows of the settled pile pile_" << key << ".h5 (%.17g)\n";
     char buf[32];
     for (const auto& row : rows) {
@@ -94,10 +95,7 @@ void storePile(const std::filesystem::path& dir, const std::string& key, const B
       }
       out << "\n";
     }
-    out.flush();
-    if (!out) throw std::runtime_error(part + ": cannot write the pile cache's series");
-    out.close();
-    std::filesystem::rename(part, csv);
+    out.commit();
   }
   writeBedFile(bed, materials, (dir / ("pile_" + key + ".h5")).string());
 }

@@ -8,6 +8,7 @@
 #include <fstream>
 
 #include "powderbed/module.hpp"
+#include "powderbed/output_file.hpp"
 #include "vdb_analyser/analyser.hpp"
 #include "vdb_analyser/bed_analysis.hpp"
 
@@ -189,29 +190,32 @@ class BedAnalyserModule final : public Module {
     // Files.
     const auto dir = ctx.nodeDir();
     {
-      std::ofstream f(dir / "height_profile.csv");
+      OutputFile f(dir / "height_profile.csv");
       f << "# Eq. (18) profile: highest ray hit over y in [" << py0 << ", " << py1 << "] um\n";
       f << "x [um],z [um]\n";
       for (std::size_t i = 0; i < profile.size(); ++i)
         f << map.x0 + static_cast<double>(i) * map.dx << "," << profile[i] << "\n";
+      f.commit();
     }
     {
-      std::ofstream f(dir / "height_map.csv");
+      OutputFile f(dir / "height_map.csv");
       f << "# z [um] of the top surface; row j at y = " << map.y0 << " + j * " << map.dy
         << " um, column i at x = " << map.x0 << " + i * " << map.dx << " um\n";
       f.precision(7);
       for (int j = 0; j < map.ny; ++j)
         for (int i = 0; i < map.nx; ++i)
           f << map.at(i, j) << (i + 1 < map.nx ? "," : "\n");
+      f.commit();
     }
     {
-      std::ofstream f(dir / "porosity_profile.csv");
+      OutputFile f(dir / "porosity_profile.csv");
       f << "z [um],porosity [1]\n";
       for (std::size_t k = 0; k < por.z_um.size(); ++k)
         f << por.z_um[k] << "," << por.porosity_z[k] << "\n";
+      f.commit();
     }
     {
-      std::ofstream f(dir / "voids.csv");
+      OutputFile f(dir / "voids.csv");
       f << "# empty regions a sphere of diameter " << 2 * r_void << " um can occupy, in the box\n";
       f << "volume [um^3],equivalent_diameter [um],centroid_x [um],centroid_y [um],centroid_z "
            "[um],min_x [um],min_y [um],min_z [um],max_x [um],max_y [um],max_z "
@@ -221,9 +225,10 @@ class BedAnalyserModule final : public Module {
           << "," << v.centroid[1] << "," << v.centroid[2] << "," << v.lo[0] << "," << v.lo[1] << ","
           << v.lo[2] << "," << v.hi[0] << "," << v.hi[1] << "," << v.hi[2] << "," << v.touches_top
           << "," << v.touches_bottom << "\n";
+      f.commit();
     }
     if (fib.fibres > 0) {
-      std::ofstream f(dir / "fibre_angles.csv");
+      OutputFile f(dir / "fibre_angles.csv");
       f << "# tip-to-tip angle of each fibre to the spreading direction x, 10-degree bins\n";
       f << "angle_from [deg],angle_to [deg],fibres,fraction\n";
       for (int k = 0; k < 9; ++k) {
@@ -233,6 +238,7 @@ class BedAnalyserModule final : public Module {
         f << 10 * k << "," << 10 * (k + 1) << "," << n << ","
           << static_cast<double>(n) / static_cast<double>(fib.angle_to_x_deg.size()) << "\n";
       }
+      f.commit();
     }
 
     // Metrics.
