@@ -2,9 +2,13 @@
 
 #include <yaml-cpp/yaml.h>
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
 
 #include <fstream>
 #include <sstream>
+#include <unordered_map>
 
 namespace powderbed {
 
@@ -113,6 +117,10 @@ std::string ConfigNode::describe() const {
 struct YamlConverter {
   std::string source;
   std::vector<Diagnostic> errors;
+  // Values made so far: aliases nested in aliases (a "billion laughs" file) would expand
+  // to billions of copies; a pipeline file has at most a few hundred thousand.
+  std::size_t values = 0;
+  static constexpr std::size_t kMaxValues = 2'000'000;
 
   SourceMark markOf(const YAML::Node& n) const {
     const YAML::Mark m = n.Mark();
@@ -123,6 +131,10 @@ struct YamlConverter {
   ConfigNode convert(const YAML::Node& y) {
     ConfigNode n;
     n.mark_ = markOf(y);
+    if (++values > kMaxValues)
+      throw ConfigError(n.mark_, "", "",
+                        "the file expands to more than 2 million values (aliases such as *a "
+                        "repeated inside one another?); a pipeline file holds far fewer");
     switch (y.Type()) {
       case YAML::NodeType::Undefined:
       case YAML::NodeType::Null:
@@ -140,6 +152,7 @@ struct YamlConverter {
         break;
       case YAML::NodeType::Map:
         n.kind_ = ConfigNode::Kind::kMap;
+        std::unordered_map<std::string, std::size_t> seen;  // key -> entry, for duplicates
         for (const auto& kv : y) {
           const SourceMark km = markOf(kv.first);
           if (!kv.first.IsScalar()) {
@@ -147,12 +160,14 @@ struct YamlConverter {
             continue;
           }
           const std::string key = kv.first.Scalar();
-          if (n.findEntry(key)) {
-            errors.push_back(
-                {km, "", key,
-                 "duplicate key (first given at " + n.findEntry(key)->key_mark.str() + ")"});
+          const auto first = seen.find(key);
+          if (first != seen.end()) {
+            errors.push_back({km, "", key,
+                              "duplicate key (first given at " +
+                                  n.entries_[first->second].key_mark.str() + ")"});
             continue;
           }
+          seen.emplace(key, n.entries_.size());
           n.entries_.push_back({key, km, convert(kv.second)});
         }
         break;
@@ -161,7 +176,49 @@ struct YamlConverter {
   }
 };
 
+namespace {
+
+// yaml-cpp parses flow collections ([ ], { }) by recursion: thousands of nested brackets
+// overflow its stack or end in "bad file". Deeper than this is refused by line and column
+// before the parser sees it (quoted text and comments skipped).
+constexpr int kMaxFlowDepth = 64;
+
+void checkFlowDepth(const std::string& text, const std::string& source) {
+  int depth = 0, line = 1, col = 0;
+  char quote = 0;
+  bool comment = false;
+  char prev = '\n';
+  for (const char c : text) {
+    ++col;
+    if (c == '\n') {
+      ++line, col = 0, comment = false;
+      if (quote == '\'') quote = 0;  // a single-quoted scalar may span lines; be lenient
+      prev = c;
+      continue;
+    }
+    if (comment) continue;
+    if (quote) {
+      if (c == quote && !(quote == '"' && prev == '\\')) quote = 0;
+    } else if (c == '#' && (prev == ' ' || prev == '\t' || prev == '\n')) {
+      comment = true;
+    } else if ((c == '"' || c == '\'') && depth > 0) {
+      quote = c;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxFlowDepth)
+        throw ConfigError({source, line, col}, "", "",
+                          "lists and maps nested more than " + std::to_string(kMaxFlowDepth) +
+                              " deep in brackets; a pipeline file needs a handful");
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    }
+    prev = c;
+  }
+}
+
+}  // namespace
+
 ConfigNode parseConfigText(const std::string& text, const std::string& source) {
+  checkFlowDepth(text, source);
   YAML::Node root;
   try {
     root = YAML::Load(text);
@@ -189,8 +246,27 @@ ConfigNode parseConfigText(const std::string& text, const std::string& source) {
 }
 
 ConfigNode loadConfigFile(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (!fs::exists(st)) throw ConfigError({path, 0, 0}, "", "", "no such file");
+  if (fs::is_directory(st))
+    throw ConfigError({path, 0, 0}, "", "", "is a folder, not a pipeline file");
+  if (!fs::is_regular_file(st))
+    throw ConfigError({path, 0, 0}, "", "",
+                      "is not a regular file (a device or a pipe?); give a pipeline file");
+  // The largest real pipeline files are a few MB (a 210,000-variable file is 4 MB).
+  constexpr std::uintmax_t kMaxBytes = 64u << 20;
+  const std::uintmax_t bytes = fs::file_size(path, ec);
+  if (!ec && bytes > kMaxBytes)
+    throw ConfigError({path, 0, 0}, "", "",
+                      "is " + std::to_string(bytes >> 20) +
+                          " MB; a pipeline file is at most 64 MB (tables of sizes or shapes "
+                          "belong in their own CSV files)");
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError({path, 0, 0}, "", "", "cannot open the file (does it exist?)");
+  if (!in)
+    throw ConfigError({path, 0, 0}, "", "",
+                      std::string("exists but cannot be read (") + std::strerror(errno) + ")");
   std::stringstream ss;
   ss << in.rdbuf();
   return parseConfigText(ss.str(), path);

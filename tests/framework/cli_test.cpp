@@ -78,7 +78,7 @@ TEST_F(Cli, ValidateReportsEveryProblemWithFileLineColumn) {
   EXPECT_EQ(cli({"validate", tmp.write("good.yaml", kGood)}), kExitOk);
   EXPECT_NE(out.str().find("ok (2 nodes)"), std::string::npos) << out.str();
   EXPECT_EQ(cli({"validate", (tmp.path() / "missing.yaml").string()}), kExitBadInput);
-  EXPECT_NE(err.str().find("missing.yaml: cannot open the file"), std::string::npos) << err.str();
+  EXPECT_NE(err.str().find("missing.yaml: no such file"), std::string::npos) << err.str();
   EXPECT_EQ(cli({"validate", tmp.write("bad.yaml", "nodes: [\n")}), kExitBadInput);
   EXPECT_NE(err.str().find("bad.yaml:"), std::string::npos);
 }

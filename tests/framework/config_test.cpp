@@ -62,9 +62,82 @@ TEST(ConfigTree, MissingFileIsNamed) {
     loadConfigFile("/nonexistent/pipeline.yaml");
     FAIL() << "no error";
   } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/pipeline.yaml"), std::string::npos);
-    EXPECT_NE(std::string(e.what()).find("cannot open"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/pipeline.yaml: no such file"),
+              std::string::npos)
+        << e.what();
   }
+}
+
+namespace {
+std::string loadError(const std::string& path) {
+  try {
+    loadConfigFile(path);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+std::string parseError(const std::string& text) {
+  try {
+    parseConfigText(text, "bad.yaml");
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+}  // namespace
+
+// Issue 19: /dev/zero was read for 4 GB, a folder was "cannot open the file".
+TEST(ConfigTree, WhatIsNotAPipelineFileIsNamedForWhatItIs) {
+  EXPECT_EQ(loadError("/dev/zero"),
+            "/dev/zero: is not a regular file (a device or a pipe?); give a pipeline file");
+  powderbed::testing::TempDir tmp{"cfg"};
+  EXPECT_EQ(loadError(tmp.path().string()),
+            tmp.path().string() + ": is a folder, not a pipeline file");
+}
+
+// Issue 19: 10,000 nested brackets ended in "malformed YAML: bad file" (or a stack
+// overflow in the parser).
+TEST(ConfigTree, DeeplyNestedBracketsAreRefusedWhereTheyGoTooDeep) {
+  const std::string deep = "a: 1\nb: " + std::string(10000, '[') + std::string(10000, ']') + "\n";
+  EXPECT_EQ(parseError(deep),
+            "bad.yaml:2:68: lists and maps nested more than 64 deep in brackets; a pipeline "
+            "file needs a handful");
+  // Brackets in quotes and comments do not count, and ordinary nesting is fine.
+  EXPECT_EQ(parseError("a: {b: [1, [2, {c: \"" + std::string(100, '[') + "\"}]]}  # " +
+                       std::string(100, '{') + "\n"),
+            "no error");
+}
+
+// Issue 19: nine levels of aliases of nine (a "billion laughs" file) took 22 s and 5.9 GB
+// before bad_alloc.
+TEST(ConfigTree, AliasesThatExpandToBillionsAreRefused) {
+  std::string text = "a: &a [x, x, x, x, x, x, x, x, x]\n";
+  std::string prev = "a";
+  for (const char* k : {"b", "c", "d", "e", "f", "g", "h", "i"}) {
+    text += std::string(k) + ": &" + k + " [";
+    for (int r = 0; r < 9; ++r)
+      text += (r ? ", *" : "*") + prev;
+    text += "]\n";
+    prev = k;
+  }
+  const std::string w = parseError(text);
+  EXPECT_NE(w.find("expands to more than 2 million values"), std::string::npos) << w;
+  // A few aliases are fine.
+  EXPECT_EQ(parseError("a: &m {x: 1}\nb: *m\nc: [*m, *m]\n"), "no error");
+}
+
+// Issue 19: the duplicate-key check was linear per key, so 210,000 variables took minutes.
+TEST(ConfigTree, AMapOf210000KeysParsesAndStillFindsDuplicates) {
+  std::string text = "variables:\n";
+  for (int i = 0; i < 210000; ++i)
+    text += "  v" + std::to_string(i) + ": " + std::to_string(i) + " um\n";
+  const ConfigNode n = parseConfigText(text, "many.yaml");
+  EXPECT_EQ(n.find("variables")->entries().size(), 210000u);
+  text += "  v17: 1 um\n";
+  EXPECT_NE(parseError(text).find("key 'v17': duplicate key (first given at bad.yaml:19:3)"),
+            std::string::npos)
+      << parseError(text).substr(0, 300);
 }
 
 TEST(ConfigTree, EmitsYamlThatParsesBack) {
