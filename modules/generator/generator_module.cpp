@@ -238,8 +238,14 @@ void PowderGenerator::run(RunContext& ctx, PortData& io) {
   double fibre_mass = 0, fibre_volume = 0;
   long long fibres = 0;
   std::vector<Planned> plan;
+  // Millions of particles take seconds to sample: Ctrl-C is heard here too.
+  auto checkStop = [&]() {
+    if ((plan.size() & 0xFFFF) == 0 && stopRequested())
+      throw Interrupted{"while sampling particle sizes and shapes"};
+  };
   if (s_.fibre_count) {
     for (long long i = 0; i < *s_.fibre_count; ++i) {
+      checkStop();
       Planned f = makeFibre();
       fibre_mass += f.mass, fibre_volume += f.volume, ++fibres;
       plan.push_back(f);
@@ -252,6 +258,7 @@ void PowderGenerator::run(RunContext& ctx, PortData& io) {
   std::map<std::vector<int>, long long> rotation;  // round robin per allowed set
   double polymer_mass = 0, polymer_volume = 0;
   auto addPolymer = [&]() {
+    checkStop();
     const double d = dist ? dist->sample(rng) : s_.fixed_size;
     std::vector<int> allowed;
     for (int k = 0; k < static_cast<int>(shapes.size()); ++k)
@@ -296,6 +303,7 @@ void PowderGenerator::run(RunContext& ctx, PortData& io) {
     // Add fibres while that brings the mass closer to w / (1 - w) of the polymer's.
     const double target = w / (1 - w) * polymer_mass;
     while (true) {
+      checkStop();
       Planned f = makeFibre();
       if (std::abs(fibre_mass + f.mass - target) >= std::abs(fibre_mass - target)) break;
       fibre_mass += f.mass, fibre_volume += f.volume, ++fibres;

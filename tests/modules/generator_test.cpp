@@ -14,6 +14,7 @@
 #include "lattice/lattice.hpp"
 #include "powderbed/builtin_modules.hpp"
 #include "powderbed/geometry.hpp"
+#include "powderbed/interrupt.hpp"
 #include "powderbed/mass_properties.hpp"
 #include "powderbed/pipeline.hpp"
 #include "run_node.hpp"
@@ -403,6 +404,19 @@ TEST(PowderGenerator, DoseLandsOnTopOfAnExistingBedWithoutTouchingIt) {
       EXPECT_LE(zrel, t * std::min(e[0], 800e-6 - e[0]) + 1e-9);
     }
   }
+}
+
+// Issue 19: Ctrl-C was not heard while the sizes and shapes of millions of particles were
+// drawn, only later in the placement.
+TEST(PowderGenerator, AStopRequestIsHeardWhileSampling) {
+  requestStop();
+  try {
+    generate("polymer_count: 200000\nregion_x: [0 um, 5 mm]\nregion_y: [0 um, 5 mm]\n");
+    ADD_FAILURE() << "the generator did not stop";
+  } catch (const Interrupted& i) {
+    EXPECT_STREQ(i.where, "while sampling particle sizes and shapes");
+  }
+  clearStopRequest();
 }
 
 TEST(PowderGenerator, BadInputsGetOneClearSentence) {
