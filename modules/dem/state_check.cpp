@@ -50,6 +50,15 @@ void Engine::Impl::checkState() {
   else
     msg << "at " << v << " m/s it moves " << v * dt << " m in one step, more than its radius "
         << b.radius[i] << " m, and would pass through walls and other particles unseen";
+  const double g = std::hypot(s.gravity[0], s.gravity[1], s.gravity[2]);
+  if (!(g * dt <= s.max_speed)) {
+    // Not the step's fault: gravity alone takes a body past max_speed in one step.
+    msg << ". Cause: the gravity (|g| = " << g << " m/s^2) alone speeds a body up by " << g * dt
+        << " m/s in one step, past max_speed " << s.max_speed
+        << " m/s; set a gravity near 9.81 m/s^2";
+    msg << ". The state at step " << last_good_step << " is kept.";
+    throw EngineError(msg.str(), b.id[i]);
+  }
   msg << ". Likely cause: the time step (" << dt << " s; stable estimate "
       << ruleTimeStep(b, mats, s.dt_rule, s.dt_fraction)
       << " s) is too large for the contact stiffness";

@@ -296,6 +296,24 @@ TEST(DemEngine, ABodyMovingMoreThanItsRadiusInAStepStopsTheRun) {
   EXPECT_GT(eng.lastGoodState().pz[0], 0.0);
 }
 
+// Issue 19: a NaN from gravity -1e308 m/s^2 was blamed on the time step.
+TEST(DemEngine, AnAbsurdGravityIsNamedAsTheCause) {
+  MaterialTable t;
+  BodyStore b;
+  b.addSphere({0, 0, 0}, 20e-6, t.find("PA12"), 1020.0);
+  EngineSettings s = settings(0);
+  s.gravity = {0, 0, -1e308};
+  Engine eng(b, t, s);
+  try {
+    eng.step(10);
+    FAIL() << "no error";
+  } catch (const EngineError& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("Cause: the gravity (|g| = 1e+308 m/s^2)"), std::string::npos) << w;
+    EXPECT_EQ(w.find("time step ("), std::string::npos) << w;
+  }
+}
+
 TEST(DemEngine, FrozenBodiesDoNotMoveButStillPush) {
   MaterialTable t;
   const auto mat = t.find("PA12");
