@@ -638,6 +638,34 @@ struct Validator {
   const ModuleRegistry& registry;
   std::vector<Diagnostic> errors;
   std::set<std::string> seen_names;
+  MaterialTable materials;  // the presets and the pipeline's own, for names in parameters
+
+  // Parameters that name a material, in the node's own list and in its section lists.
+  void checkMaterials(const std::vector<ParamSpec>& specs, const Params& p, const std::string& node,
+                      std::vector<Diagnostic>& out) {
+    for (const auto& sp : specs) {
+      if (sp.type == ParamType::kSectionList && p.isSet(sp.name)) {
+        for (const Params& sec : p.sections(sp.name))
+          checkMaterials(sp.fields, sec, node, out);
+        continue;
+      }
+      if (!sp.names_material || !p.isSet(sp.name)) continue;
+      const std::string& name = p.string(sp.name);
+      if (materials.find(name) >= 0) continue;
+      std::vector<std::string> names = materialPresetNames();
+      for (std::size_t k = 0; k < materials.size(); ++k) {
+        const std::string& m = materials[static_cast<std::int32_t>(k)].name;
+        if (std::find(names.begin(), names.end(), m) == names.end()) names.push_back(m);
+      }
+      std::string known;
+      for (const auto& m : names)
+        known += (known.empty() ? "" : ", ") + m;
+      const std::string shown = name.size() > 60 ? name.substr(0, 60) + "..." : name;
+      out.push_back({p.markOf(sp.name), node, sp.name,
+                     "unknown material '" + shown + "' (known: " + known +
+                         "; define others under 'materials')"});
+    }
+  }
 
   // Which nodes are visible from a scope, for resolving port references.
   struct Scope {
@@ -694,6 +722,7 @@ struct Validator {
                    const std::string& when) {
     std::vector<Diagnostic> local;
     Params p = resolveParams(info.params, &n.params, scope, n.name, n.mark, local);
+    if (local.empty()) checkMaterials(info.params, p, n.name, local);
     if (local.empty()) {
       try {
         info.make(p);
@@ -800,7 +829,7 @@ struct Validator {
   }
 
   void run() {
-    buildMaterials(spec, errors);
+    materials = buildMaterials(spec, errors);
     const VariableScope scope = pipelineVariables(spec, errors);
     Scope top{&spec.nodes, nullptr, nullptr};
     for (const auto& n : spec.nodes)
@@ -812,7 +841,7 @@ struct Validator {
 }  // namespace
 
 std::vector<Diagnostic> validatePipeline(const PipelineSpec& spec, const ModuleRegistry& registry) {
-  Validator v{spec, registry, {}, {}};
+  Validator v{spec, registry, {}, {}, {}};
   v.run();
   return v.errors;
 }

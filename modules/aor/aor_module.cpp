@@ -370,7 +370,7 @@ void registerAorModule(ModuleRegistry& registry) {
           .def("80 %")
           .min(0)
           .max(1),
-      param::string("material", "tube and plate material").def("steel_316L"),
+      param::string("material", "tube and plate material").def("steel_316L").material(),
       param::boolean("cohesion", "DMT cohesion (Eq. 6)").def("true"),
   };
   for (auto* group : {&settle, &step})

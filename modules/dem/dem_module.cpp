@@ -22,7 +22,7 @@ std::vector<ParamSpec> wallFields() {
   return {
       param::string("name", "wall name (used in the time series columns)").def("wall"),
       param::choice("shape", {"plane", "box", "cylinder"}, "wall shape").def("plane"),
-      param::string("material", "material name").def("steel_316L"),
+      param::string("material", "material name").def("steel_316L").material(),
       param::vector3("position", UnitKind::kLength,
                      "plane: a point on it; box: its centre; cylinder: a point on its axis")
           .def("[0 um, 0 um, 0 um]"),

@@ -562,7 +562,7 @@ void registerPowderGeneratorModule(ModuleRegistry& registry) {
   m.outputs = {{"particles", {product::kParticles}, true, "the base bodies plus the new powder"}};
   m.params = {
       // polymer
-      param::string("material", "polymer material").def("PA12"),
+      param::string("material", "polymer material").def("PA12").material(),
       param::integer("polymer_count",
                      "number of polymer particles; auto: as many as fill the "
                      "powder_volume or region_height at solid_fraction")
@@ -642,7 +642,7 @@ void registerPowderGeneratorModule(ModuleRegistry& registry) {
           .def("auto")
           .allowAuto()
           .min(0),
-      param::string("fibre_material", "fibre material").def("glass_fibre"),
+      param::string("fibre_material", "fibre material").def("glass_fibre").material(),
       param::real("fibre_diameter", UnitKind::kLength, "fibre diameter").def("8 um").positive(),
       param::real("fibre_diameter_sd", UnitKind::kLength, "standard deviation of the diameter")
           .def("0 um")

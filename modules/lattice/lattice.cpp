@@ -138,7 +138,8 @@ void registerLatticeModule(ModuleRegistry& registry) {
       param::vector3("origin", UnitKind::kLength, "lower corner of the lattice")
           .def("[0 um, 0 um, 0 um]"),
       param::string("material", "material name (a Table 1 preset or one from 'materials')")
-          .def("PA12"),
+          .def("PA12")
+          .material(),
       param::real("jitter", UnitKind::kFraction,
                   "random shift of every sphere along each axis (seeded), as a fraction of the "
                   "largest that cannot make two spheres overlap (simple cubic: half the gap "

@@ -94,10 +94,12 @@ void registerLoadParticlesModule(ModuleRegistry& registry) {
                     "length unit of columns that name none (xyz text, CSV columns without "
                     "brackets, LIGGGHTS dumps)")
           .def("m"),
-      param::string("material", "material of every particle without a type mapping").def("PA12"),
+      param::string("material", "material of every particle without a type mapping")
+          .def("PA12")
+          .material(),
       param::sectionList("type_materials",
                          {param::integer("type", "atom type (LIGGGHTS) or the CSV's type column"),
-                          param::string("material", "its material")},
+                          param::string("material", "its material").material()},
                          "material per type")
           .def("[]"),
       param::vector3("shift", UnitKind::kLength, "added to every position")

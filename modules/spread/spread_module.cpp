@@ -649,14 +649,14 @@ void registerSpreadModule(ModuleRegistry& registry) {
       param::real("back_wall_thickness", UnitKind::kLength, "box back wall: thickness along x")
           .def("100 um")
           .positive(),
-      param::string("back_wall_material", "back wall material").def("steel_316L"),
+      param::string("back_wall_material", "back wall material").def("steel_316L").material(),
       param::boolean("pile_cache",
                      "keep the settled pile in the run's cache folder (a sweep's is shared) and "
                      "reuse it in every case with the same powder and settle, bit for bit")
           .def("true"),
       dem::checkpointIntervalParam(),
-      param::string("recoater_material", "recoater material").def("steel_316L"),
-      param::string("substrate_material", "substrate material").def("steel_316L"),
+      param::string("recoater_material", "recoater material").def("steel_316L").material(),
+      param::string("substrate_material", "substrate material").def("steel_316L").material(),
       param::boolean("cohesion", "DMT cohesion (Eq. 6)").def("true"),
       param::real("bond_damping", UnitKind::kDimensionless, "beta_b of Eq. (12)")
           .def("0.03")

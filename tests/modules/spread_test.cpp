@@ -461,6 +461,37 @@ TEST(Spread, SettleParametersThatDoNotBelongTogetherAreRefused) {
 
 // A recoater so fast that it would jump over the particles in one step is refused by key
 // before a step is taken (at 1e30 m/s it used to "finish" with a layer it never spread).
+// Issue 19: an unknown recoater or wall material was found only at run time (exit 1, no
+// file:line); a material name of 1 MB was echoed whole.
+TEST(Spread, UnknownMaterialsAreRefusedByValidateWithFileLineAndKey) {
+  ModuleRegistry reg;
+  initialize(reg);
+  const std::string huge(1000000, 'x');
+  const PipelineSpec s = powderbed::testing::pipelineFromText(
+      "materials:\n  PA12_coarse: {preset: PA12, friction: 0.6}\n"
+      "nodes:\n  pile: {module: powder_generator, params: {material: PA12_coarse, "
+      "fibre_material: " +
+          huge +
+          ", polymer_count: 10, region_x: [0 um, 100 um], region_y: [0 um, 100 um]}}\n"
+          "  spread:\n    module: spread\n    inputs: {powder: pile.particles}\n"
+          "    params:\n      domain_x: [0 um, 600 um]\n      recoater_material: unobtainium\n",
+      "mats.yaml");
+  std::string all;
+  for (const auto& d : validatePipeline(s, reg))
+    all += d.str() + "\n";
+  EXPECT_NE(all.find("mats.yaml:10:26: node 'spread', key 'recoater_material': unknown material "
+                     "'unobtainium' (known: PA12, glass_fibre, steel_316L, PA12_coarse; define "
+                     "others under 'materials')"),
+            std::string::npos)
+      << all.substr(0, 2000);
+  EXPECT_NE(all.find("key 'fibre_material': unknown material '" + std::string(60, 'x') + "...'"),
+            std::string::npos)
+      << all.substr(0, 2000);
+  EXPECT_LT(all.size(), 2000u);
+  EXPECT_EQ(all.find("'material'"), std::string::npos)
+      << all.substr(0, 2000);  // PA12_coarse is known
+}
+
 TEST(Spread, ARecoaterThatWouldJumpOverParticlesIsRefused) {
   TempDir tmp("spread");
   std::string yaml = kSmall;

@@ -47,6 +47,7 @@ struct ParamSpec {
   bool max_exclusive = false;
   std::vector<std::string> choices;  // for kChoice
   std::vector<ParamSpec> fields;     // for kSectionList
+  bool names_material = false;       // a string that must name a material (checked by validate)
 
   bool required() const { return !default_text && !optional; }
   /// "> 0 um", "0 .. 100 %", "one of fcc, bcc, sc" (empty when unconstrained).
@@ -79,6 +80,11 @@ struct Builder {
   Builder& max(double v, bool exclusive = false) {
     spec.max = v;
     spec.max_exclusive = exclusive;
+    return *this;
+  }
+  /// The value names a material: `validate` refuses one the pipeline does not define.
+  Builder& material() {
+    spec.names_material = true;
     return *this;
   }
   Builder& positive() { return min(0.0, true); }
