@@ -72,6 +72,11 @@ add_subdirectory(modules)
 add_subdirectory(viewers)
 add_subdirectory(bench)
 
+option(POWDERBED_FUZZ "Build the libFuzzer targets (clang; fuzz/run.sh)" OFF)
+if(POWDERBED_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
 if(POWDERBED_BUILD_TESTS)
   find_package(GTest REQUIRED)
   enable_testing()

@@ -91,8 +91,12 @@ int viewCommand(const std::vector<std::string>& args, std::ostream& out, std::os
       o.close_after_s = w.number(0.0);
     else if (a == "--size") {
       const std::string v = value();
-      if (std::sscanf(v.c_str(), "%dx%d", &o.width, &o.height) != 2)
+      char rest = 0;
+      if (std::sscanf(v.c_str(), "%dx%d%c", &o.width, &o.height, &rest) != 2)
         throw std::invalid_argument("--size takes WxH, e.g. 1600x1000");
+      // The render module's limits: larger windows end in an X error from the server.
+      if (o.width < 64 || o.width > 8192 || o.height < 64 || o.height > 8192)
+        throw std::invalid_argument("--size " + v + ": width and height must be 64 to 8192 pixels");
     } else if (a == "--slab") {
       const std::string v = value();
       double y0, y1;

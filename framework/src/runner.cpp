@@ -1,9 +1,13 @@
 #include "powderbed/runner.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <fstream>
 #include <mutex>
@@ -96,6 +100,9 @@ void prepareRunFolder(const fs::path& dir, bool force) {
   }
   fs::create_directories(dir, ec);
   if (ec) throw RunFolderError("cannot create run folder " + dir.string() + ": " + ec.message());
+  if (::access(dir.c_str(), W_OK | X_OK) != 0)
+    throw RunFolderError("run folder " + dir.string() + " cannot be written (" +
+                         std::strerror(errno) + "); choose another --out");
 }
 
 fs::path defaultRunFolder(const std::string& name, const fs::path& base) {

@@ -3,6 +3,7 @@
 // reports reference only files that exist.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
 #include <unistd.h>
 #include <chrono>
 #include <cmath>
@@ -375,3 +376,17 @@ TEST(Report, EmbeddedImagesAreStrictBase64ForEverySizeModuloThree) {
 
 }  // namespace
 }  // namespace powderbed::render
+
+// Issue 19: `powderbed view --size 100000x100000` ended in an X error from the server.
+TEST(Viewer, AWindowLargerThanTheRendererTakesIsRefusedFirst) {
+  powderbed::testing::TempDir tmp("viewsize");
+  const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
+  const std::string log = (tmp.path() / "err.txt").string();
+  const int rc = std::system((bin + " view nothing.h5 --size 100000x100000 2> " + log).c_str());
+  ASSERT_TRUE(WIFEXITED(rc));
+  EXPECT_EQ(WEXITSTATUS(rc), 2);
+  EXPECT_NE(powderbed::testing::readFile(log).find(
+                "--size 100000x100000: width and height must be 64 to 8192 pixels"),
+            std::string::npos)
+      << powderbed::testing::readFile(log);
+}

@@ -1,0 +1,10 @@
+# libFuzzer targets (POWDERBED_FUZZ=ON, clang only): fuzz/run.sh builds and runs them.
+add_executable(config_fuzz config_fuzz.cpp)
+target_link_libraries(config_fuzz PRIVATE powderbed::framework)
+add_executable(bed_fuzz bed_fuzz.cpp)
+target_link_libraries(bed_fuzz PRIVATE powderbed::bed_io)
+foreach(t config_fuzz bed_fuzz)
+  target_compile_options(${t} PRIVATE -fsanitize=fuzzer)
+  target_link_options(${t} PRIVATE -fsanitize=fuzzer)
+  set_target_properties(${t} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+endforeach()

@@ -1,0 +1,69 @@
+# The spec's angle-of-repose study (Section 3.1, Figures 4-5): the AoR against the
+# fibre fraction w = 0, 10, 20, 30 % for the calibration fibres (11 um x 122 um mean),
+# PA12 filled into a tube on a circular plate, the tube lifted, the angle fitted in 8
+# sectors. The size distribution is the log-normal through the default table's
+# D10/D50/D90 (35.2/56/89 um), capped at size_max, in both variants.
+#
+# The reduced variant: --set reduced=1 narrows the tube (radius 1 mm -> 250 um) and the
+# plate (3 -> 2 mm), fills it with 750 PA12 particles instead of 2,000 (a taller fill),
+# caps the sizes at 100 um instead of 190 um so that every clump fits the narrow tube,
+# and lifts at 50 mm/s instead of 10 mm/s: pipelines/aor_reduced.yaml's scale. The piles
+# are then about 10 D50 across: read the angles with their errors. Every case shares
+# every parameter but w; the seed is a sweep axis (3 seeds).
+pipeline:
+  name: figure5_aor
+  seed: 1
+
+variables:
+  reduced: 0                       # 1: the reduced variant
+  tube: 1 mm - 750 um * reduced
+  plate: 3 mm - 1 mm * reduced
+  polymers: 2000 - 1250 * reduced
+  cap: 190 um - 90 um * reduced
+  lift: 10 mm/s + 40 mm/s * reduced
+  w: 20 %
+
+nodes:
+  fill:
+    module: powder_generator
+    params:
+      polymer_count: polymers
+      size_distribution: lognormal
+      d10: 35.2 um
+      d50: 56 um
+      d90: 89 um
+      size_max: cap
+      fibre_weight_fraction: w
+      fibre_diameter: 11 um
+      fibre_length_distribution: normal
+      fibre_length_mean: 122 um
+      fibre_length_sd: 15 um
+      fibre_length_min: 80 um
+      fibre_length_max: 160 um
+      region_x: [-0.5 * tube, 0.5 * tube]
+      region_y: [-0.5 * tube, 0.5 * tube]
+      region_z_min: 0 um
+      solid_fraction: 40 %
+
+  aor:
+    module: aor
+    inputs:
+      powder: fill.particles
+    params:
+      tube_radius: tube
+      plate_radius: plate
+      lift_speed: lift
+      settle_max: 50 ms
+
+  render:
+    module: render
+    inputs:
+      bed: aor.bed
+    params:
+      views: 3d, side, top
+
+sweep:
+  mode: grid
+  parameters:
+    w: [0 %, 10 %, 20 %, 30 %]
+    pipeline.seed: [1, 2, 3]
