@@ -178,9 +178,12 @@ TEST(ParticleFile, LoadParticlesMapsTypesShiftsWrapsAndKeepsTheBox) {
   EXPECT_NEAR(out.rows[0].p[0], 10e-6, 1e-15);  // 10 + 100 wrapped into [0, 100)
   EXPECT_NEAR(out.rows[1].p[0], 95e-6, 1e-15);  // 95 + 100 wrapped
   EXPECT_NEAR(out.rows[1].p[2], 50e-6, 1e-15);
-  EXPECT_NE(WEXITSTATUS(run("bad", "unobtainium")), 0);
+  // A type mapped to a material the run does not have is refused before the run, by the
+  // pipeline's file, line and key (issue 19: it was found at run time, at the CSV's row).
+  EXPECT_EQ(WEXITSTATUS(run("bad", "unobtainium")), 2);
   EXPECT_NE(slurp((tmp.path() / "bad.err").string())
-                .find(csv + ":3: material 'unobtainium' is not in the run's material table"),
+                .find("key 'material': unknown material 'unobtainium' (known: PA12, glass_fibre, "
+                      "steel_316L; define others under 'materials')"),
             std::string::npos)
       << slurp((tmp.path() / "bad.err").string());
 }
