@@ -122,10 +122,19 @@ struct Reader {
     Id ds(H5Dopen2(file, name, H5P_DEFAULT), H5Dclose);
     if (ds.id < 0) fail(std::string("missing dataset ") + name);
     Id space(H5Dget_space(ds), H5Sclose);
+    if (H5Sget_simple_extent_ndims(space) < 1 || H5Sget_simple_extent_ndims(space) > 2)
+      fail(std::string("dataset ") + name + " has the wrong shape");
     hsize_t dims[2] = {0, 1};
     const int rank = H5Sget_simple_extent_dims(space, dims, nullptr);
     const hsize_t c = rank == 2 ? dims[1] : 1;
     if (c != cols) fail(std::string("dataset ") + name + " has the wrong shape");
+    // A damaged header can claim any size: no more values than the file stores for the
+    // dataset (bed files are not compressed; 1,100 is deflate's best ratio, for others).
+    const double claimed = static_cast<double>(dims[0]) * static_cast<double>(c) * sizeof(T);
+    const double stored = static_cast<double>(H5Dget_storage_size(ds));
+    if (claimed > 1100.0 * stored + 65536.0)
+      fail(std::string("dataset ") + name + " claims " + std::to_string(dims[0]) +
+           " rows, more than the file holds for it (a damaged file)");
     std::vector<T> v(dims[0] * c);
     if (!v.empty() && H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
       fail(std::string("cannot read ") + name);
@@ -150,9 +159,16 @@ struct Reader {
       out[i] = {m[3 * i], m[3 * i + 1], m[3 * i + 2]};
     return out;
   }
-  std::vector<double> attr(const char* name, hsize_t n) const {
-    Id a(H5Aopen(file, name, H5P_DEFAULT), H5Aclose);
+  std::vector<double> attr(const char* name, hsize_t n) const { return attrAt(file, name, n); }
+  std::vector<double> attrAt(hid_t where, const char* name, hsize_t n) const {
+    Id a(H5Aopen(where, name, H5P_DEFAULT), H5Aclose);
     if (a.id < 0) fail(std::string("missing attribute ") + name);
+    {
+      // Read only an attribute of exactly the size expected: H5Aread fills it whole.
+      Id space(H5Aget_space(a), H5Sclose);
+      if (space.id < 0 || H5Sget_simple_extent_npoints(space) != static_cast<hssize_t>(n))
+        fail(std::string("attribute ") + name + " has the wrong size");
+    }
     std::vector<double> v(n);
     if (H5Aread(a, H5T_NATIVE_DOUBLE, v.data()) < 0) fail(std::string("cannot read ") + name);
     return v;
@@ -161,6 +177,12 @@ struct Reader {
     Id a(H5Aopen(where, name, H5P_DEFAULT), H5Aclose);
     if (a.id < 0) fail(std::string("missing attribute ") + name);
     Id type(H5Aget_type(a), H5Tclose);
+    Id space(H5Aget_space(a), H5Sclose);
+    // One fixed-length string of a sane size, or the file is damaged.
+    if (type.id < 0 || space.id < 0 || H5Tget_class(type) != H5T_STRING ||
+        H5Tis_variable_str(type) != 0 || H5Sget_simple_extent_npoints(space) != 1 ||
+        H5Tget_size(type) > (std::size_t{64} << 20))
+      fail(std::string("attribute ") + name + " is not a text of the expected form");
     std::string s(H5Tget_size(type), '\0');
     if (H5Aread(a, type, s.data()) < 0) fail(std::string("cannot read ") + name);
     while (!s.empty() && (s.back() == '\0' || s.back() == ' '))
@@ -216,10 +238,7 @@ std::shared_ptr<const EngineState> readEngineState(const Reader& r, hid_t file) 
   if (g.id < 0) r.fail("cannot open group engine_state");
   auto st = std::make_shared<EngineState>();
   {
-    Id a(H5Aopen(g, "time_dt_steps_rebuilds_force_rebuild", H5P_DEFAULT), H5Aclose);
-    double c[5] = {0, 0, 0, 0, 0};
-    if (a.id < 0 || H5Aread(a, H5T_NATIVE_DOUBLE, c) < 0)
-      r.fail("cannot read engine_state counters");
+    const std::vector<double> c = r.attrAt(g, "time_dt_steps_rebuilds_force_rebuild", 5);
     st->time = c[0], st->dt = c[1];
     st->steps = static_cast<long long>(c[2]), st->rebuilds = static_cast<long long>(c[3]);
     st->force_rebuild = c[4] != 0.0;

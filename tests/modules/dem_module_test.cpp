@@ -1,6 +1,8 @@
 // The dem module on the graph: configuration, outputs, bed files, restart, bad input.
 #include <gtest/gtest.h>
+
 #include <hdf5.h>
+#include <map>
 
 #include <fstream>
 
@@ -417,5 +419,31 @@ TEST(BedFile, AContactNamingAMissingBodyIsRefused) {
   } catch (const std::runtime_error& e) {
     EXPECT_EQ(std::string(e.what()),
               f + ": contact 0 names body index -7, but the file has 2 bodies");
+  }
+}
+
+// Damaged bed files that fuzz/run.sh bed found (tests/data/fuzz/bed/): headers claiming
+// billions of rows made the reader allocate them (std::bad_alloc, or ASan's "requested
+// allocation size exceeds maximum"), and an attribute larger than expected overflowed the
+// reader's buffer. Each is now one sentence naming the file and what is wrong.
+TEST(BedFile, DamagedFilesFoundByFuzzingAreRefusedWithOneSentence) {
+  const std::map<std::string, std::string> expect = {
+      {"huge_orientation_rows.h5", "dataset bodies/orientation claims 1086626725638 rows"},
+      {"huge_material_rows.h5", "dataset materials/youngs_modulus claims"},
+      {"huge_member_rows.h5", "dataset members/offset claims 1099511628376 rows"},
+      {"huge_body_count.h5", "dataset bodies/id claims 587202810 rows"},
+      {"oversized_attribute.h5", "attribute format_version has the wrong size"},
+  };
+  for (const auto& [name, what] : expect) {
+    const std::string f = std::string(POWDERBED_SOURCE_DIR) + "/tests/data/fuzz/bed/" + name;
+    MaterialTable mats;
+    try {
+      readBedFile(f, mats);
+      ADD_FAILURE() << name << " was read";
+    } catch (const std::runtime_error& e) {
+      EXPECT_EQ(std::string(e.what()).rfind(f + ": " + what, 0), 0u) << e.what();
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << name << ": " << e.what();
+    }
   }
 }
