@@ -22,7 +22,7 @@ cmake --build "$build" -j "$jobs"
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1"
 export LSAN_OPTIONS="suppressions=$here/scripts/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-exclude='Render|Report|Viewer|Quickstart|Paper|paper_|resume_after_kill|disk_full|mpi_sweep|Figure|Aor\.Liggghts|Spread\.Sweep|Multilayer'
+exclude='Render|Report|Viewer|Quickstart|Paper|paper_|resume_after_kill|disk_full|mpi_sweep|Figure|Aor\.Monodisperse|Spread\.Sweep|Multilayer'
 if [ $# -gt 0 ]; then
   ctest --test-dir "$build" --output-on-failure -j "$jobs" "$@"
 else

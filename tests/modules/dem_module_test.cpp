@@ -2,9 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <hdf5.h>
-#include <map>
 
 #include <fstream>
+#include <map>
 
 #include "bed_io/bed_io.hpp"
 #include "powderbed/builtin_modules.hpp"
