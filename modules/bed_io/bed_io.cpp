@@ -500,11 +500,13 @@ BedProduct readBedFile(const std::string& path, MaterialTable& mats, BedExtra* e
     const auto rho = r.doubles("materials/density"), e = r.doubles("materials/youngs_modulus"),
                nu = r.doubles("materials/poisson_ratio"), rest = r.doubles("materials/restitution"),
                mu = r.doubles("materials/friction"), gamma = r.doubles("materials/surface_energy");
-    if (rho.size() != names.size()) r.fail("material names and properties differ in count");
     // Rolling friction came in later: older files have none (0).
     std::vector<double> mur(names.size(), 0.0);
     if (H5Lexists(g.id, "rolling_friction", H5P_DEFAULT) > 0)
       mur = r.doubles("materials/rolling_friction");
+    for (const std::size_t count :
+         {rho.size(), e.size(), nu.size(), rest.size(), mu.size(), gamma.size(), mur.size()})
+      if (count != names.size()) r.fail("material names and properties differ in count");
     for (std::size_t i = 0; i < names.size(); ++i) {
       std::int32_t id = static_cast<const MaterialTable&>(mats).find(names[i]);
       if (id < 0)
@@ -538,6 +540,9 @@ BedProduct readBedFile(const std::string& path, MaterialTable& mats, BedExtra* e
   r.vec3("bodies/velocity", b.vx, b.vy, b.vz);
   r.vec3("bodies/angular_velocity", b.wx, b.wy, b.wz);
   const auto q = r.read<double>("bodies/orientation", H5T_NATIVE_DOUBLE, 4);
+  if (b.id.size() != n || kind.size() != n || b.material.size() != n || b.flags.size() != n ||
+      b.px.size() != n || b.vx.size() != n || b.wx.size() != n || q.size() != 4 * n)
+    r.fail("the body datasets differ in length");
   for (std::size_t i = 0; i < n; ++i) {
     b.qw.push_back(q[4 * i]), b.qx.push_back(q[4 * i + 1]);
     b.qy.push_back(q[4 * i + 2]), b.qz.push_back(q[4 * i + 3]);
@@ -564,6 +569,18 @@ BedProduct readBedFile(const std::string& path, MaterialTable& mats, BedExtra* e
   b.bond_b = r.ints("fibres/bond_b");
   b.bond_rest_length = r.doubles("fibres/bond_rest_length");
   b.bond_fibre = r.ints("fibres/bond_fibre");
+  // Every dataset of a group has the group's length (a damaged file may not).
+  if (b.mass.size() != n || b.ix.size() != n || b.radius.size() != n ||
+      b.member_first.size() != n || b.member_count.size() != n || b.fibre.size() != n)
+    r.fail("the body datasets differ in length");
+  if (b.member_oy.size() != b.member_ox.size() || b.member_r.size() != b.member_ox.size() ||
+      b.member_body.size() != b.member_ox.size())
+    r.fail("the member datasets differ in length");
+  const std::size_t nf = b.fibre_id.size(), nbond = b.bond_a.size();
+  if (b.fibre_first_bond.size() != nf || b.fibre_bond_count.size() != nf ||
+      b.fibre_radius.size() != nf || b.fibre_material.size() != nf || b.bond_b.size() != nbond ||
+      b.bond_rest_length.size() != nbond || b.bond_fibre.size() != nbond)
+    r.fail("the fibre datasets differ in length");
   b.restoreIdCounters();
   try {
     b.validate();
@@ -591,6 +608,8 @@ BedProduct readBedFile(const std::string& path, MaterialTable& mats, BedExtra* e
     const auto names = splitLines(r.text(g, "names")), shapes = splitLines(r.text(g, "shapes"));
     const auto pos = r.arrays3("walls/position"), force = r.arrays3("walls/force"),
                torque = r.arrays3("walls/torque");
+    if (force.size() != pos.size() || torque.size() != pos.size())
+      r.fail("the wall datasets differ in length");
     // Wall geometry came in later: files without it keep the defaults.
     const bool geom = H5Lexists(g.id, "direction", H5P_DEFAULT) > 0;
     std::vector<std::array<double, 3>> dir, half, rhl;

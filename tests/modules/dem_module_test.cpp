@@ -424,8 +424,8 @@ TEST(BedFile, AContactNamingAMissingBodyIsRefused) {
 
 // Damaged bed files that fuzz/run.sh bed found (tests/data/fuzz/bed/): headers claiming
 // billions of rows made the reader allocate them (std::bad_alloc, or ASan's "requested
-// allocation size exceeds maximum"), and an attribute larger than expected overflowed the
-// reader's buffer. Each is now one sentence naming the file and what is wrong.
+// allocation size exceeds maximum"), an attribute larger than expected overflowed the
+// reader's buffer, and a material column shorter than the names was read past its end. Each is now one sentence naming the file and what is wrong.
 TEST(BedFile, DamagedFilesFoundByFuzzingAreRefusedWithOneSentence) {
   const std::map<std::string, std::string> expect = {
       {"huge_orientation_rows.h5", "dataset bodies/orientation claims 1086626725638 rows"},
@@ -433,6 +433,7 @@ TEST(BedFile, DamagedFilesFoundByFuzzingAreRefusedWithOneSentence) {
       {"huge_member_rows.h5", "dataset members/offset claims 1099511628376 rows"},
       {"huge_body_count.h5", "dataset bodies/id claims 587202810 rows"},
       {"oversized_attribute.h5", "attribute format_version has the wrong size"},
+      {"short_material_column.h5", "material names and properties differ in count"},
   };
   for (const auto& [name, what] : expect) {
     const std::string f = std::string(POWDERBED_SOURCE_DIR) + "/tests/data/fuzz/bed/" + name;
