@@ -18,11 +18,31 @@ std::string SourceMark::str() const {
   return s;
 }
 
+namespace {
+// A message that quotes what the file said can quote a megabyte: runs of more than 240
+// characters without a space (longer than any path) are cut to their first 60 and their
+// length. The file, line and column before the message are never cut.
+std::string cutLongRuns(const std::string& text) {
+  std::string out;
+  std::size_t i = 0;
+  while (i < text.size()) {
+    const std::size_t end = std::min(text.find_first_of(" \n", i), text.size());
+    if (end - i > 240)
+      out += text.substr(i, 60) + "...(" + std::to_string(end - i) + " characters)";
+    else
+      out.append(text, i, end - i);
+    if (end < text.size()) out += text[end];
+    i = end + 1;
+  }
+  return out;
+}
+}  // namespace
+
 std::string Diagnostic::str() const {
   std::string s = mark.str() + ": ";
   if (!node.empty()) s += "node '" + node + "'" + (key.empty() ? ": " : ", ");
   if (!key.empty()) s += "key '" + key + "': ";
-  return s + message;
+  return s + cutLongRuns(message);
 }
 
 namespace {

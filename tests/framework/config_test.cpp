@@ -147,3 +147,24 @@ TEST(ConfigTree, EmitsYamlThatParsesBack) {
   EXPECT_EQ(back.find("b")->find("c")->items()[1].text(), "2");
   EXPECT_EQ(back.find("b")->find("d")->text(), "text");
 }
+
+// Issue 19: a 1 MB value was echoed whole in the message about it.
+TEST(ConfigTree, AMessageQuotingAMegabyteIsCut) {
+  Diagnostic d;
+  d.mark.file = "f.yaml";
+  d.mark.line = 3;
+  d.mark.column = 7;
+  d.node = "src";
+  d.key = "size_distribution";
+  d.message = "must be one of table, lognormal, fixed, not '" + std::string(1000000, 'x') + "'";
+  EXPECT_EQ(d.str(),
+            "f.yaml:3:7: node 'src', key 'size_distribution': must be one of table, "
+            "lognormal, fixed, not '" +
+                std::string(59, 'x') + "...(1000002 characters)");
+  // Paths and ordinary words are left alone.
+  const std::string path = "/scratch/" + std::string(150, 'p') + "/sizes.csv";
+  d.node.clear();
+  d.key.clear();
+  d.message = "no file " + path;
+  EXPECT_EQ(d.str(), "f.yaml:3:7: no file " + path);
+}
