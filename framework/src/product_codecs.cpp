@@ -26,10 +26,6 @@ double parseNumber(const std::string& s, const fs::path& p) {
   return v;
 }
 
-void writeAll(const fs::path& p, const std::string& text) {
-  writeFileAtomically(p, text);
-}
-
 std::vector<std::string> readLines(const fs::path& p, const char* magic) {
   std::ifstream in(p, std::ios::binary);
   if (!in) throw std::runtime_error(p.string() + ": cannot open");
@@ -52,7 +48,7 @@ ProductCodec metricsCodec() {
     std::string t = "# metrics\n";
     for (const auto& x : m.metrics)
       t += x.name + "\t" + x.unit + "\t" + exactNumber(x.value) + "\n";
-    writeAll(path, t + "# end\n");
+    writeFileAtomically(path, t + "# end\n");
   };
   c.load = [](const fs::path& path, MaterialTable&) -> std::shared_ptr<const Product> {
     auto m = std::make_shared<MetricsProduct>();
@@ -85,7 +81,7 @@ ProductCodec seriesCodec() {
         t += (k ? "\t" : "") + exactNumber(s.columns[k].at(r));
       t += "\n";
     }
-    writeAll(path, t + "# end\n");
+    writeFileAtomically(path, t + "# end\n");
   };
   c.load = [](const fs::path& path, MaterialTable&) -> std::shared_ptr<const Product> {
     const auto lines = readLines(path, "# timeseries");
@@ -114,7 +110,7 @@ ProductCodec imagesCodec() {
     std::string t = "# images\n";
     for (const auto& f : dynamic_cast<const ImagesProduct&>(p).files)
       t += f + "\n";
-    writeAll(path, t + "# end\n");
+    writeFileAtomically(path, t + "# end\n");
   };
   c.load = [](const fs::path& path, MaterialTable&) -> std::shared_ptr<const Product> {
     auto m = std::make_shared<ImagesProduct>();

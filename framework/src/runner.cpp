@@ -294,10 +294,6 @@ struct Executor {
   }
 };
 
-void writeText(const fs::path& p, const std::string& text) {
-  writeFileAtomically(p, text);
-}
-
 const char* statusName(RunResult::Status s) {
   switch (s) {
     case RunResult::Status::kOk:
@@ -368,9 +364,9 @@ RunResult runPipeline(const PipelineSpec& spec, const ModuleRegistry& registry,
   MaterialTable materials = buildMaterials(spec, errors);
   const VariableScope scope = pipelineVariables(spec, errors);
   if (!errors.empty()) throw ConfigError(errors);
-  writeText(options.run_dir / "config.resolved.yaml",
-            "# " + spec.name + ": every parameter, defaults filled in\n" +
-                emitYaml(resolvedConfig(spec, registry)));
+  writeFileAtomically(options.run_dir / "config.resolved.yaml",
+                      "# " + spec.name + ": every parameter, defaults filled in\n" +
+                          emitYaml(resolvedConfig(spec, registry)));
   MetricsSink sink;
   RunContext::Shared shared;
   shared.run_dir = options.run_dir;
@@ -402,7 +398,7 @@ RunResult runPipeline(const PipelineSpec& spec, const ModuleRegistry& registry,
   }
   result.metrics = sink.snapshot();
   try {
-    writeText(options.run_dir / "metrics.json", metricsJson(spec, result).dump() + "\n");
+    writeFileAtomically(options.run_dir / "metrics.json", metricsJson(spec, result).dump() + "\n");
   } catch (const std::exception& e) {
     // A full disk: the run's own failure (if any) stays the first thing said.
     result.message =
@@ -472,7 +468,7 @@ void writeSummary(const fs::path& run_dir, const std::vector<SweepCase>& cases,
     std::snprintf(buf, sizeof buf, ",%.1f,", wall);
     csv += buf + csvField(commitString()) + "\n";
   }
-  writeText(run_dir / "summary.csv", csv);
+  writeFileAtomically(run_dir / "summary.csv", csv);
 }
 
 RunResult runCase(const SweepCase& sc, const ModuleRegistry& registry, const RunOptions& options,
@@ -535,9 +531,10 @@ RunResult total(const std::vector<SweepCase>& cases,
 }
 
 void writeResolved(const PipelineSpec& spec, const fs::path& run_dir) {
-  writeText(run_dir / "config.resolved.yaml",
-            "# " + spec.name + " sweep: the file as run (each case has its own resolved config)\n" +
-                emitYaml(spec.root));
+  writeFileAtomically(run_dir / "config.resolved.yaml",
+                      "# " + spec.name +
+                          " sweep: the file as run (each case has its own resolved config)\n" +
+                          emitYaml(spec.root));
 }
 
 void finish(const ModuleRegistry& registry, const RunOptions& options) {

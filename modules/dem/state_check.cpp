@@ -56,15 +56,14 @@ void Engine::Impl::checkState() {
     msg << ". Cause: the gravity (|g| = " << g << " m/s^2) alone speeds a body up by " << g * dt
         << " m/s in one step, past max_speed " << s.max_speed
         << " m/s; set a gravity near 9.81 m/s^2";
-    msg << ". The state at step " << last_good_step << " is kept.";
-    throw EngineError(msg.str(), b.id[i]);
+  } else {
+    msg << ". Likely cause: the time step (" << dt << " s; stable estimate "
+        << ruleTimeStep(b, mats, s.dt_rule, s.dt_fraction)
+        << " s) is too large for the contact stiffness";
+    if (max_initial_overlap > 0.05)
+      msg << ", or particles were created overlapping (largest initial overlap "
+          << 100 * max_initial_overlap << " % of a radius)";
   }
-  msg << ". Likely cause: the time step (" << dt << " s; stable estimate "
-      << ruleTimeStep(b, mats, s.dt_rule, s.dt_fraction)
-      << " s) is too large for the contact stiffness";
-  if (max_initial_overlap > 0.05)
-    msg << ", or particles were created overlapping (largest initial overlap "
-        << 100 * max_initial_overlap << " % of a radius)";
   msg << ". The state at step " << last_good_step << " is kept.";
   throw EngineError(msg.str(), b.id[i]);
 }
