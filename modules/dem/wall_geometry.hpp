@@ -17,8 +17,11 @@ struct WallContact {
 
 /// Unit direction, positive sizes; throws std::invalid_argument naming the wall.
 inline void normaliseWall(WallSpec& w) {
-  const double n = std::sqrt(w.direction[0] * w.direction[0] + w.direction[1] * w.direction[1] +
-                             w.direction[2] * w.direction[2]);
+  double n = std::sqrt(w.direction[0] * w.direction[0] + w.direction[1] * w.direction[1] +
+                       w.direction[2] * w.direction[2]);
+  // A direction of 1e-300 or 1e300 is a direction too: its squares under- or overflow, so
+  // its length comes from hypot (only then, so other lengths keep their bits).
+  if (!(n > 0) || !std::isfinite(n)) n = std::hypot(w.direction[0], w.direction[1], w.direction[2]);
   if (w.shape != WallSpec::Shape::kBox) {
     if (!(n > 0)) throw std::invalid_argument("wall '" + w.name + "' needs a non-zero direction");
     for (auto& d : w.direction)

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "dem/engine.hpp"
+#include "dem/wall_geometry.hpp"
 #include "particle_io/particle_file.hpp"
 #include "powderbed/mass_properties.hpp"
 
@@ -312,6 +313,23 @@ TEST(DemEngine, AnAbsurdGravityIsNamedAsTheCause) {
     EXPECT_NE(w.find("Cause: the gravity (|g| = 1e+308 m/s^2)"), std::string::npos) << w;
     EXPECT_EQ(w.find("time step ("), std::string::npos) << w;
   }
+}
+
+// Issue 19: a wall direction of length 1e-300 passed validate and failed at run time
+// ("needs a non-zero direction": its squares underflow); 1e300 became a zero normal.
+TEST(DemEngine, TinyAndHugeWallDirectionsAreNormalised) {
+  for (double scale : {1e-300, 1e300, 1.0}) {
+    WallSpec w;
+    w.shape = WallSpec::Shape::kPlane;
+    w.direction = {0.0, 0.6 * scale, 0.8 * scale};
+    normaliseWall(w);
+    EXPECT_NEAR(w.direction[0], 0.0, 1e-15) << scale;
+    EXPECT_NEAR(w.direction[1], 0.6, 1e-15) << scale;
+    EXPECT_NEAR(w.direction[2], 0.8, 1e-15) << scale;
+  }
+  WallSpec zero;
+  zero.direction = {0, 0, 0};
+  EXPECT_THROW(normaliseWall(zero), std::invalid_argument);
 }
 
 TEST(DemEngine, FrozenBodiesDoNotMoveButStillPush) {
