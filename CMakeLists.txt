@@ -23,6 +23,15 @@ find_package(yaml-cpp REQUIRED)
 find_package(Boost 1.74 REQUIRED COMPONENTS program_options)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
+# The calibration's optimisers (BOBYQA, COBYLA): Debian's libnlopt-cxx-dev.
+find_package(NLopt REQUIRED CONFIG)
+# Debian ships two configs of the same name (libnlopt-dev and libnlopt-cxx-dev); nlopt.hpp
+# only calls the C API, so either library serves.
+if(TARGET NLopt::nlopt_cxx)
+  set(POWDERBED_NLOPT NLopt::nlopt_cxx)
+else()
+  set(POWDERBED_NLOPT NLopt::nlopt)
+endif()
 
 # Optional libraries, found here so their imported targets are seen by every folder
 # (modules and tests). A module whose library is missing is switched off with a message.

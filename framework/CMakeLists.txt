@@ -2,6 +2,8 @@
 # HDF5 (nor yaml-cpp or Boost): those stay in the .cpp files.
 add_library(powderbed_framework
   src/bodies.cpp
+  src/calibration_spec.cpp
+  src/calibrator.cpp
   src/cli.cpp
   src/config_tree.cpp
   src/core_budget.cpp
@@ -27,7 +29,7 @@ add_library(powderbed::framework ALIAS powderbed_framework)
 target_include_directories(powderbed_framework PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(powderbed_framework
   PUBLIC Threads::Threads
-  PRIVATE yaml-cpp Boost::program_options Eigen3::Eigen powderbed_warnings)
+  PRIVATE yaml-cpp Boost::program_options Eigen3::Eigen ${POWDERBED_NLOPT} powderbed_warnings)
 target_compile_definitions(powderbed_framework PRIVATE POWDERBED_VERSION="${PROJECT_VERSION}")
 # The git commit of the sources, refreshed at every build (metrics.json, summary.csv).
 set(POWDERBED_COMMIT_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/powderbed_commit.h)

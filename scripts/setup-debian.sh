@@ -15,6 +15,7 @@ packages=(
   libopenvdb-dev libtbb-dev libboost-iostreams-dev
   libvtk9-dev libxdmf-dev xvfb
   libopenmpi-dev openmpi-bin
+  libnlopt-cxx-dev
 )
 
 missing=()

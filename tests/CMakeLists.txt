@@ -31,6 +31,7 @@ powderbed_add_test(framework_tests
   framework/core_budget_test.cpp
   framework/mass_properties_test.cpp
   framework/output_file_test.cpp
+  framework/calibration_test.cpp
 )
 
 powderbed_add_test(module_tests

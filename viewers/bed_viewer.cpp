@@ -137,8 +137,9 @@ int reportCommand(const std::vector<std::string>& args, std::ostream& out, std::
   if (args.size() != 1 || args[0] == "--help")
     throw std::invalid_argument("usage: powderbed report RUN_DIR (rewrites its report.html)");
   const fs::path d = args[0];
-  const std::string page =
-      fs::exists(d / "summary.csv") ? render::writeSweepReport(d) : render::writeRunReport(d);
+  const std::string page = fs::exists(d / "calibration.csv") ? render::writeCalibrationReport(d)
+                           : fs::exists(d / "summary.csv")   ? render::writeSweepReport(d)
+                                                             : render::writeRunReport(d);
   out << "wrote " << page << "\n";
   return 0;
 }

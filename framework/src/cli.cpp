@@ -13,6 +13,7 @@
 #include <set>
 #include <sstream>
 
+#include "powderbed/calibrator.hpp"
 #include "powderbed/core_budget.hpp"
 #include "powderbed/interrupt.hpp"
 #include "powderbed/mpi_sweep.hpp"
@@ -40,7 +41,7 @@ const char* kUsage =
     "usage: powderbed <command> [options]\n"
     "\n"
     "commands:\n"
-    "  run FILE        run a pipeline (or a sweep) into a run folder\n"
+    "  run FILE        run a pipeline (a sweep, a calibration) into a run folder\n"
     "  validate FILE   check a pipeline without running it\n"
     "  modules [NAME]  list modules with their ports and documented parameters\n"
     "  config --default MODULE\n"
@@ -77,6 +78,7 @@ void printDiagnostics(const ConfigError& e, std::ostream& err) {
 Loaded load(const std::string& file, const std::vector<std::string>& sets,
             const std::optional<std::uint64_t>& seed, const ModuleRegistry& registry) {
   ConfigNode root = loadConfigFile(file);
+  expandMaterialIncludes(root);  // so that --set materials.NAME.key finds included ones
   std::vector<Diagnostic> errors;
   for (std::size_t i = 0; i < sets.size(); ++i) {
     const std::string source = "--set " + sets[i];
@@ -94,7 +96,11 @@ Loaded load(const std::string& file, const std::vector<std::string>& sets,
   Loaded l;
   l.spec = parsePipeline(root, file);
   l.cases = expandSweep(l.spec);
-  if (l.cases.empty()) {
+  if (l.spec.calibrate) {
+    errors = validatePipeline(l.spec, registry);
+    for (auto& d : validateCalibration(l.spec, registry))
+      errors.push_back(std::move(d));
+  } else if (l.cases.empty()) {
     errors = validatePipeline(l.spec, registry);
   } else {
     std::set<std::string> seen;
@@ -283,7 +289,7 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
                                  std::to_string(threads));
   if (resuming) logger.info("powderbed", "resuming the run in " + dir.string());
   RunOptions o{dir, threads, &logger, &progress, {}, resuming, vm.count("restart-unfinished") > 0};
-  if (world.active() && l.cases.empty()) {
+  if (world.active() && l.cases.empty() && !l.spec.calibrate) {
     // One pipeline is one process's work: rank 0 runs it.
     if (world.rank != 0) {
       logger.info("powderbed", "a pipeline without a sweep runs on rank 0 only");
@@ -297,9 +303,10 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
                                  std::to_string(world.rank));
   RunResult r;
   try {
-    r = l.cases.empty()  ? runPipeline(l.spec, registry, o)
-        : world.active() ? runSweepOverRanks(l.spec, l.cases, registry, o, world)
-                         : runSweep(l.spec, l.cases, registry, o);
+    r = l.spec.calibrate  ? runCalibration(l.spec, registry, o, world)
+        : l.cases.empty() ? runPipeline(l.spec, registry, o)
+        : world.active()  ? runSweepOverRanks(l.spec, l.cases, registry, o, world)
+                          : runSweep(l.spec, l.cases, registry, o);
   } catch (const ConfigError& e) {
     printDiagnostics(e, err);
     return kExitBadInput;
@@ -360,7 +367,13 @@ int cmdValidate(const std::vector<std::string>& args, const ModuleRegistry& regi
     for (const auto& node : l.spec.nodes)
       n += 1 + node.children.size();
     out << file << ": ok (" << n << " nodes"
-        << (l.cases.empty() ? "" : ", " + std::to_string(l.cases.size()) + " sweep cases") << ")\n";
+        << (l.cases.empty() ? "" : ", " + std::to_string(l.cases.size()) + " sweep cases")
+        << (l.spec.calibrate
+                ? ", a calibration of " + std::to_string(l.spec.calibrate->parameters.size()) +
+                      " parameter(s) against " + std::to_string(l.spec.calibrate->targets.size()) +
+                      " target(s)"
+                : "")
+        << ")\n";
     return kExitOk;
   } catch (const ConfigError& e) {
     printDiagnostics(e, err);

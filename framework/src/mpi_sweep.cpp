@@ -156,10 +156,16 @@ std::string mpiBroadcast(const std::string& text) {
   return out;
 }
 
-RunResult runSweepOverRanks(const PipelineSpec& spec, const std::vector<SweepCase>& cases,
-                            const ModuleRegistry& registry, const RunOptions& options,
-                            const MpiWorld& world) {
+namespace sweep_detail {
+
+std::vector<std::optional<RunResult>> runCasesOverRanks(const std::vector<SweepCase>& cases,
+                                                        const ModuleRegistry& registry,
+                                                        const RunOptions& options,
+                                                        const MpiWorld& world,
+                                                        const CasesDone& on_done) {
+  if (!world.active()) return runCasesOnThreads(cases, registry, options, on_done);
   const int threads = std::max(1, options.threads);
+  std::vector<std::optional<RunResult>> results(cases.size());
   if (world.rank != 0) {
     // Ask for a case, run it, send its result with the next request, until told to stop.
     std::string msg = "ready";
@@ -168,23 +174,21 @@ RunResult runSweepOverRanks(const PipelineSpec& spec, const std::vector<SweepCas
       const std::string reply = receiveText(0, kTagToWorker, nullptr);
       const long long c = std::atoll(reply.c_str());
       if (c < 0 || c >= static_cast<long long>(cases.size())) break;
-      const RunResult r = sweep_detail::runCase(cases[static_cast<std::size_t>(c)], registry,
-                                                options, threads, nullptr);
+      const RunResult r =
+          runCase(cases[static_cast<std::size_t>(c)], registry, options, threads, nullptr);
       msg = "done " + std::to_string(c) + "\n" + resume_detail::encodeResult(r);
     }
-    const std::string total = receiveText(0, kTagToWorker, nullptr);
-    return resume_detail::decodeResult(total);
+    // Then every case's result, one message each ("-" for a case that did not run).
+    for (auto& r : results) {
+      const std::string text = receiveText(0, kTagToWorker, nullptr);
+      if (text != "-") r = resume_detail::decodeResult(text);
+    }
+    return results;
   }
 
   const std::vector<std::size_t> order = caseOrder(cases, registry);
-  options.logger->info("sweep", std::to_string(cases.size()) + " cases over " +
-                                    std::to_string(world.size) + " MPI ranks, " +
-                                    std::to_string(threads) +
-                                    " thread(s) each, longest first by the cost hints");
-  sweep_detail::writeResolved(spec, options.run_dir);
   std::mutex mutex;
   std::deque<std::size_t> queue(order.begin(), order.end());
-  std::vector<std::optional<RunResult>> results(cases.size());
   auto take = [&]() -> std::optional<std::size_t> {
     std::lock_guard<std::mutex> lock(mutex);
     if (queue.empty() || stopRequested()) return std::nullopt;
@@ -195,12 +199,12 @@ RunResult runSweepOverRanks(const PipelineSpec& spec, const std::vector<SweepCas
   auto store = [&](std::size_t c, RunResult r) {
     std::lock_guard<std::mutex> lock(mutex);
     results[c] = std::move(r);
-    sweep_detail::writeSummary(options.run_dir, cases, results);
+    if (on_done) on_done(results);
   };
   // Rank 0 works too, on a thread that makes no MPI call.
   std::thread local([&] {
     while (auto c = take())
-      store(*c, sweep_detail::runCase(cases[*c], registry, options, threads, nullptr));
+      store(*c, runCase(cases[*c], registry, options, threads, nullptr));
   });
   for (int active = world.size - 1; active > 0;) {
     int from = 0;
@@ -225,15 +229,36 @@ RunResult runSweepOverRanks(const PipelineSpec& spec, const std::vector<SweepCas
     sendText(next ? std::to_string(*next) : "-1", from, kTagToWorker);
   }
   local.join();
+  for (const auto& r : results) {
+    const std::string text = r ? resume_detail::encodeResult(*r) : std::string("-");
+    for (int k = 1; k < world.size; ++k)
+      sendText(text, k, kTagToWorker);
+  }
+  return results;
+}
+
+}  // namespace sweep_detail
+
+RunResult runSweepOverRanks(const PipelineSpec& spec, const std::vector<SweepCase>& cases,
+                            const ModuleRegistry& registry, const RunOptions& options,
+                            const MpiWorld& world) {
+  if (world.rank == 0) {
+    options.logger->info("sweep", std::to_string(cases.size()) + " cases over " +
+                                      std::to_string(world.size) + " MPI ranks, " +
+                                      std::to_string(std::max(1, options.threads)) +
+                                      " thread(s) each, longest first by the cost hints");
+    sweep_detail::writeResolved(spec, options.run_dir);
+  }
+  const auto results = sweep_detail::runCasesOverRanks(
+      cases, registry, options, world,
+      [&](const auto& so_far) { sweep_detail::writeSummary(options.run_dir, cases, so_far); });
+  // Every rank exits with the sweep's status.
   RunResult total = sweep_detail::total(cases, results);
-  if (std::any_of(results.begin(), results.end(), [](const auto& r) { return r.has_value(); })) {
+  if (world.rank == 0 &&
+      std::any_of(results.begin(), results.end(), [](const auto& r) { return r.has_value(); })) {
     sweep_detail::writeSummary(options.run_dir, cases, results);
     sweep_detail::finish(registry, options);
   }
-  // Every rank exits with the sweep's status.
-  const std::string text = resume_detail::encodeResult(total);
-  for (int r = 1; r < world.size; ++r)
-    sendText(text, r, kTagToWorker);
   return total;
 }
 
@@ -254,6 +279,14 @@ RunResult runSweepOverRanks(const PipelineSpec& spec, const std::vector<SweepCas
                             const MpiWorld&) {
   return runSweep(spec, cases, registry, options);
 }
+namespace sweep_detail {
+std::vector<std::optional<RunResult>> runCasesOverRanks(const std::vector<SweepCase>& cases,
+                                                        const ModuleRegistry& registry,
+                                                        const RunOptions& options, const MpiWorld&,
+                                                        const CasesDone& on_done) {
+  return runCasesOnThreads(cases, registry, options, on_done);
+}
+}  // namespace sweep_detail
 
 #endif
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <filesystem>
 #include <functional>
 #include <set>
 
@@ -244,6 +245,52 @@ ConfigNode* findNodeBody(ConfigNode& nodes, const std::string& name) {
 
 }  // namespace
 
+void expandMaterialIncludes(ConfigNode& root) {
+  ConfigNode* mats = root.find("materials");
+  if (!mats || !mats->isMap()) return;
+  const ConfigNode* inc = mats->find("include");
+  if (!inc) return;
+  std::vector<const ConfigNode*> files;
+  if (inc->isScalar()) {
+    files.push_back(inc);
+  } else if (inc->isSequence()) {
+    for (const auto& f : inc->items())
+      files.push_back(&f);
+  }
+  if (files.empty())
+    throw ConfigError(inc->mark(), "", "materials.include",
+                      "expected a file (or a list of files) with a materials: section");
+  ConfigNode merged = ConfigNode::map(mats->mark());
+  for (const ConfigNode* f : files) {
+    if (!f->isScalar() || f->text().empty())
+      throw ConfigError(f->mark(), "", "materials.include", "expected a file name");
+    std::filesystem::path path = f->text();
+    if (path.is_relative() && !f->mark().file.empty())
+      path = std::filesystem::path(f->mark().file).parent_path() / path;
+    ConfigNode other;
+    try {
+      other = loadConfigFile(path.string());
+    } catch (const ConfigError& e) {
+      std::vector<Diagnostic> d = e.diagnostics();
+      d.insert(d.begin(), Diagnostic{f->mark(), "", "materials.include",
+                                     "cannot use '" + f->text() + "' (the reason follows)"});
+      throw ConfigError(d);
+    }
+    const ConfigNode* section = other.isMap() ? other.find("materials") : nullptr;
+    if (!section || !section->isMap())
+      throw ConfigError(f->mark(), "", "materials.include",
+                        "'" + path.string() + "' has no materials: section (a map of materials)");
+    if (section->find("include"))
+      throw ConfigError(f->mark(), "", "materials.include",
+                        "'" + path.string() + "' includes further files; include those directly");
+    for (const auto& e : section->entries())
+      merged.set(e.key, e.value, e.key_mark);
+  }
+  for (const auto& e : mats->entries())
+    if (e.key != "include") merged.set(e.key, e.value, e.key_mark);
+  *mats = std::move(merged);
+}
+
 PipelineSpec parsePipeline(const ConfigNode& root, const std::string& file) {
   Parser p{file, {}};
   PipelineSpec s;
@@ -259,7 +306,8 @@ PipelineSpec parsePipeline(const ConfigNode& root, const std::string& file) {
         root.mark().line ? root.mark() : SourceMark{file, 0, 0}, "", "",
         "a pipeline file must be a map with a 'nodes' section, got " + root.describe());
   }
-  p.unknownKeys(root, {"pipeline", "variables", "materials", "nodes", "sweep"}, "", "the file");
+  p.unknownKeys(root, {"pipeline", "variables", "materials", "nodes", "sweep", "calibrate"}, "",
+                "the file");
   if (const ConfigNode* meta = root.find("pipeline")) {
     if (!meta->isMap()) {
       p.err(meta->mark(), "", "pipeline", "expected a map (name, description, seed)");
@@ -289,13 +337,30 @@ PipelineSpec parsePipeline(const ConfigNode& root, const std::string& file) {
     }
   }
   s.variables = p.variables(root.find("variables"), "");
-  if (const ConfigNode* m = root.find("materials")) s.materials = *m;
+  if (const ConfigNode* m = root.find("materials")) {
+    if (m->isMap() && m->find("include")) {
+      try {
+        expandMaterialIncludes(s.root);
+      } catch (const ConfigError& e) {
+        p.errors.insert(p.errors.end(), e.diagnostics().begin(), e.diagnostics().end());
+      }
+    }
+    s.materials = *s.root.find("materials");
+  }
   if (const ConfigNode* n = root.find("nodes")) {
     s.nodes = p.nodes(*n, false);
   } else {
     p.err({file, 1, 1}, "", "nodes", "the pipeline has no 'nodes' section");
   }
   if (const ConfigNode* sw = root.find("sweep")) s.sweep = p.sweep(*sw);
+  if (const ConfigNode* cal = root.find("calibrate")) {
+    if (s.sweep)
+      p.err(cal->mark(), "", "calibrate",
+            "a pipeline has a sweep or a calibrate section, not both (a calibration runs its "
+            "own cases)");
+    else
+      s.calibrate = parseCalibration(*cal, p.errors);
+  }
   if (!p.errors.empty()) throw ConfigError(p.errors);
   return s;
 }
@@ -323,8 +388,30 @@ void applyOverride(ConfigNode& root, const std::string& key, ConfigNode value,
     return;
   }
   const std::string node = key.substr(0, dot), param = key.substr(dot + 1);
+  if (node == "materials") {
+    // materials.NAME.property: a material of the file, or a Table 1 preset, which is then
+    // added to the file as {preset: NAME, property: value}.
+    const auto dot2 = param.find('.');
+    const std::string name = param.substr(0, dot2);
+    const std::string prop = dot2 == std::string::npos ? "" : param.substr(dot2 + 1);
+    if (name.empty() || prop.empty() || prop.find('.') != std::string::npos)
+      fail("expected materials.NAME.property (materials.glass_fibre.friction, say)");
+    ConfigNode* mats = root.find("materials");
+    ConfigNode* mat = mats && mats->isMap() ? mats->find(name) : nullptr;
+    if (!mat) {
+      if (!materialPreset(name))
+        fail("the pipeline has no material '" + name + "' and no Table 1 preset has that name");
+      if (!mats || mats->isNull()) mats = &root.set("materials", ConfigNode::map(mark), mark);
+      if (!mats->isMap()) fail("the pipeline's materials section is not a map");
+      mat = &mats->set(name, ConfigNode::map(mark), mark);
+      mat->set("preset", ConfigNode::scalar(name, mark), mark);
+    }
+    if (!mat->isMap()) fail("material '" + name + "' is not a map of properties");
+    mat->set(prop, std::move(value), mark);
+    return;
+  }
   if (param.empty() || param.find('.') != std::string::npos)
-    fail("expected node.parameter, variable, or pipeline.seed");
+    fail("expected node.parameter, materials.NAME.property, variable, or pipeline.seed");
   if (node == "pipeline") {
     if (param != "seed") fail("only pipeline.seed can be set this way");
     ConfigNode* meta = root.find("pipeline");
@@ -422,6 +509,10 @@ MaterialTable buildMaterials(const PipelineSpec& spec, std::vector<Diagnostic>& 
     errors.push_back({m.mark(), "", "materials", "expected a map of name: properties"});
     return table;
   }
+  // Values may use the pipeline's variables (a sweep or a calibration sets them); the
+  // variables' own problems are reported where they are evaluated, not here again.
+  std::vector<Diagnostic> variable_errors;
+  const VariableScope scope = pipelineVariables(spec, variable_errors);
   std::vector<std::string> presets = materialPresetNames();
   const std::vector<ParamSpec> specs = {
       param::choice("preset", presets, "start from this Table 1 material").optional(),
@@ -452,7 +543,7 @@ MaterialTable buildMaterials(const PipelineSpec& spec, std::vector<Diagnostic>& 
   for (const auto& e : m.entries()) {
     const std::string where = "materials." + e.key;
     const std::size_t before = errors.size();
-    Params p = resolveParams(specs, &e.value, {}, where, e.key_mark, errors);
+    Params p = resolveParams(specs, &e.value, scope, where, e.key_mark, errors);
     if (errors.size() != before) continue;
     Material mat;
     const bool has_preset = p.isSet("preset");

@@ -51,11 +51,13 @@ std::vector<std::string> foreignEntries(const fs::path& dir) {
   for (const auto& entry : fs::directory_iterator(dir)) {
     const std::string name = entry.path().filename().string();
     static const char* const kFixed[] = {
-        "run.log", "config.resolved.yaml", "metrics.json", "report.html",
-        "report",  "summary.csv",          "resume",       "cache"};
+        "run.log",         "config.resolved.yaml", "metrics.json", "report.html",
+        "report",          "summary.csv",          "resume",       "cache",
+        "calibration.csv", "fitted_materials.yaml"};
     const bool ours = std::find(std::begin(kFixed), std::end(kFixed), name) != std::end(kFixed) ||
                       std::find(nodes.begin(), nodes.end(), name) != nodes.end() ||
                       digitsAfter(name, "run.rank", ".log") || digitsAfter(name, "case_", "") ||
+                      digitsAfter(name, "eval_", "") ||
                       (name.size() > 5 && name.compare(name.size() - 5, 5, ".part") == 0);
     if (!ours) foreign.push_back(name + (entry.is_directory() ? "/" : ""));
   }
@@ -543,16 +545,15 @@ void finish(const ModuleRegistry& registry, const RunOptions& options) {
 
 }  // namespace sweep_detail
 
-RunResult runSweep(const PipelineSpec& spec, const std::vector<SweepCase>& cases,
-                   const ModuleRegistry& registry, const RunOptions& options) {
+namespace sweep_detail {
+
+std::vector<std::optional<RunResult>> runCasesOnThreads(const std::vector<SweepCase>& cases,
+                                                        const ModuleRegistry& registry,
+                                                        const RunOptions& options,
+                                                        const CasesDone& on_done) {
   const int threads = std::max(1, options.threads);
   const int workers = std::max(1, std::min<int>(threads, static_cast<int>(cases.size())));
   const int per_case = std::max(1, threads / workers);
-  options.logger->info("sweep", std::to_string(cases.size()) + " cases, " +
-                                    std::to_string(workers) + " at a time, " +
-                                    std::to_string(per_case) + " thread(s) each");
-  sweep_detail::writeResolved(spec, options.run_dir);
-
   std::mutex mutex;
   std::vector<std::optional<RunResult>> results(cases.size());
   std::atomic<std::size_t> next{0};
@@ -560,11 +561,11 @@ RunResult runSweep(const PipelineSpec& spec, const std::vector<SweepCase>& cases
     while (true) {
       const std::size_t c = next.fetch_add(1);
       if (c >= cases.size() || stopRequested()) return;
-      RunResult r = sweep_detail::runCase(cases[c], registry, options, per_case,
-                                          workers == 1 ? options.progress : nullptr);
+      RunResult r =
+          runCase(cases[c], registry, options, per_case, workers == 1 ? options.progress : nullptr);
       std::lock_guard<std::mutex> lock(mutex);
       results[c] = std::move(r);
-      sweep_detail::writeSummary(options.run_dir, cases, results);
+      if (on_done) on_done(results);
     }
   };
   std::vector<std::thread> pool;
@@ -573,9 +574,24 @@ RunResult runSweep(const PipelineSpec& spec, const std::vector<SweepCase>& cases
   work();
   for (auto& t : pool)
     t.join();
+  return results;
+}
 
+}  // namespace sweep_detail
+
+RunResult runSweep(const PipelineSpec& spec, const std::vector<SweepCase>& cases,
+                   const ModuleRegistry& registry, const RunOptions& options) {
+  const int threads = std::max(1, options.threads);
+  const int workers = std::max(1, std::min<int>(threads, static_cast<int>(cases.size())));
+  options.logger->info("sweep", std::to_string(cases.size()) + " cases, " +
+                                    std::to_string(workers) + " at a time, " +
+                                    std::to_string(std::max(1, threads / workers)) +
+                                    " thread(s) each");
+  sweep_detail::writeResolved(spec, options.run_dir);
+  const auto results = sweep_detail::runCasesOnThreads(
+      cases, registry, options,
+      [&](const auto& so_far) { sweep_detail::writeSummary(options.run_dir, cases, so_far); });
   RunResult total = sweep_detail::total(cases, results);
-  std::lock_guard<std::mutex> lock(mutex);
   if (std::any_of(results.begin(), results.end(), [](const auto& r) { return r.has_value(); })) {
     sweep_detail::writeSummary(options.run_dir, cases, results);
     sweep_detail::finish(registry, options);

@@ -3,9 +3,11 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <vector>
 
+#include "powderbed/mpi_sweep.hpp"
 #include "powderbed/runner.hpp"
 
 namespace powderbed::sweep_detail {
@@ -14,6 +16,22 @@ namespace powderbed::sweep_detail {
 /// reporter into the case's log). Never throws: a failure is in the result.
 RunResult runCase(const SweepCase& sc, const ModuleRegistry& registry, const RunOptions& options,
                   int threads, ProgressReporter* progress);
+/// Called (under a lock) each time a case finishes, with every result so far.
+using CasesDone = std::function<void(const std::vector<std::optional<RunResult>>&)>;
+/// Runs the cases on threads of this process, options.threads shared out among the cases
+/// run side by side; a case that did not start (the run was interrupted) has no result.
+std::vector<std::optional<RunResult>> runCasesOnThreads(const std::vector<SweepCase>& cases,
+                                                        const ModuleRegistry& registry,
+                                                        const RunOptions& options,
+                                                        const CasesDone& on_done);
+/// The same over the ranks of an MPI launch (on threads without one): rank 0 hands the
+/// cases out, longest first, and calls on_done; every rank returns every result. Every
+/// rank calls it with the same cases.
+std::vector<std::optional<RunResult>> runCasesOverRanks(const std::vector<SweepCase>& cases,
+                                                        const ModuleRegistry& registry,
+                                                        const RunOptions& options,
+                                                        const MpiWorld& world,
+                                                        const CasesDone& on_done);
 /// summary.csv of the cases finished so far (the others have no row).
 void writeSummary(const std::filesystem::path& run_dir, const std::vector<SweepCase>& cases,
                   const std::vector<std::optional<RunResult>>& results);

@@ -13,6 +13,7 @@
 #include <vtkPen.h>
 #include <vtkPlot.h>
 #include <vtkPlotLine.h>
+#include <vtkPlotPoints.h>
 #include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
 #include <vtkTable.h>
@@ -55,14 +56,14 @@ vtkSmartPointer<vtkChartXY> makeChart(const ChartSpec& spec) {
     }
     table->AddColumn(xs);
     table->AddColumn(ys);
-    vtkPlot* line = chart->AddPlot(vtkChart::LINE);
+    vtkPlot* line = chart->AddPlot(s.points_only ? vtkChart::POINTS : vtkChart::LINE);
     line->SetInputData(table, 0, 1);
     line->SetLabel(s.name);
     const auto* c = kColours[k++ % 8];
     line->SetColor(c[0], c[1], c[2], 255);
     line->SetWidth(2.0);
-    if (spec.points)
-      if (auto* pl = vtkPlotLine::SafeDownCast(line)) pl->SetMarkerStyle(vtkPlotPoints::CIRCLE);
+    if (spec.points || s.points_only)
+      if (auto* pl = vtkPlotPoints::SafeDownCast(line)) pl->SetMarkerStyle(vtkPlotPoints::CIRCLE);
   }
   return chart;
 }

@@ -14,6 +14,7 @@ namespace powderbed::render {
 struct Series {
   std::string name;
   std::vector<double> x, y;
+  bool points_only = false;  // markers without a line (scattered evaluations)
 };
 
 struct ChartSpec {

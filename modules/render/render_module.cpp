@@ -271,7 +271,9 @@ void registerRenderModule(ModuleRegistry& registry) {
   registry.add(std::move(m));
 
   registry.addRunFinisher("report", [](const fs::path& dir, bool sweep) {
-    if (sweep)
+    if (sweep && fs::exists(dir / "calibration.csv"))
+      render::writeCalibrationReport(dir);
+    else if (sweep)
       render::writeSweepReport(dir);
     else
       render::writeRunReport(dir);

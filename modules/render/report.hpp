@@ -14,6 +14,10 @@ namespace powderbed::render {
 std::string writeRunReport(const std::filesystem::path& run_dir);
 /// Writes <dir>/report.html (and the charts under <dir>/report/) from summary.csv.
 std::string writeSweepReport(const std::filesystem::path& dir);
+/// Writes <dir>/report.html (charts under <dir>/report/) of a calibration from its
+/// calibration.csv and metrics.json: the convergence, each target's metric against each
+/// parameter, the evaluations, the fitted values and the best evaluation's runs.
+std::string writeCalibrationReport(const std::filesystem::path& dir);
 /// The local files a page links to or embeds by path (href/src that are not data: URIs).
 std::vector<std::string> referencedFiles(const std::string& page);
 

@@ -1,6 +1,7 @@
 #include "test_modules.hpp"
 
 #include <fstream>
+#include <random>
 
 #include "powderbed/interrupt.hpp"
 
@@ -130,6 +131,35 @@ void registerTestModules(ModuleRegistry& r) {
       return lambda([](RunContext& ctx, PortData&) {
         std::ofstream(ctx.nodeDir() / "partial.txt") << "written before the failure\n";
         throw std::runtime_error("deliberate failure");
+      });
+    };
+    r.add(m);
+  }
+  {
+    ModuleInfo m;
+    m.name = "t_response";
+    m.summary = "test: a known response to its parameters, with seeded noise";
+    m.params = {param::real("x", UnitKind::kDimensionless, "x").def("0"),
+                param::real("y", UnitKind::kDimensionless, "y").def("0"),
+                param::real("noise", UnitKind::kDimensionless, "noise sd").def("0").nonNegative(),
+                param::real("speed", UnitKind::kVelocity, "a dimensioned input").def("0 m/s"),
+                param::string("material", "a material whose friction is recorded").optional()};
+    m.make = [](const Params& p) {
+      const double x = p.real("x"), y = p.real("y"), noise = p.real("noise");
+      const double speed = p.real("speed");
+      const std::string material = p.isSet("material") ? p.string("material") : "";
+      return lambda([=](RunContext& ctx, PortData&) {
+        std::normal_distribution<double> n(0.0, 1.0);
+        const double e1 = n(ctx.rng()), e2 = n(ctx.rng());
+        ctx.metric("u", 10.0 + 40.0 * x + 10.0 * y + noise * e1, "1");
+        ctx.metric("v", 5.0 + 30.0 * x - 20.0 * y + noise * e2, "1");
+        ctx.metric("speed", speed, "m/s");
+        if (!material.empty()) {
+          const std::int32_t id = ctx.materials().find(material);
+          if (id < 0) throw std::runtime_error("no material " + material);
+          ctx.metric("friction", ctx.materials()[id].friction, "1");
+          ctx.metric("rolling_friction", ctx.materials()[id].rolling_friction, "1");
+        }
       });
     };
     r.add(m);

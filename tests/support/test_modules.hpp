@@ -18,6 +18,9 @@ std::vector<std::string>& executionLog();
 /// t_bed     bed -> metrics
 /// t_fail    [particles] -> particles (always throws)
 /// t_stop    -> particles           (asks the run to stop, like a SIGINT would)
+/// t_response                       (metrics u = 10 + 40 x + 10 y, v = 5 + 30 x - 20 y, each
+///                                   plus noise x N(0, 1) from the run's seed; speed; and
+///                                   friction, rolling_friction of `material`)
 void registerTestModules(ModuleRegistry& registry);
 
 }  // namespace powderbed::testing

@@ -17,12 +17,14 @@
 //   sweep:
 //     mode: grid                       # or zip
 //     parameters: {gen.radius: [20 um, 25 um]}
+//   # or, instead of a sweep, a calibrate section (calibration.hpp)
 #pragma once
 
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "powderbed/calibration.hpp"
 #include "powderbed/config_tree.hpp"
 #include "powderbed/expression.hpp"
 #include "powderbed/materials.hpp"
@@ -75,7 +77,14 @@ struct PipelineSpec {
   std::vector<ConfigNode::Entry> variables;
   std::vector<NodeSpec> nodes;
   std::optional<SweepSpec> sweep;
+  std::optional<CalibrationSpec> calibrate;
 };
+
+/// Replaces `materials: {include: FILE, ...}` (FILE, or a list of files, relative to the
+/// file that names it) by the materials of those files' own `materials:` sections, the
+/// section's other entries after them and replacing any of the same name. Throws
+/// ConfigError naming the file and line. A file without includes is left as it is.
+void expandMaterialIncludes(ConfigNode& root);
 
 /// Reads the structure of a pipeline (sections, nodes, edges, repeat, sweep). Problems
 /// with the structure throw ConfigError with every problem found.
