@@ -12,6 +12,7 @@ namespace {
 
 struct Reader {
   std::vector<Diagnostic>& errors;
+  const VariableScope& scope;  // the pipeline's variables (targets may be set by --set)
 
   void err(const SourceMark& mark, const std::string& key, const std::string& msg) {
     errors.push_back({mark, "", key, msg});
@@ -36,7 +37,7 @@ struct Reader {
       return std::nullopt;
     }
     try {
-      return evaluateExpression(v.text());
+      return evaluateExpression(v.text(), scope);
     } catch (const ExpressionError& e) {
       err(v.mark(), key, e.what());
       return std::nullopt;
@@ -51,7 +52,7 @@ struct Reader {
     }
     bool dimensioned = false;
     try {
-      const Quantity q = evaluateExpression(v.text(), {}, &dimensioned);
+      const Quantity q = evaluateExpression(v.text(), scope, &dimensioned);
       if (dimensioned) {
         err(v.mark(), key,
             "give a bare number in the unit metrics.json gives the metric in (27.5 for "
@@ -166,9 +167,9 @@ std::string calibrationValueText(double v, const Dimension& dim) {
   return std::string("(") + buf + ") * 1 " + siSymbol(dim);
 }
 
-std::optional<CalibrationSpec> parseCalibration(const ConfigNode& m,
+std::optional<CalibrationSpec> parseCalibration(const ConfigNode& m, const VariableScope& scope,
                                                 std::vector<Diagnostic>& errors) {
-  Reader r{errors};
+  Reader r{errors, scope};
   const std::size_t before = errors.size();
   CalibrationSpec s;
   s.mark = m.mark();

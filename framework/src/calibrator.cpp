@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <boost/math/tools/minima.hpp>
+#include <boost/math/tools/roots.hpp>
 #include <cmath>
 #include <cstdio>
 #include <exception>
@@ -130,6 +131,10 @@ class Calibrator {
   // The objective of one point, for a local search: an earlier evaluation at exactly the
   // same point is reused. Throws StopSearch when the search must end.
   double objective(const std::vector<double>& x, const std::string& stage);
+  const Evaluation& evaluationAt(const std::vector<double>& x, const std::string& stage);
+  // One parameter, one target: the bracket (in unit coordinates) of two evaluations
+  // whose metric lies on either side of the target, adjacent in the parameter.
+  bool bracket(double& a, double& b, double& ga, double& gb) const;
   void checkMetricNames(const std::vector<SweepCase>& cases,
                         const std::vector<std::optional<RunResult>>& results);
   std::string describe(const Evaluation& e) const;
@@ -263,7 +268,7 @@ std::vector<std::size_t> Calibrator::evaluate(const std::vector<std::vector<doub
   return out;
 }
 
-double Calibrator::objective(const std::vector<double>& x, const std::string& stage) {
+const Evaluation& Calibrator::evaluationAt(const std::vector<double>& x, const std::string& stage) {
   // Boost's Brent starts at the end of its bracket, a grid point already run: a point
   // within 1e-9 of the range of one evaluated is that point.
   for (const auto& e : evals_) {
@@ -271,7 +276,7 @@ double Calibrator::objective(const std::vector<double>& x, const std::string& st
     for (std::size_t k = 0; k < n(); ++k)
       same =
           same && std::abs(e.x[k] - x[k]) <= 1e-9 * (c_.parameters[k].max - c_.parameters[k].min);
-    if (same) return e.objective;
+    if (same) return e;
   }
   if (!budgetLeft()) {
     stop_reason_ = "the evaluation budget (" + std::to_string(c_.max_evaluations) + ") is spent";
@@ -282,7 +287,11 @@ double Calibrator::objective(const std::vector<double>& x, const std::string& st
     stop_reason_ = "every target is within its tolerance or replicate error";
     throw StopSearch{};
   }
-  return e.objective;
+  return e;
+}
+
+double Calibrator::objective(const std::vector<double>& x, const std::string& stage) {
+  return evaluationAt(x, stage).objective;
 }
 
 void Calibrator::gridStage() {
@@ -306,20 +315,83 @@ void Calibrator::gridStage() {
   if (firstWithin()) stop_reason_ = "every target is within its tolerance or replicate error";
 }
 
+bool Calibrator::bracket(double& a, double& b, double& ga, double& gb) const {
+  std::vector<const Evaluation*> sorted;
+  for (const auto& e : evals_)
+    sorted.push_back(&e);
+  std::sort(sorted.begin(), sorted.end(),
+            [](const Evaluation* l, const Evaluation* r) { return l->x[0] < r->x[0]; });
+  const double target = c_.targets.front().value;
+  // Of the adjacent pairs that straddle the target, the one with the best point.
+  double best_j = HUGE_VAL;
+  for (std::size_t k = 0; k + 1 < sorted.size(); ++k) {
+    const double g0 = sorted[k]->stats[0].mean - target, g1 = sorted[k + 1]->stats[0].mean - target;
+    if (g0 * g1 > 0.0) continue;
+    const double j = std::min(sorted[k]->objective, sorted[k + 1]->objective);
+    if (j >= best_j) continue;
+    best_j = j;
+    a = toUnit(sorted[k]->x).front(), b = toUnit(sorted[k + 1]->x).front();
+    ga = g0, gb = g1;
+  }
+  return best_j < HUGE_VAL;
+}
+
 void Calibrator::brentStage() {
   const auto& p = c_.parameters.front();
-  double a = 0.0, b = 1.0;
-  if (!evals_.empty()) {
-    // The grid's best cell and its neighbours.
-    const double u = toUnit(best()->x).front();
-    a = std::max(0.0, u - 1.0 / c_.grid);
-    b = std::min(1.0, u + 1.0 / c_.grid);
-  }
-  log().info("calibrate", "Brent's method (Boost.Math) on " + p.key + " in [" +
-                              fixed(fromUnit({a}).front()) + ", " + fixed(fromUnit({b}).front()) +
-                              "]");
-  std::uintmax_t iterations = static_cast<std::uintmax_t>(c_.max_evaluations);
   try {
+    if (c_.targets.size() == 1) {
+      // Matching one metric is finding the root of (metric - target). The ends of the
+      // range are run first when there is no grid to find the bracket in.
+      if (evals_.size() < 2) {
+        std::vector<std::vector<double>> ends;
+        for (double u : {0.0, 1.0}) {
+          bool have = false;
+          for (const auto& e : evals_)
+            have = have || toUnit(e.x).front() == u;
+          if (!have) ends.push_back(fromUnit({u}));
+        }
+        if (static_cast<int>(evals_.size() + ends.size()) > c_.max_evaluations) {
+          stop_reason_ =
+              "the evaluation budget (" + std::to_string(c_.max_evaluations) + ") is spent";
+          return;
+        }
+        evaluate(ends, "bracket");
+        if (firstWithin()) {
+          stop_reason_ = "every target is within its tolerance or replicate error";
+          return;
+        }
+      }
+      double a = 0, b = 1, ga = 0, gb = 0;
+      if (bracket(a, b, ga, gb)) {
+        const double target = c_.targets.front().value;
+        log().info("calibrate", "TOMS 748 root finding (Boost.Math, Brent's successor) on " +
+                                    p.key + " in [" + fixed(fromUnit({a}).front()) + ", " +
+                                    fixed(fromUnit({b}).front()) + "]");
+        std::uintmax_t iterations = static_cast<std::uintmax_t>(c_.max_evaluations);
+        boost::math::tools::toms748_solve(
+            [&](double u) { return evaluationAt(fromUnit({u}), "toms748").stats[0].mean - target; },
+            a, b, ga, gb, [](double l, double r) { return std::abs(r - l) < 1e-9; }, iterations);
+        if (stop_reason_.empty())
+          stop_reason_ =
+              "the bracket closed: the metric crosses its target there, but not "
+              "within the tolerance (raise the replicates)";
+        return;
+      }
+      log().info("calibrate",
+                 "no two evaluations lie on either side of the target: minimising "
+                 "the distance to it instead");
+    }
+    double a = 0.0, b = 1.0;
+    if (c_.grid > 0 && !evals_.empty()) {
+      // The grid's best cell and its neighbours.
+      const double u = toUnit(best()->x).front();
+      a = std::max(0.0, u - 1.0 / c_.grid);
+      b = std::min(1.0, u + 1.0 / c_.grid);
+    }
+    log().info("calibrate", "Brent's minimisation (Boost.Math) on " + p.key + " in [" +
+                                fixed(fromUnit({a}).front()) + ", " + fixed(fromUnit({b}).front()) +
+                                "]");
+    std::uintmax_t iterations = static_cast<std::uintmax_t>(c_.max_evaluations);
     boost::math::tools::brent_find_minima(
         [&](double u) { return objective(fromUnit({u}), "brent"); }, a, b,
         std::numeric_limits<double>::digits / 2, iterations);

@@ -354,12 +354,14 @@ PipelineSpec parsePipeline(const ConfigNode& root, const std::string& file) {
   }
   if (const ConfigNode* sw = root.find("sweep")) s.sweep = p.sweep(*sw);
   if (const ConfigNode* cal = root.find("calibrate")) {
+    // The variables' own problems are reported where they are evaluated.
+    std::vector<Diagnostic> variable_errors;
     if (s.sweep)
       p.err(cal->mark(), "", "calibrate",
             "a pipeline has a sweep or a calibrate section, not both (a calibration runs its "
             "own cases)");
     else
-      s.calibrate = parseCalibration(*cal, p.errors);
+      s.calibrate = parseCalibration(*cal, pipelineVariables(s, variable_errors), p.errors);
   }
   if (!p.errors.empty()) throw ConfigError(p.errors);
   return s;

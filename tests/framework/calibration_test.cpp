@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include "powderbed/calibrator.hpp"
@@ -137,6 +138,22 @@ calibrate:
   EXPECT_EQ(evaluateExpression(speed->text()).dim, dimensionOf(UnitKind::kVelocity));
 }
 
+TEST_F(Calibration, TargetsMayBeVariablesSetOnTheCommandLine) {
+  const std::string file = tmp.write("v.yaml", R"(variables: {measured: 12.5, error: 0.25}
+nodes:
+  r: {module: t_response}
+calibrate:
+  parameters: {r.x: [0, 1]}
+  targets: [{metric: r.u, value: measured, tolerance: error}]
+)");
+  ConfigNode root = loadConfigFile(file);
+  applyOverride(root, "measured", ConfigNode::scalar("31.5"), {});
+  const PipelineSpec s = parsePipeline(root, file);
+  ASSERT_TRUE(s.calibrate);
+  EXPECT_EQ(s.calibrate->targets[0].value, 31.5);
+  EXPECT_EQ(s.calibrate->targets[0].tolerance, 0.25);
+}
+
 TEST_F(Calibration, BadSectionsGetOneSentenceEach) {
   auto problems = [&](const std::string& section) {
     std::vector<std::string> found;
@@ -172,6 +189,10 @@ TEST_F(Calibration, BadSectionsGetOneSentenceEach) {
             "node.metric");
   expectOne("  parameters: {r.x: [0, 1]}\n  targets: [{metric: r.u, value: 1 deg, tolerance: 1}]\n",
             "bare number");
+  expectOne("  parameters: {r.x: [0, 1]}\n  targets: [{metric: r.u, value: 1, tolerance: 0}]\n",
+            "> 0");
+  expectOne("  parameters: {r.x: [0, 1]}\n  targets: [{metric: r.u, value: nope, tolerance: 1}]\n",
+            "nope");
   expectOne("  parameters: {r.x: [0, 1]}\n  targets: [{metric: r.u, value: 1, tolerance: 0}]\n",
             "> 0");
   expectOne("  parameters: {r.x: [0, 1]}\n  targets: [{metric: r.u, value: 1}]\n", "tolerance");
@@ -273,7 +294,7 @@ nodes:
   }
 }
 
-TEST_F(Calibration, BrentFindsTheExactValueOfANoiseFreeResponse) {
+TEST_F(Calibration, OneParameterIsFoundExactlyByRootOrMinimum) {
   // u = 10 + 40 x = 31 at x = 0.525.
   const fs::path dir = tmp.path() / "brent";
   const RunResult r = calibrate(with(with(kOneParameter, "NOISE", "0"), "GRID", "4"), dir);
@@ -294,6 +315,23 @@ TEST_F(Calibration, BrentFindsTheExactValueOfANoiseFreeResponse) {
     ++rows;
   EXPECT_EQ(rows, c["evaluations"].as<int>());
   EXPECT_TRUE(fs::exists(dir / "eval_001" / "seed3" / "metrics.json"));
+  // One target is a root (TOMS 748 in the grid's bracket); two are a minimum (Brent's
+  // minimiser): u = 31 and v = 5 + 30 x = 20.75 meet at x = 0.525 too.
+  std::ifstream again(dir / "calibration.csv");
+  std::string all((std::istreambuf_iterator<char>(again)), std::istreambuf_iterator<char>());
+  EXPECT_NE(all.find(",toms748,"), std::string::npos) << all;
+  const fs::path two = tmp.path() / "brent2";
+  const std::string text = with(with(with(kOneParameter, "NOISE", "0"), "GRID", "4"),
+                                "    - {metric: r.u, value: 31, tolerance: 0.01}\n",
+                                "    - {metric: r.u, value: 31, tolerance: 0.01}\n"
+                                "    - {metric: r.v, value: 20.75, tolerance: 0.01}\n");
+  ASSERT_EQ(calibrate(text, two).status, RunResult::Status::kOk);
+  const YAML::Node c2 = calibrationOf(two);
+  EXPECT_TRUE(c2["within"].as<bool>());
+  EXPECT_NEAR(c2["parameters"]["x"]["value"].as<double>(), 0.525, 0.01 / 40);
+  std::ifstream csv2(two / "calibration.csv");
+  std::string all2((std::istreambuf_iterator<char>(csv2)), std::istreambuf_iterator<char>());
+  EXPECT_NE(all2.find(",brent,"), std::string::npos) << all2;
 }
 
 TEST_F(Calibration, NoisyResponseIsMatchedWithinItsReplicateError) {

@@ -174,3 +174,143 @@ TEST(Aor, MonodisperseSpheresMatchLiggghtsAndRiseWithRollingFriction) {
   EXPECT_LT(low_angle + 3 * std::hypot(err, low["angle_of_repose_error_deg"]["value"].as<double>()),
             angle);
 }
+
+namespace {
+
+// 500 non-cohesive spheres of d = 60 um (PA12's elastic properties, mu_s = 0.5) in a tube
+// of 220 um lifted at 50 mm/s: a pile in about 5 s of one core, whose angle rises with
+// the rolling friction mu_r (about 3.5, 10 and 19 deg at mu_r = 0.05, 0.15, 0.4).
+const char* kSmallPile = R"(pipeline: {name: aor_mini, seed: 1}
+variables:
+  mu_r: 0.15
+materials:
+  beads: {preset: PA12, surface_energy: 0 mJ/m^2, rolling_friction: mu_r}
+nodes:
+  fill:
+    module: powder_generator
+    params:
+      material: beads
+      polymer_count: 500
+      size_distribution: fixed
+      size: 60 um
+      small_size_limit: 100 um
+      small_size_shapes: 1
+      region_x: [-154 um, 154 um]
+      region_y: [-154 um, 154 um]
+      region_z_min: 0 um
+      solid_fraction: 45 %
+  aor:
+    module: aor
+    inputs: {powder: fill.particles}
+    params:
+      material: beads
+      cohesion: false
+      tube_radius: 220 um
+      plate_radius: 1.2 mm
+      lift_speed: 50 mm/s
+      settle_min: 2 ms
+      settle_max: 15 ms
+      dt_rule: rayleigh
+      settle_on: kinetic_energy
+      settle_ke: 1e-13 J
+)";
+
+std::vector<std::vector<std::string>> readCsv(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::vector<std::string>> rows;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> row;
+    std::string cell;
+    for (char c : line) {
+      if (c == ',') {
+        row.push_back(cell);
+        cell.clear();
+      } else {
+        cell += c;
+      }
+    }
+    row.push_back(cell);
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+std::size_t column(const std::vector<std::string>& header, const std::string& name) {
+  for (std::size_t c = 0; c < header.size(); ++c)
+    if (header[c] == name) return c;
+  ADD_FAILURE() << "no column " << name;
+  return 0;
+}
+
+}  // namespace
+
+// Hidden-value recovery (the calibration issue's test): the target angle is made with a
+// rolling friction of 0.15 that the calibration does not know, on seeds it does not use;
+// the calibration then fits mu_r over [0.02, 0.4] with 3 replicate seeds. The recovered
+// value must lie where the angles' errors allow: within the combined error of the target
+// (its standard error over 5 seeds) and the fit (the standard error at the fitted value),
+// three of them, plus the stopping rule's own allowance (the larger of the tolerance and
+// the fit's error), converted into mu_r by the slope of the angle between the two grid
+// points that bracket the target.
+TEST(Aor, CalibrationRecoversAHiddenRollingFriction) {
+  powderbed::testing::TempDir tmp("aor_calibrate");
+  const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
+  const std::string target_file = tmp.write(
+      "target.yaml", std::string(kSmallPile) +
+                         "sweep:\n  parameters:\n    pipeline.seed: [101, 102, 103, 104, 105]\n");
+  const std::string target_dir = (tmp.path() / "target").string();
+  ASSERT_EQ(
+      WEXITSTATUS(std::system(
+          (bin + " run " + target_file + " --out " + target_dir + " --log-level warn").c_str())),
+      0);
+  const auto rows = readCsv(target_dir + "/summary.csv");
+  ASSERT_EQ(rows.size(), 6u);
+  const std::size_t ca = column(rows[0], "aor.angle_of_repose_deg [1]");
+  double mean = 0, ss = 0;
+  for (std::size_t r = 1; r < rows.size(); ++r)
+    mean += std::stod(rows[r][ca]) / 5;
+  for (std::size_t r = 1; r < rows.size(); ++r)
+    ss += std::pow(std::stod(rows[r][ca]) - mean, 2);
+  const double se_target = std::sqrt(ss / 4 / 5);
+
+  char section[400];
+  std::snprintf(section, sizeof section,
+                "calibrate:\n  parameters:\n    mu_r: [0.02, 0.4]\n  targets:\n"
+                "    - {metric: aor.angle_of_repose_deg, value: %.17g, tolerance: %.17g}\n"
+                "  replicates: 3\n  grid: 3\n  max_evaluations: 12\n",
+                mean, se_target);
+  const std::string cal_file = tmp.write("cal.yaml", std::string(kSmallPile) + section);
+  const std::string cal_dir = (tmp.path() / "cal").string();
+  ASSERT_EQ(WEXITSTATUS(std::system(
+                (bin + " run " + cal_file + " --out " + cal_dir + " --log-level warn").c_str())),
+            0);
+  const YAML::Node cal = YAML::LoadFile(cal_dir + "/metrics.json")["calibration"];
+  const double mu = cal["parameters"]["mu_r"]["value"].as<double>();
+  const double se_fit = cal["targets"][0]["se"].as<double>();
+
+  // The slope between the grid points (mu_r = 0.0833, 0.21, 0.337) around the target.
+  const auto evals = readCsv(cal_dir + "/calibration.csv");
+  const std::size_t cx = column(evals[0], "mu_r [1]");
+  const std::size_t cm = column(evals[0], "aor.angle_of_repose_deg mean");
+  std::vector<std::pair<double, double>> grid;
+  for (std::size_t r = 1; r < evals.size(); ++r)
+    if (evals[r][1] == "grid") grid.emplace_back(std::stod(evals[r][cx]), std::stod(evals[r][cm]));
+  ASSERT_EQ(grid.size(), 3u);
+  double slope = 0;
+  for (std::size_t k = 0; k + 1 < grid.size(); ++k)
+    if ((grid[k].second - mean) * (grid[k + 1].second - mean) <= 0)
+      slope = (grid[k + 1].second - grid[k].second) / (grid[k + 1].first - grid[k].first);
+  ASSERT_GT(slope, 0) << "the grid's angles do not bracket the target " << mean;
+  const double allowed = (3 * std::hypot(se_target, se_fit) + std::max(se_target, se_fit)) / slope;
+  std::printf(
+      "hidden mu_r 0.15: target %.2f +- %.2f deg (5 seeds); recovered mu_r %.4f after %d "
+      "evaluations (angle %.2f +- %.2f deg); slope %.1f deg per unit mu_r; allowed |mu_r - "
+      "0.15| <= %.3f\n",
+      mean, se_target, mu, cal["evaluations"].as<int>(), cal["targets"][0]["mean"].as<double>(),
+      se_fit, slope, allowed);
+  EXPECT_TRUE(cal["within"].as<bool>());
+  EXPECT_LT(std::abs(mu - 0.15), allowed);
+  EXPECT_TRUE(std::filesystem::exists(cal_dir + "/report.html"));
+  EXPECT_TRUE(std::filesystem::exists(cal_dir + "/report/convergence.png"));
+}

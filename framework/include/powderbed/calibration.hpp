@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "powderbed/config_tree.hpp"
+#include "powderbed/expression.hpp"
 #include "powderbed/units.hpp"
 
 namespace powderbed {
@@ -44,7 +45,7 @@ struct CalibrationExperiment {
 struct CalibrationTarget {
   std::string metric;  // node.metric, as in metrics.json
   SourceMark mark;
-  double value = 0.0;      // in the metric's own unit (metrics.json)
+  double value = 0.0;      // in the metric's own unit (metrics.json); may use variables
   double tolerance = 0.0;  // same unit
   std::size_t experiment = 0;
 };
@@ -65,8 +66,11 @@ struct CalibrationSpec {
   CalibrationMethod localMethod() const;
 };
 
-/// Reads the `calibrate` section; every problem found is appended to `errors`.
+/// Reads the `calibrate` section; its numbers may use the pipeline's variables (`scope`),
+/// so that measured targets can be given with --set. Every problem found is appended to
+/// `errors`.
 std::optional<CalibrationSpec> parseCalibration(const ConfigNode& section,
+                                                const VariableScope& scope,
                                                 std::vector<Diagnostic>& errors);
 
 /// "brent", "bobyqa", "cobyla", "grid" or "auto".
