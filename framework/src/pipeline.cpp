@@ -360,8 +360,14 @@ PipelineSpec parsePipeline(const ConfigNode& root, const std::string& file) {
       p.err(cal->mark(), "", "calibrate",
             "a pipeline has a sweep or a calibrate section, not both (a calibration runs its "
             "own cases)");
-    else
+    else {
+      const std::size_t before = p.errors.size();
       s.calibrate = parseCalibration(*cal, pipelineVariables(s, variable_errors), p.errors);
+      // A target that reads a variable without a value: say why first.
+      if (p.errors.size() != before)
+        p.errors.insert(p.errors.begin() + static_cast<std::ptrdiff_t>(before),
+                        variable_errors.begin(), variable_errors.end());
+    }
   }
   if (!p.errors.empty()) throw ConfigError(p.errors);
   return s;
@@ -607,6 +613,12 @@ namespace {
 void evaluateInto(const std::vector<ConfigNode::Entry>& vars, VariableScope& scope,
                   const std::string& node, std::vector<Diagnostic>& errors) {
   for (const auto& v : vars) {
+    if (v.value.isScalar() && !v.value.quoted() && v.value.text() == "required") {
+      // A value the file cannot know (a measured angle): the user gives it.
+      errors.push_back({v.value.mark(), node, v.key,
+                        "has no value in the file: give it with --set " + v.key + "=VALUE"});
+      continue;
+    }
     try {
       scope[v.key] = evaluateExpression(v.value.text(), scope);
     } catch (const ExpressionError& e) {

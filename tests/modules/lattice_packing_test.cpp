@@ -7,6 +7,7 @@
 #include "lattice/lattice.hpp"
 #include "packing_density/packing_density.hpp"
 #include "powderbed/builtin_modules.hpp"
+#include "powderbed/calibrator.hpp"
 #include "powderbed/pipeline.hpp"
 #include "run_node.hpp"
 #include "test_util.hpp"
@@ -178,6 +179,10 @@ TEST(Quickstart, EveryShippedPipelineValidates) {
     const auto cases = expandSweep(s);
     if (cases.empty()) {
       const auto d = validatePipeline(s, reg);
+      EXPECT_TRUE(d.empty()) << f << ": " << (d.empty() ? "" : d[0].str());
+    }
+    if (s.calibrate) {
+      const auto d = validateCalibration(s, reg);
       EXPECT_TRUE(d.empty()) << f << ": " << (d.empty() ? "" : d[0].str());
     }
     for (const auto& c : cases) {

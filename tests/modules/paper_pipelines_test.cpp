@@ -11,6 +11,7 @@
 #include <tuple>
 
 #include "powderbed/builtin_modules.hpp"
+#include "powderbed/calibrator.hpp"
 #include "powderbed/interrupt.hpp"
 #include "powderbed/mpi_sweep.hpp"
 #include "powderbed/pipeline.hpp"
@@ -151,6 +152,38 @@ TEST(PaperPipelines, EveryStudyValidatesInBothVariantsWithThreeSeeds) {
       }
       EXPECT_EQ(seeds.size(), 3u) << name;
     }
+}
+
+// The glass fibres' calibration (Section 3.1) needs the measured angles, which the spec
+// does not print: without them it is refused naming each; with them both variants are
+// valid at both ends of the bounds, with 3 fractions x 3 seeds per evaluation.
+TEST(PaperPipelines, GlassFibreCalibrationNeedsTheMeasuredAngles) {
+  ModuleRegistry reg;
+  initialize(reg);
+  try {
+    load("calibrate_glass_fibre.yaml", {});
+    ADD_FAILURE() << "accepted without the measured angles";
+  } catch (const ConfigError& e) {
+    std::string all = e.what();
+    for (const char* v : {"aor_w10", "aor_w20", "aor_w30", "aor_error"})
+      EXPECT_NE(all.find(std::string(v) + "': has no value in the file: give it with --set"),
+                std::string::npos)
+          << all;
+  }
+  for (const char* reduced : {"reduced=0", "reduced=1"}) {
+    const PipelineSpec spec =
+        load("calibrate_glass_fibre.yaml",
+             {reduced, "aor_w10=31.5", "aor_w20=34", "aor_w30=36.5", "aor_error=1"});
+    ASSERT_TRUE(spec.calibrate);
+    for (const auto& d : validatePipeline(spec, reg))
+      ADD_FAILURE() << reduced << ": " << d.str();
+    for (const auto& d : validateCalibration(spec, reg))
+      ADD_FAILURE() << reduced << ": " << d.str();
+    EXPECT_EQ(spec.calibrate->targets[2].value, 36.5);
+    const auto cases = calibrationCases(spec, {0.65, 0.6}, "eval_001");
+    ASSERT_EQ(cases.size(), 9u);
+    EXPECT_EQ(cases.back().name, "eval_001/exp3_seed3");
+  }
 }
 
 TEST(PaperPipelines, TinyLayerThicknessCaseHasEveryColumn) {
