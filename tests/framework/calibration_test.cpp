@@ -28,13 +28,7 @@ class Calibration : public ::testing::Test {
     clearStopRequest();
   }
   int cli(std::vector<std::string> args) {
-    args.insert(args.begin(), "powderbed");
-    std::vector<const char*> argv;
-    for (const auto& a : args)
-      argv.push_back(a.c_str());
-    out.str("");
-    err.str("");
-    return runCli(static_cast<int>(argv.size()), argv.data(), registry, out, err);
+    return powderbed::testing::runCliWith(registry, std::move(args), out, err);
   }
   // Runs a calibration file in-process; returns the result and leaves the folder.
   RunResult calibrate(const std::string& text, const fs::path& dir, int threads = 1,

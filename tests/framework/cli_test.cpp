@@ -23,13 +23,7 @@ class Cli : public ::testing::Test {
     clearStopRequest();
   }
   int cli(std::vector<std::string> args) {
-    args.insert(args.begin(), "powderbed");
-    std::vector<const char*> argv;
-    for (const auto& a : args)
-      argv.push_back(a.c_str());
-    out.str("");
-    err.str("");
-    return runCli(static_cast<int>(argv.size()), argv.data(), registry, out, err);
+    return powderbed::testing::runCliWith(registry, std::move(args), out, err);
   }
   ModuleRegistry registry;
   std::ostringstream out, err;

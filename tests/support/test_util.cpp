@@ -6,6 +6,8 @@
 #include <random>
 #include <sstream>
 
+#include "powderbed/cli.hpp"
+
 namespace powderbed::testing {
 
 TempDir::TempDir(const std::string& tag) {
@@ -35,6 +37,17 @@ std::string readFile(const std::filesystem::path& p) {
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+int runCliWith(const ModuleRegistry& registry, std::vector<std::string> args,
+               std::ostringstream& out, std::ostringstream& err) {
+  args.insert(args.begin(), "powderbed");
+  std::vector<const char*> argv;
+  for (const auto& a : args)
+    argv.push_back(a.c_str());
+  out.str("");
+  err.str("");
+  return runCli(static_cast<int>(argv.size()), argv.data(), registry, out, err);
 }
 
 }  // namespace powderbed::testing

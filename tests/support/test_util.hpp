@@ -1,9 +1,12 @@
 #pragma once
 
 #include <filesystem>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "powderbed/config_tree.hpp"
+#include "powderbed/module.hpp"
 #include "powderbed/pipeline.hpp"
 
 namespace powderbed::testing {
@@ -24,5 +27,9 @@ class TempDir {
 /// Parses pipeline text named `file` (throws ConfigError).
 PipelineSpec pipelineFromText(const std::string& text, const std::string& file = "test.yaml");
 std::string readFile(const std::filesystem::path& p);
+
+/// Runs `powderbed ARGS...` in-process with `registry`; `out` and `err` are cleared first.
+int runCliWith(const ModuleRegistry& registry, std::vector<std::string> args,
+               std::ostringstream& out, std::ostringstream& err);
 
 }  // namespace powderbed::testing
