@@ -17,6 +17,10 @@ packages=(
   libopenmpi-dev openmpi-bin
   libnlopt-cxx-dev
 )
+# --tests: what only the test suite needs (headless Chromium opens the reports).
+if [ "${1:-}" = "--tests" ]; then
+  packages+=(chromium)
+fi
 
 missing=()
 for p in "${packages[@]}"; do

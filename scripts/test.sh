@@ -3,7 +3,7 @@
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${POWDERBED_BUILD_DIR:-$here/build}"
-"$here/scripts/setup-debian.sh"
+"$here/scripts/setup-debian.sh" --tests
 jobs="$(nproc)"
 cmake --build "$build" -j "$jobs"
 ctest --test-dir "$build" --output-on-failure -j "$jobs"

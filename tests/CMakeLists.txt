@@ -125,6 +125,12 @@ if(POWDERBED_WITH_MPI AND POWDERBED_MPIRUN AND TARGET powderbed::dem)
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/mpi_sweep.sh ${POWDERBED_MPIRUN} $<TARGET_FILE:powderbed> ${PROJECT_SOURCE_DIR})
   set_tests_properties(mpi_sweep PROPERTIES TIMEOUT 300)
 endif()
+# The reports in a real browser (headless Chromium; scripts/test.sh installs it).
+if(TARGET powderbed::spread AND TARGET powderbed::render AND TARGET powderbed::vdb_analyser)
+  add_test(NAME report_browser
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/report_browser.sh $<TARGET_FILE:powderbed> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(report_browser PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+endif()
 if(TARGET powderbed::spread AND TARGET powderbed::aor AND TARGET powderbed::vdb_analyser AND TARGET powderbed::render)
   powderbed_add_test(paper_pipeline_tests modules/paper_pipelines_test.cpp)
   target_link_libraries(paper_pipeline_tests PRIVATE powderbed::modules)

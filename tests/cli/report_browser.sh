@@ -1,0 +1,60 @@
+#!/bin/sh
+# Opens the reports of three small runs (the quickstart, a sweep, a calibration) in
+# headless Chromium, as a user's browser would: every image on each page must have loaded
+# and decoded (a bad data: URI shows as a broken image) and the browser must have logged
+# nothing to the console (the pages have no script of their own, so any message is a
+# failure: a refused resource, a bad URI). Skipped (77) where Chromium is missing.
+# usage: report_browser.sh POWDERBED_BINARY SOURCE_DIR
+set -eu
+bin=$1
+src=$2
+browser=$(command -v chromium || command -v chromium-browser || true)
+if [ -z "$browser" ]; then
+  echo "SKIP: no chromium (apt-get install --no-install-recommends chromium; scripts/test.sh does)"
+  exit 77
+fi
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+"$bin" run "$src/pipelines/quickstart.yaml" --out "$work/quick" --log-level warn
+"$bin" run "$src/tests/data/mpi_sweep.yaml" --out "$work/sweep" --log-level warn
+"$bin" run "$src/tests/data/mpi_calibration.yaml" --out "$work/cal" --log-level warn
+
+# The probe, added to a copy of each page beside it (so that its links resolve the same):
+# after the load event it writes how many images there are and which did not decode.
+cat > "$work/probe.html" <<'PROBE'
+<script>
+window.addEventListener('load', function () {
+  var bad = [], imgs = document.images;
+  for (var i = 0; i < imgs.length; ++i)
+    if (!(imgs[i].complete && imgs[i].naturalWidth > 0)) bad.push(imgs[i].alt);
+  var d = document.createElement('pre');
+  d.textContent = 'PROBE-RESULT ' + imgs.length + ' ' + bad.length + ' ' + bad.join(' ');
+  document.body.appendChild(d);
+});
+</script>
+PROBE
+fail=0
+for page in quick/report.html sweep/report.html sweep/case_000/report.html cal/report.html; do
+  dir=$(dirname "$work/$page")
+  probe="$dir/probe_report.html"
+  awk -v f="$work/probe.html" '/<\/body>/ { while ((getline l < f) > 0) print l; close(f) } { print }' \
+    "$work/$page" > "$probe"
+  expected=$(grep -o '<img ' "$work/$page" | wc -l)
+  timeout 120 "$browser" --headless --no-sandbox --disable-gpu --virtual-time-budget=10000 \
+    --user-data-dir="$work/profile" --enable-logging=stderr --v=0 \
+    --dump-dom "file://$probe" > "$work/dom.html" 2> "$work/browser.log" || true
+  result=$(grep -o 'PROBE-RESULT [^<]*' "$work/dom.html" | tail -n 1 || true)
+  if [ -z "$result" ]; then
+    echo "FAIL $page: the page did not load in $browser"; tail -n 5 "$work/browser.log"; fail=1
+    continue
+  fi
+  set -- $result
+  if [ "$2" != "$expected" ] || [ "$3" != 0 ]; then
+    echo "FAIL $page: $2 of $expected images seen, $3 broken: $*"; fail=1
+  fi
+  if grep -q 'CONSOLE' "$work/browser.log"; then
+    echo "FAIL $page: console messages:"; grep 'CONSOLE' "$work/browser.log" | head -n 5; fail=1
+  fi
+  [ "$fail" = 0 ] && echo "ok $page: $2 images, all decoded, no console message"
+done
+exit $fail
