@@ -95,7 +95,18 @@ Loaded load(const std::string& file, const std::vector<std::string>& sets,
   if (!errors.empty()) throw ConfigError(errors);
   Loaded l;
   l.spec = parsePipeline(root, file);
-  l.cases = expandSweep(l.spec);
+  try {
+    l.cases = expandSweep(l.spec);
+  } catch (const ConfigError& e) {
+    // Bad sweep keys, and what is wrong with the pipeline itself: all of it at once.
+    errors = e.diagnostics();
+    std::set<std::string> seen;
+    for (const auto& d : errors)
+      seen.insert(d.str());
+    for (auto& d : validatePipeline(l.spec, registry))
+      if (seen.insert(d.str()).second) errors.push_back(std::move(d));
+    throw ConfigError(errors);
+  }
   if (l.spec.calibrate) {
     errors = validatePipeline(l.spec, registry);
     for (auto& d : validateCalibration(l.spec, registry))

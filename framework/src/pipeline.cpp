@@ -827,8 +827,15 @@ struct Validator {
                    const std::string& when) {
     std::vector<Diagnostic> local;
     Params p = resolveParams(info.params, &n.params, scope, n.name, n.mark, local);
-    if (local.empty()) checkMaterials(info.params, p, n.name, local);
-    if (local.empty()) {
+    // An unknown key leaves every declared value resolved: the module's own checks of
+    // their combination still run, so that one validate reports both.
+    const std::size_t unknown =
+        static_cast<std::size_t>(std::count_if(local.begin(), local.end(), [](const Diagnostic& d) {
+          return d.message.rfind("unknown parameter (", 0) == 0;
+        }));
+    const std::size_t before = local.size();
+    if (unknown == before) checkMaterials(info.params, p, n.name, local);
+    if (unknown == before && local.size() == before) {
       try {
         info.make(p);
       } catch (const ParamError& e) {

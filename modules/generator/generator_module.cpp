@@ -712,6 +712,12 @@ void registerPowderGeneratorModule(ModuleRegistry& registry) {
         throw ParamError("size_file", "size distribution file '" + p.string("size_file") +
                                           "' not found (looked beside the pipeline file and in " +
                                           dataDir().string() + ")");
+      // Read now, so that validate names a bad row by file:line before anything runs.
+      try {
+        (void)SizeDistribution::fromCsv(s.size_file, s.basis);
+      } catch (const std::exception& e) {
+        throw ParamError("size_file", e.what());
+      }
     } else if (s.distribution == "lognormal") {
       if (!p.isSet("d50")) throw ParamError("d50", "a log-normal needs d50 (its median)");
       s.median = p.real("d50");

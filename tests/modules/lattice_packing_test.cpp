@@ -1,8 +1,10 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <sstream>
 
 #include "lattice/lattice.hpp"
 #include "packing_density/packing_density.hpp"
@@ -370,4 +372,67 @@ TEST(Viewer, BadOptionValuesAreOneSentenceAndExitTwo) {
   EXPECT_NE(err.find("unknown view 'sideways'"), std::string::npos) << err;
   EXPECT_EQ(run("view " + (tmp.path() / "missing.h5").string(), err), 2);
   EXPECT_NE(err.find("missing.h5: no such file"), std::string::npos) << err;
+}
+
+// One validate names every problem of a file at once: a bad sweep key, an unknown
+// parameter, a reversed range in the same node (the module's own check of its values),
+// and settle_min > settle_max in another node.
+TEST(Validate, ReportsEveryProblemAtOnce) {
+  ModuleRegistry reg;
+  initialize(reg);
+  powderbed::testing::TempDir tmp("validate_all");
+  const std::string file = tmp.write("bad.yaml", R"(nodes:
+  gen:
+    module: powder_generator
+    params:
+      polymer_count: 100
+      bogus_key: 3
+      region_x: [1 mm, 0 mm]
+      region_y: [0 mm, 1 mm]
+  spread:
+    module: spread
+    inputs: {powder: gen.particles}
+    params:
+      domain_x: [0 mm, 2 mm]
+      settle_min: 20 ms
+      settle_max: 5 ms
+sweep:
+  parameters:
+    gen.polymer_count: [10, 20]
+    nonode.x: [1, 2]
+)");
+  std::ostringstream out, err;
+  EXPECT_EQ(powderbed::testing::runCliWith(reg, {"validate", file}, out, err), 2);
+  const std::string said = err.str();
+  for (const char* what :
+       {"bad.yaml:19:5: key 'nonode.x': the pipeline has no node 'nonode'",
+        "bad.yaml:6:7: node 'gen', key 'bogus_key': unknown parameter",
+        "node 'gen', key 'region_x'", "node 'spread', key 'settle_min': settle_min is longer than"})
+    EXPECT_NE(said.find(what), std::string::npos) << what << "\n" << said;
+  EXPECT_EQ(std::count(said.begin(), said.end(), '\n'), 4) << said;
+}
+
+// A size-distribution table with a bad row is refused by validate, naming the table's
+// file and line, before anything runs (it was found only at run time, with exit 1).
+TEST(Validate, ReadsTheSizeTableItNames) {
+  ModuleRegistry reg;
+  initialize(reg);
+  powderbed::testing::TempDir tmp("validate_sizes");
+  tmp.write("sizes.csv", "size [um], cumulative [%]\n20, 0\n40, 50\n60, lots\n");
+  const std::string file = tmp.write("p.yaml", R"(nodes:
+  gen:
+    module: powder_generator
+    params:
+      polymer_count: 10
+      size_distribution: table
+      size_file: sizes.csv
+      region_x: [0 mm, 1 mm]
+      region_y: [0 mm, 1 mm]
+)");
+  std::ostringstream out, err;
+  EXPECT_EQ(powderbed::testing::runCliWith(reg, {"validate", file}, out, err), 2);
+  EXPECT_NE(err.str().find("key 'size_file': "), std::string::npos) << err.str();
+  EXPECT_NE(err.str().find("sizes.csv:4"), std::string::npos) << err.str();
+  tmp.write("sizes.csv", "size [um], cumulative [%]\n20, 0\n40, 50\n60, 100\n");
+  EXPECT_EQ(powderbed::testing::runCliWith(reg, {"validate", file}, out, err), 0) << err.str();
 }
