@@ -381,6 +381,7 @@ RunResult runPipeline(const PipelineSpec& spec, const ModuleRegistry& registry,
   shared.threads = std::max(1, options.threads);
   shared.resume = options.resume;
   shared.restart_unfinished = options.restart_unfinished;
+  shared.top_dir = options.top_dir.empty() ? options.run_dir : options.top_dir;
   Executor ex{spec, registry, shared, result};
   Frame top{&spec.nodes, nullptr, nullptr, {}, nullptr};
   try {
@@ -495,7 +496,8 @@ RunResult runCase(const SweepCase& sc, const ModuleRegistry& registry, const Run
                  progress ? progress : &plain,
                  options.cache_dir.empty() ? options.run_dir / "cache" : options.cache_dir,
                  options.resume,
-                 options.restart_unfinished};
+                 options.restart_unfinished,
+                 options.top_dir.empty() ? options.run_dir : options.top_dir};
     r = runPipeline(sc.spec, registry, o);
   } catch (const std::exception& e) {
     r.status = RunResult::Status::kFailed;

@@ -166,7 +166,7 @@ void StepDriver::advance(long long n) {
       if (on_stop_) on_stop_();
       ctx_.warn("interrupted at t = " + formatQuantity(eng_->time(), UnitKind::kTime) +
                 "; checkpoint, bed and series saved (powderbed run --resume " +
-                ctx_.runDir().string() + " goes on)");
+                ctx_.topDir().string() + " goes on)");
       throw Interrupted{during_};
     }
     if (interval_s_ > 0 &&

@@ -309,6 +309,9 @@ TEST_F(Calibration, OneParameterIsFoundExactlyByRootOrMinimum) {
     ++rows;
   EXPECT_EQ(rows, c["evaluations"].as<int>());
   EXPECT_TRUE(fs::exists(dir / "eval_001" / "seed3" / "metrics.json"));
+  // A run of the calibration knows the folder --resume takes (the calibration's).
+  EXPECT_EQ(powderbed::testing::readFile(dir / "eval_001" / "seed3" / "r" / "top_dir.txt"),
+            dir.string());
   // One target is a root (TOMS 748 in the grid's bracket); two are a minimum (Brent's
   // minimiser): u = 31 and v = 5 + 30 x = 20.75 meet at x = 0.525 too.
   std::ifstream again(dir / "calibration.csv");

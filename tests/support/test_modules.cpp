@@ -154,6 +154,7 @@ void registerTestModules(ModuleRegistry& r) {
         ctx.metric("u", 10.0 + 40.0 * x + 10.0 * y + noise * e1, "1");
         ctx.metric("v", 5.0 + 30.0 * x - 20.0 * y + noise * e2, "1");
         ctx.metric("speed", speed, "m/s");
+        std::ofstream(ctx.nodeDir() / "top_dir.txt") << ctx.topDir().string();
         if (!material.empty()) {
           const std::int32_t id = ctx.materials().find(material);
           if (id < 0) throw std::runtime_error("no material " + material);

@@ -20,7 +20,8 @@ std::vector<std::string>& executionLog();
 /// t_stop    -> particles           (asks the run to stop, like a SIGINT would)
 /// t_response                       (metrics u = 10 + 40 x + 10 y, v = 5 + 30 x - 20 y, each
 ///                                   plus noise x N(0, 1) from the run's seed; speed; and
-///                                   friction, rolling_friction of `material`)
+///                                   friction, rolling_friction of `material`;
+///                                   writes topDir() to top_dir.txt)
 void registerTestModules(ModuleRegistry& registry);
 
 }  // namespace powderbed::testing

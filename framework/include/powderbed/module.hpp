@@ -133,6 +133,8 @@ class RunContext {
     /// on from it; with `restart_unfinished` it starts over instead.
     bool resume = false;
     bool restart_unfinished = false;
+    /// The folder `powderbed run` was given: the sweep's or calibration's for their runs.
+    std::filesystem::path top_dir;
   };
 
   RunContext(const Shared& shared, std::string node_path, std::filesystem::path node_dir,
@@ -140,6 +142,11 @@ class RunContext {
 
   /// The run folder (the case folder inside a sweep).
   const std::filesystem::path& runDir() const { return shared_.run_dir; }
+  /// The folder the user started the run in, which `--resume` takes (the sweep's or the
+  /// calibration's folder for one of their runs).
+  const std::filesystem::path& topDir() const {
+    return shared_.top_dir.empty() ? shared_.run_dir : shared_.top_dir;
+  }
   /// A folder for results that other cases of the same run may reuse (the settled pile
   /// of the spread module): <run>/cache, shared by all the cases of a sweep. Not
   /// created until used.

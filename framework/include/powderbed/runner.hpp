@@ -61,6 +61,8 @@ struct RunOptions {
   /// its start).
   bool resume = false;
   bool restart_unfinished = false;
+  /// The folder the user gave (a sweep's or calibration's); empty: run_dir.
+  std::filesystem::path top_dir{};
 };
 
 struct RunResult {
