@@ -238,8 +238,6 @@ std::vector<std::size_t> Calibrator::evaluate(const std::vector<std::vector<doub
         if (!exp.empty() && leaf.rfind(exp + "_", 0) != 0) continue;
         for (const auto& m : results[k]->metrics)
           if (m.node + "." + m.metric.name == tg.metric) v.push_back(m.metric.value);
-        for (const auto& [node, s] : results[k]->wall_times)
-          e.wall_s += s;
       }
       TargetStat st;
       st.n = static_cast<int>(v.size());
@@ -258,8 +256,9 @@ std::vector<std::size_t> Calibrator::evaluate(const std::vector<std::vector<doub
     for (std::size_t t = 0; t < c_.targets.size(); ++t)
       e.within = e.within && std::abs(e.stats[t].mean - c_.targets[t].value) <=
                                  std::max(c_.targets[t].tolerance, e.stats[t].se);
-    // Every case is counted once even when targets share an experiment.
-    e.wall_s /= static_cast<double>(c_.targets.size());
+    for (std::size_t k = first_case[i]; k < first_case[i + 1]; ++k)
+      for (const auto& [node, seconds] : results[k]->wall_times)
+        e.wall_s += seconds;
     evals_.push_back(e);
     out.push_back(evals_.size() - 1);
     log().info("calibrate", describe(evals_.back()));

@@ -446,3 +446,41 @@ calibrate:
   EXPECT_EQ(t[t.find("beads")].surface_energy, 0.0);
   EXPECT_EQ(t[t.find("beads")].youngs_modulus, materialPreset("PA12")->youngs_modulus);
 }
+
+// Targets in two experiments: every evaluation runs both with every seed, each target is
+// the mean over its own experiment's runs, and the evaluation's wall time counts each run
+// once.
+TEST_F(Calibration, ExperimentsAreRunAndCountedOnce) {
+  const fs::path dir = tmp.path() / "exp";
+  const RunResult r = calibrate(R"(pipeline: {name: cale, seed: 4}
+variables: {y: 0}
+nodes:
+  r: {module: t_response, params: {y: y}}
+calibrate:
+  parameters: {r.x: [0, 1]}
+  targets:
+    - {metric: r.u, value: 30, tolerance: 0.01}
+    - {metric: r.u, value: 35, tolerance: 0.01, set: {y: 0.5}}
+  replicates: 2
+  grid: 2
+  max_evaluations: 3
+)",
+                                dir);
+  ASSERT_EQ(r.status, RunResult::Status::kOk) << r.message;
+  for (const char* run : {"exp1_seed4", "exp1_seed5", "exp2_seed4", "exp2_seed5"})
+    EXPECT_TRUE(fs::exists(dir / "eval_001" / run / "metrics.json")) << run;
+  std::ifstream csv(dir / "calibration.csv");
+  std::string header, row;
+  std::getline(csv, header);
+  std::getline(csv, row);
+  // u = 10 + 40 x + 10 y at the grid's first point x = 0.25: 20 and 25, noise-free.
+  EXPECT_NE(row.find(",20,0,30,"), std::string::npos) << row;
+  EXPECT_NE(row.find(",25,0,35,"), std::string::npos) << row;
+  double wall = 0;
+  for (const char* run : {"exp1_seed4", "exp1_seed5", "exp2_seed4", "exp2_seed5"})
+    wall += YAML::LoadFile((dir / "eval_001" / run / "metrics.json").string())["wall_time_s"]["r"]
+                .as<double>();
+  const std::string fields = row.substr(0, row.rfind(','));
+  const double csv_wall = std::stod(fields.substr(fields.rfind(',') + 1));
+  EXPECT_NEAR(csv_wall, wall, 1e-3 * wall + 1e-9) << row;
+}
