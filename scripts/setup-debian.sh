@@ -17,9 +17,10 @@ packages=(
   libopenmpi-dev openmpi-bin
   libnlopt-cxx-dev
 )
-# --tests: what only the test suite needs (headless Chromium opens the reports).
+# --tests: what only the test suite needs (headless Chromium opens the reports; h5py
+# runs docs/examples/read_bed.py).
 if [ "${1:-}" = "--tests" ]; then
-  packages+=(chromium)
+  packages+=(chromium python3-h5py)
 fi
 
 missing=()

@@ -125,6 +125,12 @@ if(POWDERBED_WITH_MPI AND POWDERBED_MPIRUN AND TARGET powderbed::dem)
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/mpi_sweep.sh ${POWDERBED_MPIRUN} $<TARGET_FILE:powderbed> ${PROJECT_SOURCE_DIR})
   set_tests_properties(mpi_sweep PROPERTIES TIMEOUT 300)
 endif()
+# docs/examples/read_bed.py (h5py) against a run's metrics; skipped without python3-h5py.
+if(TARGET powderbed::dem AND TARGET powderbed::generator)
+  add_test(NAME read_bed_python
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/read_bed_python.sh $<TARGET_FILE:powderbed> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(read_bed_python PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+endif()
 # The reports in a real browser (headless Chromium; scripts/test.sh installs it).
 if(TARGET powderbed::spread AND TARGET powderbed::render AND TARGET powderbed::vdb_analyser)
   add_test(NAME report_browser
