@@ -80,7 +80,10 @@ void Engine::Impl::sortBodies() {
     for (int k = 0; k < 3; ++k)
       lo[k] = std::min(lo[k], p[k]), hi[k] = std::max(hi[k], p[k]);
   }
-  const double cell = std::max(levels.empty() ? 1e-3 : levels.back().cell[0], 1e-12);
+  // The coarsest level's cell as a rebuild makes it on an open axis: from the radii and
+  // the skin only. (The grid the last rebuild made is not part of a checkpoint, so a sort
+  // that read it sorted a resumed run another way; before the first rebuild it was 0.)
+  const double cell = levels.empty() ? 1e-3 : std::max(2.0 * levels.back().rmax + skin, 1e-12);
   // Row-major cell keys (z, then y, then x). Measured against a Morton order on the
   // benchmark bed, this was 15 % faster on one thread and 2.5x on two.
   std::vector<std::uint64_t> key(n);

@@ -43,3 +43,35 @@ cmp "$work/cal_serial.fit" "$work/cal_mpi.fit"
 grep -q '"within": true' "$work/cal_mpi/metrics.json" || { echo "calibration not within"; exit 1; }
 grep -q "on rank 1" "$work/cal_mpi/run.log" || { echo "rank 1 ran no calibration case"; exit 1; }
 echo "mpirun -n 2: the calibration as the serial run"
+
+# Stopped under mpirun (SIGINT to mpirun, which passes it to the ranks) once the first case
+# has finished, and resumed under mpirun: the serial run's summary, beds and series.
+res=$3/tests/data/mpi_resume.yaml
+"$bin" run "$res" --out "$work/res_serial" -j1 --log-level warn
+"$mpirun" -n 2 --oversubscribe "$bin" run "$res" --out "$work/res_mpi" -j1 --log-level warn \
+  > "$work/res_first.log" 2>&1 &
+pid=$!
+n=0
+while [ ! -f "$work/res_mpi/summary.csv" ] && [ $n -lt 600 ]; do sleep 0.1; n=$((n + 1)); done
+kill -INT $pid
+wait $pid || true
+[ "$(cat "$work/res_mpi/resume/status")" = interrupted ] ||
+  { echo "the MPI run was not interrupted"; cat "$work/res_first.log"; exit 1; }
+"$mpirun" -n 2 --oversubscribe "$bin" run --resume "$work/res_mpi" -j1 --log-level warn
+[ "$(cat "$work/res_mpi/resume/status")" = ok ] || { echo "the resumed MPI run did not end ok"; exit 1; }
+for run in res_serial res_mpi; do
+  sed -E 's/,[0-9.]+,([^,]*)$/,\1/' "$work/$run/summary.csv" > "$work/$run.csv"
+done
+if ! cmp -s "$work/res_serial.csv" "$work/res_mpi.csv"; then
+  echo "summary.csv differs from the serial run's:"
+  diff "$work/res_serial.csv" "$work/res_mpi.csv" | head -6
+  grep -h "resum\|checkpoint\|interrupt" "$work"/res_mpi/case_*/run.log | head -20
+  exit 1
+fi
+for c in 000 001 002 003; do
+  cmp "$work/res_serial/case_$c/drop/bed_final.h5" "$work/res_mpi/case_$c/drop/bed_final.h5"
+  cmp "$work/res_serial/case_$c/drop/timeseries.csv" "$work/res_mpi/case_$c/drop/timeseries.csv"
+done
+grep -q "going on from checkpoint" "$work"/res_mpi/case_*/run.log ||
+  { echo "no case went on from a checkpoint"; exit 1; }
+echo "mpirun -n 2, interrupted and resumed: as the serial run"

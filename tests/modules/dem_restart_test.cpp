@@ -120,6 +120,33 @@ TEST(DemRestart, ResumingTheStateContinuesBitForBit) {
   }
 }
 
+// A state saved just before a rebuild that re-sorts the bodies (the engine's grid of
+// the last rebuild is not in the state, and the sort once took its cell size from it:
+// resumed in that window, a run went another way; found by mpi_sweep.sh's resume).
+TEST(DemRestart, AStateSavedJustBeforeASortingRebuildContinuesBitForBit) {
+  for (int threads : {1, 2}) {
+    Mixed m(threads);
+    m.s.sort_every = 2;  // rebuilds 1, 3, 5, ... sort
+    Engine a(m.b, m.mats, m.s, m.walls);
+    a.step(500);
+    while (a.stats().rebuilds % 2 != 0)  // the next rebuild sorts
+      a.step(1);
+    const long long rebuilds = a.stats().rebuilds;
+    const EngineState st = a.state();
+    const BodyStore at_save = a.bodies();
+    const long long steps = a.stepCount();
+    while (a.stats().rebuilds < rebuilds + 3)
+      a.step(1);
+    const long long more = a.stepCount() - steps;
+    Engine b(at_save, m.mats, m.s, m.walls, &st);
+    ASSERT_TRUE(b.resumedExactly());
+    b.step(more);
+    EXPECT_EQ(a.stats().rebuilds, b.stats().rebuilds);
+    expectSameBodies(a.bodies(), b.bodies());
+    EXPECT_EQ(a.contactCount(), b.contactCount());
+  }
+}
+
 // Resumed with one body gone (so not exactly), every touching contact whose two sides
 // are still there keeps its tangential spring: the restored springs are the saved ones
 // advanced by the constructor's one force evaluation (well within 1 %); without the
