@@ -464,23 +464,41 @@ void writeBedFile(const BedProduct& bed, const MaterialTable& mats, const std::s
   cleanup.done = true;
 }
 
+namespace {
+
+// The root attributes every bed file has: the format and a version this build reads.
+void checkHeader(const Reader& r, hid_t file, const std::string& path) {
+  if (r.text(file, "format") != "powderbed-bed") r.fail("wrong format attribute");
+  const double version = r.attr("format_version", 1)[0];
+  if (!(version >= 1 && version <= kFormatVersion)) {
+    char v[32];
+    std::snprintf(v, sizeof v, "%g", version);
+    throw std::runtime_error(path + ": bed file format version " + v +
+                             " is not one this build reads (1 to " +
+                             std::to_string(kFormatVersion) + "); use a newer powderbed");
+  }
+}
+
+}  // namespace
+
+void checkBedFileHeader(const std::string& path) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  if (!std::filesystem::exists(path)) throw std::runtime_error(path + ": no such bed file");
+  Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  if (file.id < 0) throw std::runtime_error(path + ": not an HDF5 file");
+  Reader r{file, path};
+  checkHeader(r, file, path);
+  for (const char* group : {"bodies", "materials"})
+    if (H5Lexists(file, group, H5P_DEFAULT) <= 0) r.fail(std::string("missing group ") + group);
+}
+
 BedProduct readBedFile(const std::string& path, MaterialTable& mats, BedExtra* extra) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   if (!std::filesystem::exists(path)) throw std::runtime_error(path + ": no such bed file");
   Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (file.id < 0) throw std::runtime_error(path + ": not an HDF5 file");
   Reader r{file, path};
-  if (r.text(file, "format") != "powderbed-bed") r.fail("wrong format attribute");
-  {
-    const double version = r.attr("format_version", 1)[0];
-    if (!(version >= 1 && version <= kFormatVersion)) {
-      char v[32];
-      std::snprintf(v, sizeof v, "%g", version);
-      throw std::runtime_error(path + ": bed file format version " + v +
-                               " is not one this build reads (1 to " +
-                               std::to_string(kFormatVersion) + "); use a newer powderbed");
-    }
-  }
+  checkHeader(r, file, path);
   BedProduct bed;
   bed.time = r.attr("time", 1)[0];
   bed.layer = static_cast<int>(r.attr("layer", 1)[0]);
@@ -699,6 +717,12 @@ void registerLoadBedModule(ModuleRegistry& registry) {
     if (p.string("file").empty()) throw ParamError("file", "give the bed file to read");
     if (!std::filesystem::is_regular_file(p.string("file")))
       throw ParamError("file", "no bed file at '" + p.string("file") + "'");
+    // Its header now, so that validate refuses what is not a bed this build reads.
+    try {
+      checkBedFileHeader(p.string("file"));
+    } catch (const std::exception& e) {
+      throw ParamError("file", e.what());
+    }
     return std::make_unique<LoadBedModule>(p.string("file"));
   };
   registry.add(std::move(m));

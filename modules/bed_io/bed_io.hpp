@@ -35,6 +35,10 @@ void writeBedFile(const BedProduct& bed, const MaterialTable& materials, const s
 /// Reads a bed file. Its materials are matched by name in `materials` (added when
 /// absent) and body material ids remapped. `extra`, if given, gets group `extra` (empty
 /// when the file has none). Throws std::runtime_error naming the file and what is wrong.
+/// Checks that `path` is a bed file this build reads (format, version, the groups every
+/// bed has) without reading its bodies: what `validate` can know. Throws
+/// std::runtime_error naming the file.
+void checkBedFileHeader(const std::string& path);
 BedProduct readBedFile(const std::string& path, MaterialTable& materials,
                        BedExtra* extra = nullptr);
 

@@ -399,6 +399,45 @@ TEST(BedFile, ANewerFormatVersionIsRefused) {
   }
 }
 
+// load_bed's file is checked by validate: a newer format version, or a file that is not
+// a bed at all, is refused by key before anything runs (they failed at run time).
+TEST(BedFile, LoadBedChecksItsFileAtValidate) {
+  powderbed::testing::TempDir tmp("bedvalidate");
+  MaterialTable mats;
+  BedProduct bed;
+  bed.bodies.addSphere({0, 0, 0}, 10e-6, mats.find("PA12"), 1020.0);
+  const std::string good = (tmp.path() / "good.h5").string();
+  const std::string newer = (tmp.path() / "newer.h5").string();
+  writeBedFile(bed, mats, good);
+  writeBedFile(bed, mats, newer);
+  {
+    const hid_t file = H5Fopen(newer.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    ASSERT_GE(file, 0);
+    const hid_t a = H5Aopen(file, "format_version", H5P_DEFAULT);
+    const double v = 999;
+    H5Awrite(a, H5T_NATIVE_DOUBLE, &v);
+    H5Aclose(a);
+    H5Fclose(file);
+  }
+  const std::string text = tmp.write("notes.h5", "not an HDF5 file\n");
+  ModuleRegistry reg;
+  initialize(reg);
+  auto problems = [&](const std::string& f) {
+    const PipelineSpec spec = powderbed::testing::pipelineFromText(
+        "nodes:\n  old: {module: load_bed, params: {file: '" + f + "'}}\n");
+    std::string out;
+    for (const auto& d : validatePipeline(spec, reg))
+      out += d.str() + "\n";
+    return out;
+  };
+  EXPECT_EQ(problems(good), "");
+  const std::string v = problems(newer);
+  EXPECT_NE(v.find("key 'file': " + newer + ": bed file format version 999"), std::string::npos)
+      << v;
+  const std::string n = problems(text);
+  EXPECT_NE(n.find("key 'file': " + text + ": not an HDF5 file"), std::string::npos) << n;
+}
+
 // Contact indices out of range are named as read, not as 18446744073709551609 later.
 TEST(BedFile, AContactNamingAMissingBodyIsRefused) {
   powderbed::testing::TempDir tmp("bedcontact");
