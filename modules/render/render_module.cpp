@@ -15,6 +15,7 @@
 #include "render/bed_view.hpp"
 #include "render/charts.hpp"
 #include "render/report.hpp"
+#include "render/web_view.hpp"
 #include "vdb_analyser/analyser.hpp"
 
 namespace powderbed {
@@ -27,6 +28,7 @@ struct RenderConfig {
   std::vector<std::string> views;  // empty: auto
   render::ViewOptions opt;
   bool charts = true;
+  bool web_view = true;
   std::string animation_from;  // node folder (relative to the run) with bed_*.h5
   std::string animation_view = "slab";
   int fps = 10;
@@ -91,6 +93,10 @@ class RenderModule final : public Module {
       images->files.push_back(png);
       ctx.info("rendered " + png + " (" + std::to_string(r.spheres) + " spheres, " +
                std::to_string(r.fibre_segments) + " fibre segments)");
+    }
+    if (c_.web_view) {
+      const std::size_t n = render::writeWebViewPoints(*bed, (dir / "bed_3d.f32").string());
+      ctx.info("3-D view for the report: " + std::to_string(n) + " spheres in bed_3d.f32");
     }
     if (c_.charts) {
       if (const auto ts = io.input<TimeSeriesProduct>("timeseries"))
@@ -225,6 +231,9 @@ void registerRenderModule(ModuleRegistry& registry) {
           .positive(),
       param::boolean("walls", "draw the recoater, substrate and other walls").def("true"),
       param::boolean("charts", "charts of the connected time series and profile").def("true"),
+      param::boolean("web_view",
+                     "an interactive 3-D view of the bed in report.html (WebGL; bed_3d.f32)")
+          .def("true"),
       param::string("animation_from",
                     "a node folder of this run holding bed_*.h5 snapshots (e.g. spread, with "
                     "snapshots: true): frames are rendered, and joined into spreading.mp4 when "
@@ -260,6 +269,7 @@ void registerRenderModule(ModuleRegistry& registry) {
     if (!p.isAuto("color_max")) c.opt.color_max = p.real("color_max");
     c.opt.walls = p.boolean("walls");
     c.charts = p.boolean("charts");
+    c.web_view = p.boolean("web_view");
     if (p.isSet("animation_from")) c.animation_from = p.string("animation_from");
     c.animation_view = p.string("animation_view");
     c.fps = static_cast<int>(p.integer("fps"));

@@ -15,6 +15,7 @@
 
 #include "render/charts.hpp"
 #include "render/report_html.hpp"
+#include "render/web_view.hpp"
 
 #include "powderbed/output_file.hpp"
 
@@ -74,6 +75,20 @@ std::string writeRunReport(const fs::path& run_dir) {
   if (pngs.empty()) o << "<p>No images (add a <code>render</code> node to the pipeline).</p>\n";
   for (const auto& p : pngs)
     o << figure(p, run_dir);
+
+  // The interactive view of the last bed a render node drew (a repeat's last layer).
+  {
+    std::vector<fs::path> points;
+    if (fs::exists(run_dir))
+      for (auto it = fs::recursive_directory_iterator(run_dir);
+           it != fs::recursive_directory_iterator(); ++it)
+        if (it->is_regular_file() && it->path().filename() == "bed_3d.f32")
+          points.push_back(it->path());
+    std::sort(points.begin(), points.end());
+    if (!points.empty())
+      o << webViewHtml(readAll(points.back()),
+                       fs::relative(points.back(), run_dir).generic_string());
+  }
 
   o << "<h2>Metrics</h2>\n<table><tr><th>node</th><th>metric</th><th>value</th><th>unit</th></"
        "tr>\n";

@@ -2,8 +2,9 @@
 # Opens the reports of three small runs (the quickstart, a sweep, a calibration) in
 # headless Chromium, as a user's browser would: every image on each page must have loaded
 # and decoded (a bad data: URI shows as a broken image) and the browser must have logged
-# nothing to the console (the pages have no script of their own, so any message is a
-# failure: a refused resource, a bad URI). Skipped (77) where Chromium is missing.
+# nothing to the console (the pages' only script is the 3-D view, so any message is a
+# failure: a refused resource, a bad URI); the quickstart's interactive 3-D view (WebGL)
+# must have drawn the bed on its canvas. Skipped (77) where Chromium is missing.
 # usage: report_browser.sh POWDERBED_BINARY SOURCE_DIR
 set -eu
 bin=$1
@@ -28,7 +29,21 @@ window.addEventListener('load', function () {
   for (var i = 0; i < imgs.length; ++i)
     if (!(imgs[i].complete && imgs[i].naturalWidth > 0)) bad.push(imgs[i].alt);
   var d = document.createElement('pre');
-  d.textContent = 'PROBE-RESULT ' + imgs.length + ' ' + bad.length + ' ' + bad.join(' ');
+  // The 3-D view, where the page has one: the share of its pixels that are not the
+  // white background (its context keeps the drawing buffer).
+  var drawn = -1, cv = document.getElementById('pb3d');
+  if (cv) {
+    var gl = cv.getContext('webgl'), px = new Uint8Array(4 * cv.width * cv.height);
+    drawn = 0;
+    if (gl) {
+      gl.readPixels(0, 0, cv.width, cv.height, gl.RGBA, gl.UNSIGNED_BYTE, px);
+      for (var k = 0; k < px.length; k += 4)
+        if (px[k] < 250 || px[k + 1] < 250 || px[k + 2] < 250) ++drawn;
+      drawn = Math.round(1000 * drawn / (cv.width * cv.height));
+    }
+  }
+  d.textContent = 'PROBE-RESULT ' + imgs.length + ' ' + bad.length + ' ' + drawn + ' ' +
+      bad.join(' ');
   document.body.appendChild(d);
 });
 </script>
@@ -40,7 +55,9 @@ for page in quick/report.html sweep/report.html sweep/case_000/report.html cal/r
   awk -v f="$work/probe.html" '/<\/body>/ { while ((getline l < f) > 0) print l; close(f) } { print }' \
     "$work/$page" > "$probe"
   expected=$(grep -o '<img ' "$work/$page" | wc -l)
-  timeout 120 "$browser" --headless --no-sandbox --disable-gpu --virtual-time-budget=10000 \
+  # Software WebGL (SwiftShader): there is no GPU, and the pages are the test's own.
+  timeout 120 "$browser" --headless --no-sandbox --disable-gpu --enable-unsafe-swiftshader \
+    --virtual-time-budget=10000 \
     --user-data-dir="$work/profile" --enable-logging=stderr --v=0 \
     --dump-dom "file://$probe" > "$work/dom.html" 2> "$work/browser.log" || true
   result=$(grep -o 'PROBE-RESULT [^<]*' "$work/dom.html" | tail -n 1 || true)
@@ -52,9 +69,15 @@ for page in quick/report.html sweep/report.html sweep/case_000/report.html cal/r
   if [ "$2" != "$expected" ] || [ "$3" != 0 ]; then
     echo "FAIL $page: $2 of $expected images seen, $3 broken: $*"; fail=1
   fi
-  if grep -q 'CONSOLE' "$work/browser.log"; then
-    echo "FAIL $page: console messages:"; grep 'CONSOLE' "$work/browser.log" | head -n 5; fail=1
+  # The quickstart's report has the 3-D view: at least 2 % of its canvas drawn.
+  if [ "$page" = quick/report.html ] && [ "$4" -lt 20 ]; then
+    echo "FAIL $page: the 3-D view drew on $4 per mille of its canvas"; fail=1
   fi
-  [ "$fail" = 0 ] && echo "ok $page: $2 images, all decoded, no console message"
+  # (The driver's note that the probe's own readPixels stalls the pipeline is no fault.)
+  grep 'CONSOLE' "$work/browser.log" | grep -v 'GPU stall due to ReadPixels' > "$work/console.log" || true
+  if [ -s "$work/console.log" ]; then
+    echo "FAIL $page: console messages:"; head -n 5 "$work/console.log"; fail=1
+  fi
+  [ "$fail" = 0 ] && echo "ok $page: $2 images, all decoded, 3-D view $4 per mille drawn (-1: none), no console message"
 done
 exit $fail
