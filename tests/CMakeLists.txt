@@ -131,6 +131,12 @@ if(TARGET powderbed::dem AND TARGET powderbed::generator)
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/read_bed_python.sh $<TARGET_FILE:powderbed> ${PROJECT_SOURCE_DIR})
   set_tests_properties(read_bed_python PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 endif()
+# The .glb export against the Khronos glTF validator (npm); skipped without node and npm.
+if(TARGET powderbed::export AND TARGET powderbed::dem)
+  add_test(NAME gltf_validate
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/gltf_validate.sh $<TARGET_FILE:powderbed> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(gltf_validate PROPERTIES TIMEOUT 400 SKIP_RETURN_CODE 77)
+endif()
 # The reports in a real browser (headless Chromium; scripts/test.sh installs it).
 if(TARGET powderbed::spread AND TARGET powderbed::render AND TARGET powderbed::vdb_analyser)
   add_test(NAME report_browser

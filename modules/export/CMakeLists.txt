@@ -1,6 +1,6 @@
 find_package(HDF5 COMPONENTS C)
-# The exporter: OpenVDB, HDF5 + XDMF, VTK XML, LIGGGHTS dump, CSV.
-add_library(powderbed_export export.cpp export_module.cpp)
+# The exporter: OpenVDB, HDF5 + XDMF, VTK XML, LIGGGHTS dump, CSV, glTF.
+add_library(powderbed_export export.cpp gltf.cpp export_module.cpp)
 add_library(powderbed::export ALIAS powderbed_export)
 target_include_directories(powderbed_export PUBLIC ${PROJECT_SOURCE_DIR}/modules)
 target_include_directories(powderbed_export SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})

@@ -31,6 +31,10 @@ void writeLiggghtsDump(const std::vector<ListSphere>& s, const BedProduct& bed, 
                        const std::string& path);
 /// CSV with the header `x,y,z,r` (scale 1: metres; 1e6: micrometres).
 void writeParticleCsv(const std::vector<ListSphere>& s, double scale, const std::string& path);
+/// glTF 2.0 binary (.glb), metres: one unit icosphere (42 vertices) per kind (sphere,
+/// clump member, fibre; each its own colour) and one node per sphere that places and
+/// scales it, under one root node "bed". Opens in Blender, three.js and other viewers.
+void writeGltf(const std::vector<ListSphere>& s, const std::string& path);
 /// VTK poly data (.vtp) of the sphere centres, micrometres, with radius, body id, kind,
 /// material and velocity as point data (ParaView: Glyph by radius).
 void writeParticlesVtp(const std::vector<ListSphere>& s, const std::string& path);

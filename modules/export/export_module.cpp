@@ -12,7 +12,7 @@ namespace powderbed {
 namespace {
 
 struct ExportConfig {
-  bool vdb = true, hdf5 = true, vti = true, vtp = true, liggghts = true, csv = true;
+  bool vdb = true, hdf5 = true, vti = true, vtp = true, liggghts = true, csv = true, gltf = true;
   double fibre_spacing = 0.5;  // fibre radii
   double list_scale = 1.0;     // 1: m, 1e6: um
   double voxel_um = 1.5;       // when no grids come in
@@ -54,6 +54,10 @@ class ExportModule final : public Module {
     if (c_.vtp) {
       exporter::writeParticlesVtp(spheres, base + "_particles.vtp");
       written.push_back(base + "_particles.vtp");
+    }
+    if (c_.gltf) {
+      exporter::writeGltf(spheres, base + ".glb");
+      written.push_back(base + ".glb");
     }
 
     if (c_.vdb || c_.hdf5 || c_.vti) {
@@ -142,6 +146,10 @@ void registerExportModule(ModuleRegistry& registry) {
       param::boolean("liggghts", "LIGGGHTS dump <prefix>.liggghts: x y z radius id type")
           .def("true"),
       param::boolean("csv", "CSV <prefix>_particles.csv: x,y,z,r").def("true"),
+      param::boolean("gltf",
+                     "glTF 2.0 <prefix>.glb: a sphere mesh per particle sphere, metres "
+                     "(Blender, web viewers)")
+          .def("true"),
       param::choice("particle_units", {"m", "um"}, "units of the dump and the CSV").def("m"),
       param::real("fibre_sphere_spacing", UnitKind::kDimensionless,
                   "fibres become chains of spheres of their radius this many radii apart (0.5: "
@@ -162,6 +170,7 @@ void registerExportModule(ModuleRegistry& registry) {
     c.vtp = p.boolean("vtp");
     c.liggghts = p.boolean("liggghts");
     c.csv = p.boolean("csv");
+    c.gltf = p.boolean("gltf");
     c.list_scale = p.string("particle_units") == "um" ? 1e6 : 1.0;
     c.fibre_spacing = p.real("fibre_sphere_spacing");
     c.voxel_um = p.real("voxel_size") * 1e6;

@@ -1,6 +1,7 @@
 # A small drop of PA12 clumps and glass fibres onto a plate, for the post-processing test
 # (tests/cli/read_bed_python.sh): docs/examples/read_bed.py reads its bed_final.h5 with
-# h5py, and its counts, time and kinetic energy must be the run's own metrics.
+# h5py, and its counts, time and kinetic energy must be the run's own metrics; its
+# export/bed.glb is checked by the Khronos glTF validator (tests/cli/gltf_validate.sh).
 pipeline: {name: post_processing, seed: 5}
 nodes:
   cloud:
@@ -32,3 +33,7 @@ nodes:
       snapshots: false
       walls:
         - {name: plate, shape: plane, position: [0 um, 0 um, 0 um]}
+  export:
+    module: export
+    inputs: {bed: drop.bed}
+    params: {vdb: false, hdf5: false, vti: false, vtp: false, liggghts: false}

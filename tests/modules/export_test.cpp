@@ -5,13 +5,20 @@
 
 #include <hdf5.h>
 
+#include <array>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include <vtkDataArray.h>
+#include <vtkDataObjectTreeIterator.h>
+#ifdef POWDERBED_HAVE_VTK_GLTF
+#include <vtkGLTFReader.h>
+#endif
 #include <vtkImageData.h>
+#include <vtkMultiBlockDataSet.h>
 #include <vtkNew.h>
 #include <vtkPointData.h>
 #include <vtkPolyData.h>
@@ -320,6 +327,50 @@ TEST(Export, VtpHoldsEverySphereWithItsRadius) {
     EXPECT_DOUBLE_EQ(p[0], s[i].p[0] * 1e6);
   }
   EXPECT_NE(pd->GetPointData()->GetArray("velocity_m_per_s"), nullptr);
+}
+
+// The .glb is glTF 2.0 as VTK's own reader understands it: one mesh per sphere of the
+// list, centred on it, of its radius (the icosphere reaches the unit sphere on the axes).
+TEST(Export, GltfHoldsEverySphereWhereItIs) {
+  const BedProduct bed = smallBed();
+  const auto s = expandToSpheres(bed.bodies, frameOf(bed), 1.0);
+  const testing::TempDir tmp_export_gltf("export_gltf");
+  const fs::path file = tmp_export_gltf.path() / "bed.glb";
+  writeGltf(s, file.string());
+  const std::string bytes = testing::readFile(file);
+  ASSERT_GE(bytes.size(), 28u);
+  EXPECT_EQ(bytes.substr(0, 4), "glTF");
+  std::uint32_t version = 0, length = 0;
+  std::memcpy(&version, bytes.data() + 4, 4);
+  std::memcpy(&length, bytes.data() + 8, 4);
+  EXPECT_EQ(version, 2u);
+  EXPECT_EQ(length, bytes.size());
+  EXPECT_EQ(bytes.substr(16, 4), "JSON");
+#ifdef POWDERBED_HAVE_VTK_GLTF
+  vtkNew<vtkGLTFReader> r;
+  r->SetFileName(file.string().c_str());
+  r->Update();
+  vtkNew<vtkDataObjectTreeIterator> it;
+  it->SetDataSet(r->GetOutput());
+  it->VisitOnlyLeavesOn();
+  std::vector<std::array<double, 6>> boxes;
+  for (it->InitTraversal(); !it->IsDoneWithTraversal(); it->GoToNextItem()) {
+    auto* pd = vtkPolyData::SafeDownCast(it->GetCurrentDataObject());
+    ASSERT_NE(pd, nullptr);
+    EXPECT_EQ(pd->GetNumberOfPoints(), 42);
+    EXPECT_EQ(pd->GetNumberOfPolys(), 80);
+    std::array<double, 6> b{};
+    pd->GetBounds(b.data());
+    boxes.push_back(b);
+  }
+  ASSERT_EQ(boxes.size(), s.size());
+  for (std::size_t i = 0; i < s.size(); ++i)
+    for (int k = 0; k < 3; ++k) {
+      const double lo = boxes[i][2 * k], hi = boxes[i][2 * k + 1];
+      EXPECT_NEAR(0.5 * (lo + hi), s[i].p[k], 1e-6 * s[i].r) << i << " axis " << k;
+      EXPECT_NEAR(0.5 * (hi - lo), s[i].r, 1e-6 * s[i].r) << i << " axis " << k;
+    }
+#endif
 }
 
 }  // namespace
