@@ -479,26 +479,28 @@ void checkHeader(const Reader& r, hid_t file, const std::string& path) {
   }
 }
 
-}  // namespace
-
-void checkBedFileHeader(const std::string& path) {
+// Opens a bed file for reading, its header checked; the caller closes it.
+hid_t openBed(const std::string& path) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   if (!std::filesystem::exists(path)) throw std::runtime_error(path + ": no such bed file");
   Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (file.id < 0) throw std::runtime_error(path + ": not an HDF5 file");
+  checkHeader(Reader{file, path}, file, path);
+  return file.release();
+}
+
+}  // namespace
+
+void checkBedFileHeader(const std::string& path) {
+  Id file(openBed(path), H5Fclose);
   Reader r{file, path};
-  checkHeader(r, file, path);
   for (const char* group : {"bodies", "materials"})
     if (H5Lexists(file, group, H5P_DEFAULT) <= 0) r.fail(std::string("missing group ") + group);
 }
 
 BedProduct readBedFile(const std::string& path, MaterialTable& mats, BedExtra* extra) {
-  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  if (!std::filesystem::exists(path)) throw std::runtime_error(path + ": no such bed file");
-  Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
-  if (file.id < 0) throw std::runtime_error(path + ": not an HDF5 file");
+  Id file(openBed(path), H5Fclose);
   Reader r{file, path};
-  checkHeader(r, file, path);
   BedProduct bed;
   bed.time = r.attr("time", 1)[0];
   bed.layer = static_cast<int>(r.attr("layer", 1)[0]);

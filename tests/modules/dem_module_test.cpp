@@ -374,6 +374,18 @@ TEST(DemModuleCli, HangupAndUsr1StopTheRunAndKeepItsOutput) {
 
 // A bed file from a newer format is refused with the file and the versions, not read as
 // if it were this one (issue 19).
+namespace {
+// Rewrites a bed file's format_version attribute.
+void setFormatVersion(const std::string& path, double v) {
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  ASSERT_GE(file, 0);
+  const hid_t a = H5Aopen(file, "format_version", H5P_DEFAULT);
+  H5Awrite(a, H5T_NATIVE_DOUBLE, &v);
+  H5Aclose(a);
+  H5Fclose(file);
+}
+}  // namespace
+
 TEST(BedFile, ANewerFormatVersionIsRefused) {
   powderbed::testing::TempDir tmp("bedversion");
   MaterialTable mats;
@@ -381,15 +393,7 @@ TEST(BedFile, ANewerFormatVersionIsRefused) {
   bed.bodies.addSphere({0, 0, 0}, 10e-6, mats.find("PA12"), 1020.0);
   const std::string f = (tmp.path() / "new.h5").string();
   writeBedFile(bed, mats, f);
-  {
-    const hid_t file = H5Fopen(f.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
-    ASSERT_GE(file, 0);
-    const hid_t a = H5Aopen(file, "format_version", H5P_DEFAULT);
-    const double v = 999;
-    H5Awrite(a, H5T_NATIVE_DOUBLE, &v);
-    H5Aclose(a);
-    H5Fclose(file);
-  }
+  setFormatVersion(f, 999);
   try {
     readBedFile(f, mats);
     FAIL();
@@ -410,15 +414,7 @@ TEST(BedFile, LoadBedChecksItsFileAtValidate) {
   const std::string newer = (tmp.path() / "newer.h5").string();
   writeBedFile(bed, mats, good);
   writeBedFile(bed, mats, newer);
-  {
-    const hid_t file = H5Fopen(newer.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
-    ASSERT_GE(file, 0);
-    const hid_t a = H5Aopen(file, "format_version", H5P_DEFAULT);
-    const double v = 999;
-    H5Awrite(a, H5T_NATIVE_DOUBLE, &v);
-    H5Aclose(a);
-    H5Fclose(file);
-  }
+  setFormatVersion(newer, 999);
   const std::string text = tmp.write("notes.h5", "not an HDF5 file\n");
   ModuleRegistry reg;
   initialize(reg);
