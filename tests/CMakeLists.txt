@@ -68,7 +68,7 @@ if(TARGET powderbed::aor)
   add_dependencies(aor_tests powderbed)
 endif()
 if(TARGET powderbed::dem)
-  powderbed_add_test(dem_module_tests modules/dem_module_test.cpp)
+  powderbed_add_test(dem_module_tests modules/dem_module_test.cpp modules/calibrate_dem_test.cpp)
   target_link_libraries(dem_module_tests PRIVATE powderbed::modules powderbed::bed_io)
   # The bed-file tests edit a file's attributes with HDF5 directly.
   find_package(HDF5 COMPONENTS C REQUIRED)
