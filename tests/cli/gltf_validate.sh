@@ -7,7 +7,7 @@
 set -eu
 bin=$1
 src=$2
-npm_dir=${POWDERBED_NPM_DIR:-$HOME/.cache/powderbed-npm}
+npm_dir=${POWDERBED_NPM_DIR:-${HOME:-/tmp}/.cache/powderbed-npm}
 if ! command -v node >/dev/null || ! command -v npm >/dev/null; then
   echo "SKIP: no node/npm (apt-get install nodejs npm)"; exit 77
 fi
