@@ -473,6 +473,7 @@ std::vector<SweepCase> expandSweep(const PipelineSpec& spec) {
       combos.emplace_back(axes.size(), c);
   }
   std::vector<Diagnostic> errors;
+  std::set<std::string> seen_errors;
   for (std::size_t c = 0; c < combos.size(); ++c) {
     ConfigNode root = spec.root;
     auto& entries = root.entries();
@@ -491,13 +492,10 @@ std::vector<SweepCase> expandSweep(const PipelineSpec& spec) {
       }
       sc.spec = parsePipeline(root, spec.file);
     } catch (const ConfigError& e) {
-      // The same key fails the same way in every case: report it once.
-      for (const auto& d : e.diagnostics()) {
-        bool seen = false;
-        for (const auto& o : errors)
-          seen = seen || o.str() == d.str();
-        if (!seen) errors.push_back(d);
-      }
+      // The same key fails the same way in every case: report it once (a set, not a
+      // scan: a fuzzed file of 2 KB made 50 cases x 150 problems, 10 s under ASan).
+      for (const auto& d : e.diagnostics())
+        if (seen_errors.insert(d.str()).second) errors.push_back(d);
       continue;
     }
     sc.spec.name = spec.name;

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include "powderbed/config_tree.hpp"
 #include "test_util.hpp"
 
@@ -167,4 +169,23 @@ TEST(ConfigTree, AMessageQuotingAMegabyteIsCut) {
   d.key.clear();
   d.message = "no file " + path;
   EXPECT_EQ(d.str(), "f.yaml:3:7: no file " + path);
+}
+
+// A file the config fuzzer made (fuzz/run.sh config, 2026-12-16): a sweep of about 50
+// malformed values over a broken pipeline. Every problem is reported once, however many
+// cases repeat it (they were compared pairwise: 10 s under ASan).
+TEST(ConfigTree, ASweepOfBadValuesReportsEachProblemOnce) {
+  const std::string f =
+      std::string(POWDERBED_SOURCE_DIR) + "/tests/data/fuzz/config/sweep_of_bad_values.yaml";
+  std::vector<Diagnostic> all;
+  try {
+    const PipelineSpec spec = parsePipeline(loadConfigFile(f), f);
+    (void)expandSweep(spec);
+  } catch (const ConfigError& e) {
+    all = e.diagnostics();
+  }
+  ASSERT_FALSE(all.empty());
+  std::set<std::string> unique;
+  for (const auto& d : all)
+    EXPECT_TRUE(unique.insert(d.str()).second) << "twice: " << d.str();
 }
