@@ -175,17 +175,18 @@ TEST(ConfigTree, AMessageQuotingAMegabyteIsCut) {
 // malformed values over a broken pipeline. Every problem is reported once, however many
 // cases repeat it (they were compared pairwise: 10 s under ASan).
 TEST(ConfigTree, ASweepOfBadValuesReportsEachProblemOnce) {
-  const std::string f =
-      std::string(POWDERBED_SOURCE_DIR) + "/tests/data/fuzz/config/sweep_of_bad_values.yaml";
-  std::vector<Diagnostic> all;
-  try {
-    const PipelineSpec spec = parsePipeline(loadConfigFile(f), f);
-    (void)expandSweep(spec);
-  } catch (const ConfigError& e) {
-    all = e.diagnostics();
+  for (const char* name : {"sweep_of_bad_values.yaml", "two_axis_sweep_of_bad_values.yaml"}) {
+    const std::string f = std::string(POWDERBED_SOURCE_DIR) + "/tests/data/fuzz/config/" + name;
+    std::vector<Diagnostic> all;
+    try {
+      const PipelineSpec spec = parsePipeline(loadConfigFile(f), f);
+      (void)expandSweep(spec);
+    } catch (const ConfigError& e) {
+      all = e.diagnostics();
+    }
+    ASSERT_FALSE(all.empty()) << name;
+    std::set<std::string> unique;
+    for (const auto& d : all)
+      EXPECT_TRUE(unique.insert(d.str()).second) << name << ": twice: " << d.str();
   }
-  ASSERT_FALSE(all.empty());
-  std::set<std::string> unique;
-  for (const auto& d : all)
-    EXPECT_TRUE(unique.insert(d.str()).second) << "twice: " << d.str();
 }
