@@ -116,6 +116,13 @@ class Calibrator {
     return u;
   }
 
+  // The experiment of case k of a batch: calibrationCases() lays out every point's
+  // cases experiment by experiment, `replicates` seeds each.
+  std::size_t experimentOf(std::size_t k) const {
+    const std::size_t reps = static_cast<std::size_t>(c_.replicates);
+    return (k % (c_.experiments.size() * reps)) / reps;
+  }
+
   bool budgetLeft() const { return static_cast<int>(evals_.size()) < c_.max_evaluations; }
   const Evaluation* best() const;
   const Evaluation* firstWithin() const {
@@ -179,9 +186,7 @@ void Calibrator::checkMetricNames(const std::vector<SweepCase>& cases,
     // The first finished case of the target's experiment tells what the pipeline gives.
     for (std::size_t i = 0; i < cases.size(); ++i) {
       if (!results[i] || results[i]->status != RunResult::Status::kOk) continue;
-      const std::string& exp = c_.experiments[tg.experiment].name;
-      const std::string leaf = cases[i].name.substr(cases[i].name.find('/') + 1);
-      if (!exp.empty() && leaf.rfind(exp + "_", 0) != 0) continue;
+      if (experimentOf(i) != tg.experiment) continue;
       const std::string node = tg.metric.substr(0, tg.metric.rfind('.'));
       std::string names;
       bool found = false;
@@ -232,10 +237,8 @@ std::vector<std::size_t> Calibrator::evaluate(const std::vector<std::vector<doub
     double sum = 0.0;
     for (const auto& tg : c_.targets) {
       std::vector<double> v;
-      const std::string& exp = c_.experiments[tg.experiment].name;
       for (std::size_t k = first_case[i]; k < first_case[i + 1]; ++k) {
-        const std::string leaf = cases[k].name.substr(cases[k].name.find('/') + 1);
-        if (!exp.empty() && leaf.rfind(exp + "_", 0) != 0) continue;
+        if (experimentOf(k) != tg.experiment) continue;
         for (const auto& m : results[k]->metrics)
           if (m.node + "." + m.metric.name == tg.metric) v.push_back(m.metric.value);
       }

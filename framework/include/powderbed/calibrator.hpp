@@ -15,7 +15,8 @@
 namespace powderbed {
 
 /// The inner pipeline's runs of one evaluation at parameter values `x` (SI, in the order
-/// of the parameters): one case per experiment and replicate, named
+/// of the parameters): one case per experiment and replicate, experiment by experiment
+/// (the calibrator finds a case's experiment from its place), named
 /// "<folder>/[<experiment>_]seed<N>". Throws ConfigError when a parameter or an
 /// experiment's key does not apply to the pipeline.
 std::vector<SweepCase> calibrationCases(const PipelineSpec& spec, const std::vector<double>& x,
