@@ -67,7 +67,7 @@ std::string writeRunReport(const fs::path& run_dir) {
   }
 
   o << "<h2>Images</h2>\n";
-  auto pngs = pngsUnder(run_dir, {run_dir / "report"});
+  auto pngs = filesUnder(run_dir, ".png", {run_dir / "report"});
   // Views before charts, each group in path order.
   std::stable_partition(pngs.begin(), pngs.end(), [](const fs::path& p) {
     return p.filename().string().rfind("view_", 0) == 0;
@@ -78,13 +78,7 @@ std::string writeRunReport(const fs::path& run_dir) {
 
   // The interactive view of the last bed a render node drew (a repeat's last layer).
   {
-    std::vector<fs::path> points;
-    if (fs::exists(run_dir))
-      for (auto it = fs::recursive_directory_iterator(run_dir);
-           it != fs::recursive_directory_iterator(); ++it)
-        if (it->is_regular_file() && it->path().filename() == "bed_3d.f32")
-          points.push_back(it->path());
-    std::sort(points.begin(), points.end());
+    const auto points = filesUnder(run_dir, "/bed_3d.f32");
     if (!points.empty())
       o << webViewHtml(readAll(points.back()),
                        fs::relative(points.back(), run_dir).generic_string());

@@ -76,8 +76,8 @@ std::string versions() {
   return o.str();
 }
 
-// PNG files under `dir` (not in `skip`), sorted by path.
-std::vector<fs::path> pngsUnder(const fs::path& dir, const std::set<fs::path>& skip) {
+std::vector<fs::path> filesUnder(const fs::path& dir, const std::string& suffix,
+                                 const std::set<fs::path>& skip) {
   std::vector<fs::path> out;
   if (!fs::exists(dir)) return out;
   for (auto it = fs::recursive_directory_iterator(dir); it != fs::recursive_directory_iterator();
@@ -86,7 +86,10 @@ std::vector<fs::path> pngsUnder(const fs::path& dir, const std::set<fs::path>& s
       it.disable_recursion_pending();
       continue;
     }
-    if (it->is_regular_file() && it->path().extension() == ".png") out.push_back(it->path());
+    const std::string name = it->path().generic_string();
+    if (it->is_regular_file() && name.size() >= suffix.size() &&
+        name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0)
+      out.push_back(it->path());
   }
   std::sort(out.begin(), out.end());
   return out;

@@ -17,9 +17,11 @@ std::string base64(const std::string& in);
 extern const char* const kStyle;
 /// The versions table (powderbed, VTK, OpenVDB, compiler).
 std::string versions();
-/// PNG files under `dir` (not in `skip`), sorted by path.
-std::vector<std::filesystem::path> pngsUnder(const std::filesystem::path& dir,
-                                             const std::set<std::filesystem::path>& skip = {});
+/// Files under `dir` whose path ends with `suffix` (".png", or "/bed_3d.f32" for that
+/// name), not inside a folder of `skip`, sorted by path.
+std::vector<std::filesystem::path> filesUnder(const std::filesystem::path& dir,
+                                              const std::string& suffix,
+                                              const std::set<std::filesystem::path>& skip = {});
 /// An embedded image linking to its file, captioned with its path relative to `base`.
 std::string figure(const std::filesystem::path& png, const std::filesystem::path& base);
 /// A link to `file` relative to `base`; empty if the file does not exist.
