@@ -38,6 +38,10 @@ powderbed_add_test(module_tests
   modules/lattice_packing_test.cpp
 )
 target_link_libraries(module_tests PRIVATE powderbed::modules powderbed::lattice powderbed::packing_density)
+if(TARGET powderbed::bed_io)  # the quickstart's layer, read back
+  target_link_libraries(module_tests PRIVATE powderbed::bed_io)
+  target_compile_definitions(module_tests PRIVATE POWDERBED_HAVE_BED_IO=1)
+endif()
 
 powderbed_add_test(generator_tests modules/generator_test.cpp)
 

@@ -69,8 +69,10 @@ for page in quick/report.html sweep/report.html sweep/case_000/report.html cal/r
   if [ "$2" != "$expected" ] || [ "$3" != 0 ]; then
     echo "FAIL $page: $2 of $expected images seen, $3 broken: $*"; fail=1
   fi
-  # The quickstart's report has the 3-D view: at least 2 % of its canvas drawn.
-  if [ "$page" = quick/report.html ] && [ "$4" -lt 20 ]; then
+  # The quickstart's report has the 3-D view: at least 0.5 % of its canvas drawn (a view
+  # that draws nothing gives 0; the quickstart's layer, a strip 3 mm long and 0.2 mm
+  # wide seen whole, covers 18 per mille, its 0.6 mm bed before 2026-12-16 covered 120).
+  if [ "$page" = quick/report.html ] && [ "$4" -lt 5 ]; then
     echo "FAIL $page: the 3-D view drew on $4 per mille of its canvas"; fail=1
   fi
   # (The driver's note that the probe's own readPixels stalls the pipeline is no fault.)

@@ -13,6 +13,9 @@
 #include "powderbed/pipeline.hpp"
 #include "run_node.hpp"
 #include "test_util.hpp"
+#ifdef POWDERBED_HAVE_BED_IO
+#include "bed_io/bed_io.hpp"
+#endif
 
 using namespace powderbed;
 
@@ -138,10 +141,36 @@ TEST(Quickstart, SpreadsALayerEndToEndThroughTheRealBinary) {
   const YAML::Node j = YAML::LoadFile(out + "/metrics.json");
   EXPECT_EQ(j["status"].as<std::string>(), "ok");
   const auto m = j["metrics"]["spread"];
-  EXPECT_EQ(m["bodies_in"]["value"].as<int>(), 250);
+  EXPECT_EQ(m["bodies_in"]["value"].as<int>(), 480);
   EXPECT_EQ(m["bodies_in_bed"]["value"].as<int>() + m["bodies_left_domain"]["value"].as<int>(),
-            250);
-  EXPECT_GT(m["bodies_in_bed"]["value"].as<int>(), 50);
+            480);
+  EXPECT_GT(m["bodies_in_bed"]["value"].as<int>(), 200);
+  EXPECT_EQ(m["bodies_lost_behind"]["value"].as<int>(), 0);  // the back wall holds the rear
+  // A steady layer where it is analysed (x = 1000-2750 um, past the pile's start-up): every
+  // 250 um window of substrate holds powder (solid volume = mass / density, by centre)
+  // within half of the range's mean, and the range's mean fills more than a fifth of
+  // H x width. The quickstart before issue 21 left a layer of 0.41 H on 0.6 mm of
+  // substrate, with windows nearly empty.
+#ifdef POWDERBED_HAVE_BED_IO
+  {
+    MaterialTable mats;
+    const BedProduct bed = readBedFile(out + "/spread/bed_final.h5", mats);
+    const double H = 120e-6, width = 200e-6, x0 = 1000e-6, win = 250e-6;
+    std::vector<double> fill(7, 0.0);
+    for (std::size_t i = 0; i < bed.bodies.size(); ++i) {
+      const double x = bed.bodies.px[i];
+      if (x < x0 || x >= x0 + 7 * win || bed.bodies.pz[i] < 0.0) continue;
+      fill[static_cast<std::size_t>((x - x0) / win)] +=
+          bed.bodies.mass[i] / mats[bed.bodies.material[i]].density / (win * width * H);
+    }
+    double mean = 0.0;
+    for (double f : fill)
+      mean += f / 7.0;
+    EXPECT_GT(mean, 0.2);
+    for (std::size_t k = 0; k < fill.size(); ++k)
+      EXPECT_NEAR(fill[k] / mean, 1.0, 0.5) << "window " << k << " of 250 um from x = 1 mm";
+  }
+#endif
   EXPECT_GT(m["recoater_force_peak"]["value"].as<double>(), 0.0);
   EXPECT_TRUE(std::filesystem::exists(out + "/spread/bed_final.h5"));
   EXPECT_TRUE(std::filesystem::exists(out + "/spread/timeseries.csv"));
