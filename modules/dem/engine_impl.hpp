@@ -200,6 +200,17 @@ struct Engine::Impl {
   };
   std::vector<SegPair> es_pairs, ss_pairs;
   std::vector<SegResult> es_res, ss_res;
+  // What the segment contacts read of a segment, refreshed at the start of every
+  // segmentForces() from the nodes (segment(): node a's position and the minimum-image
+  // axis, the same arithmetic): one cache line per segment instead of six, one per node
+  // coordinate. Its radius and material are node a's; `index` is seg_index.
+  struct alignas(64) SegGeom {
+    double ax, ay, az, r;
+    double dx, dy, dz;
+    std::int32_t mat, index;
+  };
+  std::vector<SegGeom> sg;
+  void updateSegmentGeometry();
   std::vector<std::uint64_t> seg_key_old_;
 
   // ---- hot helpers, inline for every part's loops ------------------------------
@@ -279,6 +290,11 @@ struct Engine::Impl {
            static_cast<std::uint64_t>(seg_index[k]);
   }
 
+  // Segment k from its record (updateSegmentGeometry()): the same values as segment().
+  inline void segmentOf(const SegGeom& G, double A[3], double d[3]) const {
+    A[0] = G.ax, A[1] = G.ay, A[2] = G.az;
+    d[0] = G.dx, d[1] = G.dy, d[2] = G.dz;
+  }
   // Element e against segment k, in the frame of the segment's node a (minimum image):
   // A, the axis d, the element's centre X, and the parameter of the closest axis point.
   inline double elementOnSegment(std::size_t e, std::size_t k, double A[3], double d[3],
@@ -289,6 +305,25 @@ struct Engine::Impl {
     X[0] = E.x - A[0], X[1] = E.y - A[1], X[2] = E.z - A[2];
     minImage(X);
     return closestParameterOnSegment({0, 0, 0}, {d[0], d[1], d[2]}, {X[0], X[1], X[2]});
+  }
+  // The same from the segment records, for the contact loops.
+  inline double elementOnSegmentG(std::size_t e, const SegGeom& G, double A[3], double d[3],
+                                  double X[3]) const {
+    segmentOf(G, A, d);
+    const ElementState& E = es[e];
+    X[0] = E.x - A[0], X[1] = E.y - A[1], X[2] = E.z - A[2];
+    minImage(X);
+    return closestParameterOnSegment({0, 0, 0}, {d[0], d[1], d[2]}, {X[0], X[1], X[2]});
+  }
+  inline SegmentClosest segmentsClosestG(const SegGeom& G1, const SegGeom& G2, double A1[3],
+                                         double d1[3], double off[3], double d2[3]) const {
+    double A2[3];
+    segmentOf(G1, A1, d1);
+    segmentOf(G2, A2, d2);
+    off[0] = A2[0] - A1[0], off[1] = A2[1] - A1[1], off[2] = A2[2] - A1[2];
+    minImage(off);
+    return closestPointsOnSegments({0, 0, 0}, {d1[0], d1[1], d1[2]}, {off[0], off[1], off[2]},
+                                   {off[0] + d2[0], off[1] + d2[1], off[2] + d2[2]});
   }
   // Segments k1 and k2 in the frame of k1's node a: A1, d1, k2's start `off` (minimum
   // image) and d2, and the closest points of the two axes.

@@ -252,15 +252,43 @@ inline bool Engine::Impl::contactPair(const double ca[3], double ra, const doubl
   return true;
 }
 
+void Engine::Impl::updateSegmentGeometry() {
+  const std::size_t nb = b.bondCount();
+  sg.resize(nb);
+  forEach(nb, [&](std::size_t k) {
+    double A[3], d[3];
+    segment(k, A, d);
+    SegGeom& G = sg[k];
+    G.ax = A[0], G.ay = A[1], G.az = A[2];
+    G.dx = d[0], G.dy = d[1], G.dz = d[2];
+    const int i = b.bond_a[k];
+    G.r = b.radius[i];
+    G.mat = b.material[i];
+    G.index = seg_index[k];
+  });
+}
+
 void Engine::Impl::segmentForces() {
+  if (b.bondCount() == 0) return;
+  updateSegmentGeometry();  // for bondForces() too
   if (es_pairs.empty() && ss_pairs.empty()) return;
-  forEach(es_pairs.size(), [&](std::size_t p) {
+  // Both sides of a segment pair are read at random: asked for a few pairs ahead (as in
+  // pairForces()).
+  constexpr std::size_t kAhead = 8;
+  const std::size_t nes = es_pairs.size(), nss = ss_pairs.size();
+  forEach(nes, [&](std::size_t p) {
+    if (p + kAhead < nes) {
+      const SegPair& Q = es_pairs[p + kAhead];
+      __builtin_prefetch(&es[Q.a]);
+      __builtin_prefetch(&sg[Q.s]);
+    }
     SegPair& P = es_pairs[p];
     SegResult& R = es_res[p];
     R.touch = 0;
     const std::size_t k = static_cast<std::size_t>(P.s);
+    const SegGeom& G = sg[k];
     double A[3], d[3], X[3];
-    const double xi = elementOnSegment(static_cast<std::size_t>(P.a), k, A, d, X);
+    const double xi = elementOnSegmentG(static_cast<std::size_t>(P.a), G, A, d, X);
     bool touch = false;
     // A node shared by two segments of a fibre is the first one's end: the second
     // does not take contacts there again.
@@ -269,7 +297,7 @@ void Engine::Impl::segmentForces() {
     const double cb[3] = {A[0] + xi * d[0], A[1] + xi * d[1], A[2] + xi * d[2]};
     // Most pairs of the list are apart: they stop here, before the virtual sphere's
     // motion and mass (contactPair's own test, the same arithmetic).
-    if (!(seg_index[k] > 0 && xi <= 0.0) && !apart(ca, cb, E.r + b.radius[b.bond_a[k]])) {
+    if (!(G.index > 0 && xi <= 0.0) && !apart(ca, cb, E.r + G.r)) {
       const std::int32_t ia = e_body[P.a];
       const double va[3] = {E.vx, E.vy, E.vz}, wa[3] = {E.wx, E.wy, E.wz},
                    oa[3] = {E.ox, E.oy, E.oz};
@@ -277,9 +305,8 @@ void Engine::Impl::segmentForces() {
       virtualMotion(k, xi, vb, wb);
       double u[3] = {P.ux, P.uy, P.uz};
       if (!P.touch) u[0] = u[1] = u[2] = 0.0;
-      touch =
-          contactPair(ca, E.r, va, wa, oa, b.mass[ia], b.material[ia], cb, b.radius[b.bond_a[k]],
-                      vb, wb, virtualMass(k, xi), b.material[b.bond_a[k]], u, R);
+      touch = contactPair(ca, E.r, va, wa, oa, b.mass[ia], b.material[ia], cb, G.r, vb, wb,
+                          virtualMass(k, xi), G.mat, u, R);
       if (touch) P.ux = u[0], P.uy = u[1], P.uz = u[2];
     }
     if (!touch) {
@@ -291,28 +318,33 @@ void Engine::Impl::segmentForces() {
     R.touch = 1;
     R.xb = xi;
   });
-  forEach(ss_pairs.size(), [&](std::size_t p) {
+  forEach(nss, [&](std::size_t p) {
+    if (p + kAhead < nss) {
+      const SegPair& Q = ss_pairs[p + kAhead];
+      __builtin_prefetch(&sg[Q.a]);
+      __builtin_prefetch(&sg[Q.s]);
+    }
     SegPair& P = ss_pairs[p];
     SegResult& R = ss_res[p];
     R.touch = 0;
     const std::size_t k1 = static_cast<std::size_t>(P.a), k2 = static_cast<std::size_t>(P.s);
+    const SegGeom &G1 = sg[k1], &G2 = sg[k2];
     double A1[3], d1[3], off[3], d2[3];
-    const SegmentClosest c = segmentsClosest(k1, k2, A1, d1, off, d2);
+    const SegmentClosest c = segmentsClosestG(G1, G2, A1, d1, off, d2);
     bool touch = false;
     const double ca[3] = {A1[0] + c.s * d1[0], A1[1] + c.s * d1[1], A1[2] + c.s * d1[2]};
     const double cb[3] = {A1[0] + off[0] + c.t * d2[0], A1[1] + off[1] + c.t * d2[1],
                           A1[2] + off[2] + c.t * d2[2]};
-    if (!(seg_index[k1] > 0 && c.s <= 0.0) && !(seg_index[k2] > 0 && c.t <= 0.0) &&
-        !apart(ca, cb, b.radius[b.bond_a[k1]] + b.radius[b.bond_a[k2]])) {
+    if (!(G1.index > 0 && c.s <= 0.0) && !(G2.index > 0 && c.t <= 0.0) &&
+        !apart(ca, cb, G1.r + G2.r)) {
       double va[3], wa[3], vb[3], wb[3];
       virtualMotion(k1, c.s, va, wa);
       virtualMotion(k2, c.t, vb, wb);
       const double zero[3] = {0, 0, 0};
       double u[3] = {P.ux, P.uy, P.uz};
       if (!P.touch) u[0] = u[1] = u[2] = 0.0;
-      touch = contactPair(ca, b.radius[b.bond_a[k1]], va, wa, zero, virtualMass(k1, c.s),
-                          b.material[b.bond_a[k1]], cb, b.radius[b.bond_a[k2]], vb, wb,
-                          virtualMass(k2, c.t), b.material[b.bond_a[k2]], u, R);
+      touch = contactPair(ca, G1.r, va, wa, zero, virtualMass(k1, c.s), G1.mat, cb, G2.r, vb, wb,
+                          virtualMass(k2, c.t), G2.mat, u, R);
       if (touch) P.ux = u[0], P.uy = u[1], P.uz = u[2];
     }
     if (!touch) {
@@ -335,17 +367,19 @@ void Engine::Impl::segmentForces() {
     acc[i].tx += wi * t[0], acc[i].ty += wi * t[1], acc[i].tz += wi * t[2];
     acc[j].tx += wj * t[0], acc[j].ty += wj * t[1], acc[j].tz += wj * t[2];
   };
+  // The touch flag is read from the pair (40 bytes; the loops above set it as they set
+  // the result's), not from the 152-byte result.
   for (std::size_t p = 0; p < es_pairs.size(); ++p) {
+    if (!es_pairs[p].touch) continue;
     const SegResult& R = es_res[p];
-    if (!R.touch) continue;
     const std::int32_t ia = e_body[es_pairs[p].a];
     acc[ia].fx += R.f[0], acc[ia].fy += R.f[1], acc[ia].fz += R.f[2];
     acc[ia].tx += R.ta[0], acc[ia].ty += R.ta[1], acc[ia].tz += R.ta[2];
     toNodes(static_cast<std::size_t>(es_pairs[p].s), R.xb, -1.0, R.f, R.tb);
   }
   for (std::size_t p = 0; p < ss_pairs.size(); ++p) {
+    if (!ss_pairs[p].touch) continue;
     const SegResult& R = ss_res[p];
-    if (!R.touch) continue;
     toNodes(static_cast<std::size_t>(ss_pairs[p].a), R.xa, 1.0, R.f, R.ta);
     toNodes(static_cast<std::size_t>(ss_pairs[p].s), R.xb, -1.0, R.f, R.tb);
   }
@@ -357,7 +391,7 @@ void Engine::Impl::bondForces() {
   forEach(nb, [&](std::size_t k) {
     const int i = b.bond_a[k], j = b.bond_b[k];
     double A[3], d[3];
-    segment(k, A, d);
+    segmentOf(sg[k], A, d);  // segmentForces() refreshed it
     const double va[3] = {b.vx[i], b.vy[i], b.vz[i]}, vb[3] = {b.vx[j], b.vy[j], b.vz[j]};
     const double wa[3] = {b.wx[i], b.wy[i], b.wz[i]}, wb[3] = {b.wx[j], b.wy[j], b.wz[j]};
     bond_load[k] = bondForce(d, b.bond_rest_length[k], va, vb, wa, wb, bond_k[k], dt, bond_st[k]);

@@ -76,17 +76,30 @@ void Engine::Impl::pairForces() {
       acc[ib].tx += F.tb[0], acc[ib].ty += F.tb[1], acc[ib].tz += F.tb[2];
     }
   };
+  // The pairs come in the order of side a, so a's state streams from memory while b's is
+  // read at random: its two cache lines are asked for a few pairs ahead (perf put a
+  // quarter of this loop's time on that load).
+  auto run = [&](std::size_t lo, std::size_t hi) {
+    constexpr std::size_t kAhead = 8;
+    for (std::size_t p = lo; p < hi; ++p) {
+      if (p + kAhead < hi) {
+        const std::int32_t nb = pairs[p + kAhead].b;
+        const char* q = reinterpret_cast<const char*>(&E[nb]);
+        __builtin_prefetch(q);
+        __builtin_prefetch(q + 64);
+        __builtin_prefetch(&acc[e_body[nb]], 1);
+      }
+      one(p);
+    }
+  };
   if (parallel) {
 #pragma omp parallel num_threads(threads)
     {
       const int t = omp_get_thread_num();
-      const std::size_t lo = blockStart(np, t), hi = blockStart(np, t + 1);
-      for (std::size_t p = lo; p < hi; ++p)
-        one(p);
+      run(blockStart(np, t), blockStart(np, t + 1));
     }
   } else {
-    for (std::size_t p = 0; p < np; ++p)
-      one(p);
+    run(0, np);
   }
 }
 
