@@ -125,6 +125,53 @@ namespace {
 using ProductPtr = std::shared_ptr<const Product>;
 using PortMap = std::map<std::string, ProductPtr>;
 
+// A repeat's metrics as a table, one row per finished iteration (the layers of a
+// multilayer run: packing density, roughness, mean height, bodies kept and lost ...):
+// `<run>/<repeat>/iterations.csv`, columns `node.metric [unit]` of the inner nodes in the
+// order they were first recorded. Rewritten after every iteration.
+void writeIterationTable(const fs::path& file, const std::string& repeat,
+                         const std::vector<RecordedMetric>& all, long long done) {
+  const std::string prefix = repeat + "[";
+  std::vector<std::pair<std::string, std::string>> cols;  // (node.metric, unit)
+  std::vector<std::vector<std::pair<std::size_t, double>>> rows(static_cast<std::size_t>(done));
+  for (const auto& m : all) {
+    if (m.node.rfind(prefix, 0) != 0) continue;
+    const std::size_t close = m.node.find("].", prefix.size());
+    if (close == std::string::npos) continue;
+    long long k = -1;
+    try {
+      k = std::stoll(m.node.substr(prefix.size(), close - prefix.size()));
+    } catch (const std::exception&) {
+      continue;
+    }
+    if (k < 0 || k >= done) continue;
+    const std::string key = m.node.substr(close + 2) + "." + m.metric.name;
+    std::size_t c = 0;
+    while (c < cols.size() && cols[c].first != key)
+      ++c;
+    if (c == cols.size()) cols.emplace_back(key, m.metric.unit);
+    rows[static_cast<std::size_t>(k)].emplace_back(c, m.metric.value);
+  }
+  std::string csv = "iteration";
+  for (const auto& [key, unit] : cols)
+    csv += "," + csvField(key + " [" + unit + "]");
+  csv += "\n";
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    std::vector<std::string> cells(cols.size());
+    for (const auto& [c, v] : rows[k]) {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%.10g", v);
+      cells[c] = buf;
+    }
+    csv += std::to_string(k);
+    for (const auto& cell : cells)
+      csv += "," + cell;
+    csv += "\n";
+  }
+  fs::create_directories(file.parent_path());
+  writeFileAtomically(file, csv);
+}
+
 struct NodeFailure : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
@@ -274,6 +321,8 @@ struct Executor {
       // Feedback: an output named like an input is that input next time.
       for (auto& in : inputs)
         if (outputs.count(in.first)) in.second = outputs[in.first];
+      writeIterationTable(dir / n.name / "iterations.csv", n.name, shared.metrics->snapshot(),
+                          it + 1);
     }
     f.store[n.name] = outputs;
   }

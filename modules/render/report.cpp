@@ -29,6 +29,67 @@ namespace fs = std::filesystem;
 
 using namespace html_parts;
 
+namespace {
+
+// The metrics of a repeat's iterations side by side (the layers of a multilayer run):
+// one table per repeat, a row per inner node and metric, a column per iteration, for
+// every node recorded as `R[k].node`. The same numbers as `<R>/iterations.csv`.
+std::string iterationTables(const YAML::Node& j) {
+  if (!j["metrics"] || !j["metrics"].IsMap()) return "";
+  struct Table {
+    std::vector<std::pair<std::string, std::string>> rows;  // (node.metric, unit)
+    std::map<std::pair<std::size_t, long long>, std::string> cells;
+    long long iterations = 0;
+  };
+  std::vector<std::pair<std::string, Table>> tables;
+  for (const auto& node : j["metrics"]) {
+    const std::string path = node.first.as<std::string>();
+    const std::size_t open = path.find('['), close = path.find("].");
+    if (open == std::string::npos || close == std::string::npos || close < open + 2) continue;
+    const std::string digits = path.substr(open + 1, close - open - 1);
+    if (digits.size() > 9 ||
+        !std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; }))
+      continue;
+    const std::string repeat = path.substr(0, open), inner = path.substr(close + 2);
+    const long long k = std::stoll(digits);
+    auto t = std::find_if(tables.begin(), tables.end(),
+                          [&](const auto& x) { return x.first == repeat; });
+    if (t == tables.end()) t = tables.insert(tables.end(), {repeat, Table{}});
+    Table& T = t->second;
+    T.iterations = std::max(T.iterations, k + 1);
+    for (const auto& m : node.second) {
+      const std::string key = inner + "." + m.first.as<std::string>();
+      std::size_t r = 0;
+      while (r < T.rows.size() && T.rows[r].first != key)
+        ++r;
+      if (r == T.rows.size())
+        T.rows.emplace_back(key, m.second["unit"] ? m.second["unit"].as<std::string>() : "");
+      T.cells[{r, k}] = m.second["value"] ? m.second["value"].as<std::string>() : "";
+    }
+  }
+  std::ostringstream o;
+  for (const auto& [repeat, T] : tables) {
+    o << "<h2>Per iteration: " << html(repeat) << "</h2>\n<p>" << html(repeat)
+      << "/iterations.csv has the same table, a row per iteration.</p>\n<table><tr><th>metric</th>"
+         "<th>unit</th>";
+    for (long long k = 0; k < T.iterations; ++k)
+      o << "<th>" << k << "</th>";
+    o << "</tr>\n";
+    for (std::size_t r = 0; r < T.rows.size(); ++r) {
+      o << "<tr><td>" << html(T.rows[r].first) << "</td><td>" << html(T.rows[r].second) << "</td>";
+      for (long long k = 0; k < T.iterations; ++k) {
+        auto c = T.cells.find({r, k});
+        o << "<td>" << (c == T.cells.end() ? "" : html(c->second)) << "</td>";
+      }
+      o << "</tr>\n";
+    }
+    o << "</table>\n";
+  }
+  return o.str();
+}
+
+}  // namespace
+
 std::string writeRunReport(const fs::path& run_dir) {
   const fs::path mj = run_dir / "metrics.json";
   if (!fs::exists(mj))
@@ -84,6 +145,7 @@ std::string writeRunReport(const fs::path& run_dir) {
                        fs::relative(points.back(), run_dir).generic_string());
   }
 
+  o << iterationTables(j);
   o << "<h2>Metrics</h2>\n<table><tr><th>node</th><th>metric</th><th>value</th><th>unit</th></"
        "tr>\n";
   if (j["metrics"])

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include "lattice/lattice.hpp"
@@ -123,6 +125,25 @@ TEST(LatticePacking, StackedFccLayersThroughTheRealBinary) {
     EXPECT_TRUE(std::filesystem::exists(tmp.path() / "run" / "layers" /
                                         ("00" + std::to_string(layer)) / "recoat" /
                                         "particles.csv"));
+  // The repeat's table: a row per layer with its count (288 more each), and the same
+  // table in the report.
+  {
+    std::ifstream csv(out + "/layers/iterations.csv");
+    std::string line;
+    ASSERT_TRUE(std::getline(csv, line));
+    EXPECT_EQ(line, "iteration,recoat.particle_count [1],recoat.lattice_solid_fraction [1]");
+    for (int layer = 0; layer < 3; ++layer) {
+      ASSERT_TRUE(std::getline(csv, line));
+      EXPECT_EQ(
+          line.rfind(std::to_string(layer) + "," + std::to_string(288 * (layer + 2)) + ",", 0), 0u)
+          << line;
+    }
+    EXPECT_FALSE(std::getline(csv, line));
+    std::ifstream html(out + "/report.html");
+    const std::string page((std::istreambuf_iterator<char>(html)),
+                           std::istreambuf_iterator<char>());
+    EXPECT_NE(page.find("<h2>Per iteration: layers</h2>"), std::string::npos);
+  }
   // Again into the same folder: refused with exit code 2, nothing lost.
   const int again = std::system(
       (bin + " run " + pipeline + " --out " + out + " --log-level off 2>/dev/null").c_str());
