@@ -113,8 +113,7 @@ void Engine::Impl::contactForces() {
 
 void Engine::Impl::computeForces() {
   auto t = std::chrono::steady_clock::now();
-  updateElementPositions();
-  const bool again = needsRebuild();
+  const bool again = needsRebuild(updateElementPositions());
   lap(t, phases.positions);
   if (again) {
     rebuild();  // which wraps positions and updates the elements again

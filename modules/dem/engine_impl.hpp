@@ -141,6 +141,11 @@ struct Engine::Impl {
   // own axis), and every wall past the 64th, is near every element. Skipping the others
   // skips only contacts that cannot exist: the same bits either way.
   std::vector<std::uint64_t> e_wall_near;
+  // The same as a list, refreshed with it: the (element, wall) pairs within reach, in the
+  // order of body, element and wall, and the bodies that have any (wn_bodies, with their
+  // entries [wn_start[q], wn_start[q + 1])). The wall loops visit only these: every
+  // touching pair is among them, and each body sums its walls in the order it did.
+  std::vector<std::int32_t> wn_elem, wn_wall, wn_bodies, wn_start;
   std::vector<std::array<double, 3>> wall_pos_at_near;
   bool wall_near_valid = false;
   bool wallNearStale() const;
@@ -382,7 +387,7 @@ struct Engine::Impl {
 
   // ---- neighbour_list.cpp: elements, re-sort, multi-level grid, Verlet pairs, thread blocks
   void buildElements();
-  void updateElementPositions();
+  bool updateElementPositions();  // true: an element moved more than half the skin
   void sortBodies();
   void setupLevels();
   void rebuild();
@@ -393,7 +398,7 @@ struct Engine::Impl {
   void setTeam(int t);
   void classifyShared();
   void findPartners(std::int32_t a, std::vector<std::int32_t>& out) const;
-  bool needsRebuild();
+  bool needsRebuild(bool moved);
 
   // ---- pair_contacts.cpp: sphere and clump-member pairs (Eqs. 3-6) and the ordered gather
   void pairForces();
@@ -401,7 +406,8 @@ struct Engine::Impl {
   void gatherShared();
 
   // ---- walls.cpp: planes, boxes and cylinders with prescribed motion
-  void elementWallForces(std::size_t e, double sf[3], double st[3]);
+  void elementWallForce(std::size_t e, std::size_t w, double sf[3], double st[3]);
+  void clearWallContact(std::size_t k);
   void sumWallLoads();
   void refreshWallFrames();
   void addWallForces();

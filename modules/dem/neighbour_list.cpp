@@ -48,11 +48,15 @@ void Engine::Impl::buildElements() {
   }
 }
 
-void Engine::Impl::updateElementPositions() {
+bool Engine::Impl::updateElementPositions() {
   const std::size_t ne = e_body.size();
   const double *px = b.px.data(), *py = b.py.data(), *pz = b.pz.data();
   es.resize(ne);
-  forEach(ne, [&](std::size_t e) {
+  // Whether an element has moved more than half the skin since the last rebuild (only
+  // when ex0 is that rebuild's: before the first, rebuild() follows anyway).
+  const double limit = 0.25 * skin * skin;
+  const bool check = ex0.size() == ne;
+  auto one = [&](std::size_t e) {
     const std::int32_t i = e_body[e];
     double w[3] = {0, 0, 0};
     if (b.kind[i] == BodyKind::kClump) {
@@ -66,7 +70,20 @@ void Engine::Impl::updateElementPositions() {
     st.vx = b.vx[i], st.vy = b.vy[i], st.vz = b.vz[i];
     st.wx = b.wx[i], st.wy = b.wy[i], st.wz = b.wz[i];
     st.ox = w[0], st.oy = w[1], st.oz = w[2];
-  });
+    if (!check) return false;
+    const double dx = st.x - ex0[e], dy = st.y - ey0[e], dz = st.z - ez0[e];
+    return dx * dx + dy * dy + dz * dz > limit;
+  };
+  int over = 0;
+  if (parallel) {
+#pragma omp parallel for schedule(static) num_threads(threads) reduction(| : over)
+    for (std::size_t e = 0; e < ne; ++e)
+      over |= one(e) ? 1 : 0;
+  } else {
+    for (std::size_t e = 0; e < ne; ++e)
+      over |= one(e) ? 1 : 0;
+  }
+  return over != 0;
 }
 
 // Spatially re-sorts bodies by the cell of their centre, so that neighbours are near
@@ -483,27 +500,12 @@ void Engine::Impl::findPartners(std::int32_t a, std::vector<std::int32_t>& out) 
   }
 }
 
-bool Engine::Impl::needsRebuild() {
+bool Engine::Impl::needsRebuild(bool moved) {
   if (force_rebuild) {
     force_rebuild = false;
     return true;
   }
-  const std::size_t ne = e_body.size();
-  const double limit = 0.25 * skin * skin;  // half the skin, squared
-  auto moved = [&](std::size_t e) {
-    const double dx = ex[e] - ex0[e], dy = ey[e] - ey0[e], dz = ez[e] - ez0[e];
-    return dx * dx + dy * dy + dz * dz > limit;
-  };
-  int over = 0;
-  if (parallel) {
-#pragma omp parallel for schedule(static) num_threads(threads) reduction(| : over)
-    for (std::size_t e = 0; e < ne; ++e)
-      over |= moved(e) ? 1 : 0;
-  } else {
-    for (std::size_t e = 0; e < ne && !over; ++e)
-      over = moved(e) ? 1 : 0;
-  }
-  return over != 0;
+  return moved;
 }
 
 }  // namespace powderbed::dem

@@ -6,76 +6,64 @@ namespace powderbed::dem {
 
 using engine_detail::elementKey;
 
-// Forces of every wall on element e (on its body: force sf, torque st), and each
-// wall's share in w_f / w_t for the wall totals.
-inline void Engine::Impl::elementWallForces(std::size_t e, double sf[3], double st[3]) {
+void Engine::Impl::clearWallContact(std::size_t k) {
+  if (!w_touch[k]) return;
+  w_touch[k] = 0;
+  w_ux[k] = w_uy[k] = w_uz[k] = 0.0;
+  for (int d = 0; d < 3; ++d)
+    w_f[3 * k + d] = w_t[3 * k + d] = 0.0;
+}
+
+// The force of wall w on element e, within its reach (on its body: force sf, torque st),
+// and the wall's share in w_f / w_t for the wall totals.
+inline void Engine::Impl::elementWallForce(std::size_t e, std::size_t w, double sf[3],
+                                           double st[3]) {
   const std::size_t nw = walls.size();
   const std::int32_t i = e_body[e];
   const double p[3] = {ex[e], ey[e], ez[e]};
-  if (b.flags[i] & kBodyRemoved) {
-    for (std::size_t w = 0; w < nw; ++w) {
-      const std::size_t k = e * nw + w;
-      if (!w_touch[k]) continue;
-      w_touch[k] = 0;
-      w_ux[k] = w_uy[k] = w_uz[k] = 0.0;
-      for (int d = 0; d < 3; ++d)
-        w_f[3 * k + d] = w_t[3 * k + d] = 0.0;
-    }
+  const std::size_t k = e * nw + w;
+  const WallState& W = walls[w];
+  WallContact c;
+  if (!wallContact(wall_frames[w], p, e_r[e], c)) {
+    clearWallContact(k);
     return;
   }
-  const std::uint64_t near = e_wall_near[e];
-  for (std::size_t w = 0; w < nw; ++w) {
-    const std::size_t k = e * nw + w;
-    const WallState& W = walls[w];
-    WallContact c;
-    const bool reach = w >= 64 || ((near >> w) & 1u);
-    if (!reach || !wallContact(wall_frames[w], p, e_r[e], c)) {
-      if (w_touch[k]) {
-        w_touch[k] = 0;
-        w_ux[k] = w_uy[k] = w_uz[k] = 0.0;
-        for (int d = 0; d < 3; ++d)
-          w_f[3 * k + d] = w_t[3 * k + d] = 0.0;
-      }
-      continue;
-    }
-    w_touch[k] = 1;
-    // The wall is body b: n points from the element (a) to the wall.
-    const double ca = e_r[e] - c.overlap;
-    const double cp[3] = {p[0] + c.normal[0] * ca, p[1] + c.normal[1] * ca,
-                          p[2] + c.normal[2] * ca};
-    const double arm[3] = {cp[0] - b.px[i], cp[1] - b.py[i], cp[2] - b.pz[i]};
-    double va[3];
-    pointVelocity(i, arm[0], arm[1], arm[2], va);
-    const double rw[3] = {cp[0] - W.spec.position[0], cp[1] - W.spec.position[1],
-                          cp[2] - W.spec.position[2]};
-    const auto& om = W.spec.angular_velocity;
-    const double vw[3] = {W.spec.velocity[0] + om[1] * rw[2] - om[2] * rw[1],
-                          W.spec.velocity[1] + om[2] * rw[0] - om[0] * rw[2],
-                          W.spec.velocity[2] + om[0] * rw[1] - om[1] * rw[0]};
-    const double vrel[3] = {vw[0] - va[0], vw[1] - va[1], vw[2] - va[2]};
-    double u[3] = {w_ux[k], w_uy[k], w_uz[k]};
-    const ContactForce f =
-        hertzMindlinForce(c.normal, c.overlap, vrel, e_r[e], b.mass[i],
-                          mats.pair(b.material[i], W.spec.material), dt, s.cohesion, u);
-    w_ux[k] = u[0], w_uy[k] = u[1], w_uz[k] = u[2];
+  w_touch[k] = 1;
+  // The wall is body b: n points from the element (a) to the wall.
+  const double ca = e_r[e] - c.overlap;
+  const double cp[3] = {p[0] + c.normal[0] * ca, p[1] + c.normal[1] * ca, p[2] + c.normal[2] * ca};
+  const double arm[3] = {cp[0] - b.px[i], cp[1] - b.py[i], cp[2] - b.pz[i]};
+  double va[3];
+  pointVelocity(i, arm[0], arm[1], arm[2], va);
+  const double rw[3] = {cp[0] - W.spec.position[0], cp[1] - W.spec.position[1],
+                        cp[2] - W.spec.position[2]};
+  const auto& om = W.spec.angular_velocity;
+  const double vw[3] = {W.spec.velocity[0] + om[1] * rw[2] - om[2] * rw[1],
+                        W.spec.velocity[1] + om[2] * rw[0] - om[0] * rw[2],
+                        W.spec.velocity[2] + om[0] * rw[1] - om[1] * rw[0]};
+  const double vrel[3] = {vw[0] - va[0], vw[1] - va[1], vw[2] - va[2]};
+  double u[3] = {w_ux[k], w_uy[k], w_uz[k]};
+  const ContactForce f =
+      hertzMindlinForce(c.normal, c.overlap, vrel, e_r[e], b.mass[i],
+                        mats.pair(b.material[i], W.spec.material), dt, s.cohesion, u);
+  w_ux[k] = u[0], w_uy[k] = u[1], w_uz[k] = u[2];
+  for (int d = 0; d < 3; ++d)
+    sf[d] += f.f[d];
+  st[0] += arm[1] * f.f[2] - arm[2] * f.f[1];
+  st[1] += arm[2] * f.f[0] - arm[0] * f.f[2];
+  st[2] += arm[0] * f.f[1] - arm[1] * f.f[0];
+  // On the wall: the opposite force, torque about the wall's position.
+  w_f[3 * k] = -f.f[0], w_f[3 * k + 1] = -f.f[1], w_f[3 * k + 2] = -f.f[2];
+  w_t[3 * k] = -(rw[1] * f.f[2] - rw[2] * f.f[1]);
+  w_t[3 * k + 1] = -(rw[2] * f.f[0] - rw[0] * f.f[2]);
+  w_t[3 * k + 2] = -(rw[0] * f.f[1] - rw[1] * f.f[0]);
+  const MaterialPair& mp = mats.pair(b.material[i], W.spec.material);
+  if (mp.rolling_friction > 0.0) {
+    const double wa[3] = {b.wx[i], b.wy[i], b.wz[i]};
+    double ta[3] = {0, 0, 0}, tw[3] = {0, 0, 0};
+    addRollingTorque(mp.rolling_friction, e_r[e], f.elastic, c.normal, wa, om.data(), ta, tw);
     for (int d = 0; d < 3; ++d)
-      sf[d] += f.f[d];
-    st[0] += arm[1] * f.f[2] - arm[2] * f.f[1];
-    st[1] += arm[2] * f.f[0] - arm[0] * f.f[2];
-    st[2] += arm[0] * f.f[1] - arm[1] * f.f[0];
-    // On the wall: the opposite force, torque about the wall's position.
-    w_f[3 * k] = -f.f[0], w_f[3 * k + 1] = -f.f[1], w_f[3 * k + 2] = -f.f[2];
-    w_t[3 * k] = -(rw[1] * f.f[2] - rw[2] * f.f[1]);
-    w_t[3 * k + 1] = -(rw[2] * f.f[0] - rw[0] * f.f[2]);
-    w_t[3 * k + 2] = -(rw[0] * f.f[1] - rw[1] * f.f[0]);
-    const MaterialPair& mp = mats.pair(b.material[i], W.spec.material);
-    if (mp.rolling_friction > 0.0) {
-      const double wa[3] = {b.wx[i], b.wy[i], b.wz[i]};
-      double ta[3] = {0, 0, 0}, tw[3] = {0, 0, 0};
-      addRollingTorque(mp.rolling_friction, e_r[e], f.elastic, c.normal, wa, om.data(), ta, tw);
-      for (int d = 0; d < 3; ++d)
-        st[d] += ta[d], w_t[3 * k + d] += tw[d];
-    }
+      st[d] += ta[d], w_t[3 * k + d] += tw[d];
   }
 }
 
@@ -115,6 +103,28 @@ void Engine::Impl::refreshWallNear() {
       if (wallContact(wall_frames[w], p, e_r[e] + skin, c)) bits |= std::uint64_t{1} << w;
     e_wall_near[e] = bits;
   });
+  wn_elem.clear(), wn_wall.clear(), wn_bodies.clear(), wn_start.clear();
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    const std::size_t before = wn_elem.size();
+    const std::int32_t e0 = body_e_first[i], e1 = e0 + body_e_count[i];
+    for (std::int32_t e = e0; e < e1; ++e)
+      for (std::size_t w = 0; w < nw; ++w)
+        if (w >= 64 || ((e_wall_near[static_cast<std::size_t>(e)] >> w) & 1u)) {
+          wn_elem.push_back(e);
+          wn_wall.push_back(static_cast<std::int32_t>(w));
+        }
+    if (wn_elem.size() > before) {
+      wn_bodies.push_back(static_cast<std::int32_t>(i));
+      wn_start.push_back(static_cast<std::int32_t>(before));
+    }
+  }
+  wn_start.push_back(static_cast<std::int32_t>(wn_elem.size()));
+  // A touching pair out of reach now (a wall that jumped, or a rebuild that moved the
+  // elements: reach covers every contact a step can make) ends its contact, as a pair
+  // that misses does.
+  for (std::size_t e = 0; e < ne; ++e)
+    for (std::size_t w = 0; w < nw && w < 64; ++w)
+      if (!((e_wall_near[e] >> w) & 1u)) clearWallContact(e * nw + w);
   wall_pos_at_near.resize(nw);
   for (std::size_t w = 0; w < nw; ++w)
     wall_pos_at_near[w] = walls[w].spec.position;
@@ -122,18 +132,20 @@ void Engine::Impl::refreshWallNear() {
 }
 
 // Wall totals, summed in element order (the same for any thread count).
+// Wall totals, summed in element order (the same for any thread count): the pairs within
+// reach are in that order, and only they can touch.
 void Engine::Impl::sumWallLoads() {
-  const std::size_t ne = e_body.size(), nw = walls.size();
-  for (std::size_t w = 0; w < nw; ++w) {
-    std::array<double, 3> F{}, T{};
-    for (std::size_t e = 0; e < ne; ++e) {
-      const std::size_t k = e * nw + w;
-      if (!w_touch[k]) continue;  // holds zeros
-      for (int d = 0; d < 3; ++d)
-        F[d] += w_f[3 * k + d], T[d] += w_t[3 * k + d];
-    }
-    walls[w].force = F;
-    walls[w].torque = T;
+  const std::size_t nw = walls.size();
+  for (auto& W : walls)
+    W.force = {0, 0, 0}, W.torque = {0, 0, 0};
+  for (std::size_t r = 0; r < wn_elem.size(); ++r) {
+    const std::size_t w = static_cast<std::size_t>(wn_wall[r]);
+    const std::size_t k = static_cast<std::size_t>(wn_elem[r]) * nw + w;
+    if (!w_touch[k]) continue;  // holds zeros
+    auto& F = walls[w].force;
+    auto& T = walls[w].torque;
+    for (int d = 0; d < 3; ++d)
+      F[d] += w_f[3 * k + d], T[d] += w_t[3 * k + d];
   }
 }
 
@@ -143,14 +155,24 @@ void Engine::Impl::refreshWallFrames() {
     wall_frames[w] = wallFrame(walls[w].spec, walls[w].q);
 }
 
-// Wall forces, per body over its elements in order.
+// Wall forces, per body over its elements and walls in order, for the bodies within
+// reach of a wall. A removed body's contacts end.
 void Engine::Impl::addWallForces() {
   if (walls.empty()) return;
-  forEach(b.size(), [&](std::size_t i) {
+  const std::size_t nw = walls.size();
+  forEach(wn_bodies.size(), [&](std::size_t q) {
+    const std::size_t i = static_cast<std::size_t>(wn_bodies[q]);
+    const std::int32_t r0 = wn_start[q], r1 = wn_start[q + 1];
+    if (b.flags[i] & kBodyRemoved) {
+      for (std::int32_t r = r0; r < r1; ++r)
+        clearWallContact(static_cast<std::size_t>(wn_elem[r]) * nw +
+                         static_cast<std::size_t>(wn_wall[r]));
+      return;
+    }
     double F[3] = {acc[i].fx, acc[i].fy, acc[i].fz}, T[3] = {acc[i].tx, acc[i].ty, acc[i].tz};
-    const std::int32_t e0 = body_e_first[i], e1 = e0 + body_e_count[i];
-    for (std::int32_t e = e0; e < e1; ++e)
-      elementWallForces(static_cast<std::size_t>(e), F, T);
+    for (std::int32_t r = r0; r < r1; ++r)
+      elementWallForce(static_cast<std::size_t>(wn_elem[r]), static_cast<std::size_t>(wn_wall[r]),
+                       F, T);
     acc[i].fx = F[0], acc[i].fy = F[1], acc[i].fz = F[2];
     acc[i].tx = T[0], acc[i].ty = T[1], acc[i].tz = T[2];
   });
