@@ -1,31 +1,36 @@
 # Issue 15, item 5: does a larger time step change the spec's results? The Figure 7 case
-# (pipelines/spread_single_layer.yaml) reduced to a 0.2 mm periodic width with the same
-# powder per width (4,500 x 0.2 / 0.65 = 1,385 PA12 clumps, fibres at w = 20 %: the same
+# (pipelines/spread_single_layer.yaml) reduced to a 0.34 mm periodic width with the same
+# powder per width (4,500 x 0.34 / 0.65 = 2,354 PA12 clumps, fibres at w = 20 %: the same
 # pile height), at the spec's step (Eqs. 15-16: 5.07e-9 s), 2x and 3x it, 3 seeds each
-# (the powder differs per seed; the pile cache cannot share piles across steps).
+# (the powder differs per seed; the pile cache cannot share piles across steps). The
+# issue asked for 0.2 mm: the default size table's largest clumps (108 um) make the
+# neighbour cell 112 um, and a periodic axis needs 3 cells (0.337 mm); 0.2 mm fails at
+# the spread's start.
 # Compare packing density, roughness, coordination number and the roller force's peak
-# and mean against the seed-to-seed scatter (summary.csv). Hours per case on this
-# machine: not run yet (see the notes of issue 15).
-#   build/bin/powderbed run pipelines/dt_convergence.yaml --threads 2
+# and mean against the seed-to-seed scatter (summary.csv). Started 2026-12-16 on this
+# machine in the background (one thread, one case at a time; resume with --resume):
+#   build/bin/powderbed run pipelines/dt_convergence.yaml --out runs/dt_convergence -j1 --threads 1
 pipeline:
   name: dt_convergence
   seed: 1
 
 variables:
   H: 150 um
-  width: 200 um
+  width: 340 um
 
 sweep:
   mode: grid
   parameters:
-    spread.dt: {values: [5.07e-9, 1.014e-8, 1.521e-8], unit: s}
+    # Seed outermost, the largest step first: each seed's three steps finish together
+    # (a whole comparison per seed), the cheap ones first.
     pipeline.seed: [1, 2, 3]
+    spread.dt: {values: [1.521e-8, 1.014e-8, 5.07e-9], unit: s}
 
 nodes:
   cloud:
     module: powder_generator
     params:
-      polymer_count: 1385
+      polymer_count: 2354
       fibre_weight_fraction: 20 %
       fibre_diameter: 8 um
       fibre_length_min: 80 um
