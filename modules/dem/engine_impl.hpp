@@ -300,43 +300,38 @@ struct Engine::Impl {
     A[0] = G.ax, A[1] = G.ay, A[2] = G.az;
     d[0] = G.dx, d[1] = G.dy, d[2] = G.dz;
   }
-  // Element e against segment k, in the frame of the segment's node a (minimum image):
-  // A, the axis d, the element's centre X, and the parameter of the closest axis point.
-  inline double elementOnSegment(std::size_t e, std::size_t k, double A[3], double d[3],
-                                 double X[3]) const {
+  // Segment k's record from the nodes as they are now (updateSegmentGeometry() keeps one
+  // per segment for the contact loops; the neighbour rebuild makes them on the spot).
+  SegGeom segmentGeometry(std::size_t k) const {
+    double A[3], d[3];
     segment(k, A, d);
+    SegGeom G;
+    G.ax = A[0], G.ay = A[1], G.az = A[2];
+    G.dx = d[0], G.dy = d[1], G.dz = d[2];
+    const int i = b.bond_a[k];
+    G.r = b.radius[i];
+    G.mat = b.material[i];
+    G.index = seg_index[k];
+    return G;
+  }
+  // Element e against segment G, in the frame of the segment's node a (minimum image):
+  // A, the axis d, the element's centre X, and the parameter of the closest axis point.
+  inline double elementOnSegment(std::size_t e, const SegGeom& G, double A[3], double d[3],
+                                 double X[3]) const {
+    segmentOf(G, A, d);
     // es[e] holds ex, ey, ez too, in the cache line that has the radius.
     const ElementState& E = es[e];
     X[0] = E.x - A[0], X[1] = E.y - A[1], X[2] = E.z - A[2];
     minImage(X);
     return closestParameterOnSegment({0, 0, 0}, {d[0], d[1], d[2]}, {X[0], X[1], X[2]});
   }
-  // The same from the segment records, for the contact loops.
-  inline double elementOnSegmentG(std::size_t e, const SegGeom& G, double A[3], double d[3],
-                                  double X[3]) const {
-    segmentOf(G, A, d);
-    const ElementState& E = es[e];
-    X[0] = E.x - A[0], X[1] = E.y - A[1], X[2] = E.z - A[2];
-    minImage(X);
-    return closestParameterOnSegment({0, 0, 0}, {d[0], d[1], d[2]}, {X[0], X[1], X[2]});
-  }
-  inline SegmentClosest segmentsClosestG(const SegGeom& G1, const SegGeom& G2, double A1[3],
-                                         double d1[3], double off[3], double d2[3]) const {
+  // Segments G1 and G2 in the frame of G1's node a: A1, d1, G2's start `off` (minimum
+  // image) and d2, and the closest points of the two axes.
+  inline SegmentClosest segmentsClosest(const SegGeom& G1, const SegGeom& G2, double A1[3],
+                                        double d1[3], double off[3], double d2[3]) const {
     double A2[3];
     segmentOf(G1, A1, d1);
     segmentOf(G2, A2, d2);
-    off[0] = A2[0] - A1[0], off[1] = A2[1] - A1[1], off[2] = A2[2] - A1[2];
-    minImage(off);
-    return closestPointsOnSegments({0, 0, 0}, {d1[0], d1[1], d1[2]}, {off[0], off[1], off[2]},
-                                   {off[0] + d2[0], off[1] + d2[1], off[2] + d2[2]});
-  }
-  // Segments k1 and k2 in the frame of k1's node a: A1, d1, k2's start `off` (minimum
-  // image) and d2, and the closest points of the two axes.
-  inline SegmentClosest segmentsClosest(std::size_t k1, std::size_t k2, double A1[3], double d1[3],
-                                        double off[3], double d2[3]) const {
-    double A2[3];
-    segment(k1, A1, d1);
-    segment(k2, A2, d2);
     off[0] = A2[0] - A1[0], off[1] = A2[1] - A1[1], off[2] = A2[2] - A1[2];
     minImage(off);
     return closestPointsOnSegments({0, 0, 0}, {d1[0], d1[1], d1[2]}, {off[0], off[1], off[2]},

@@ -174,8 +174,8 @@ void Engine::Impl::rebuildSegmentPairs() {
   es_pairs.clear();
   for (const auto& [e, k] : es_c) {
     double A[3], d[3], X[3];
-    const double t =
-        elementOnSegment(static_cast<std::size_t>(e), static_cast<std::size_t>(k), A, d, X);
+    const double t = elementOnSegment(static_cast<std::size_t>(e),
+                                      segmentGeometry(static_cast<std::size_t>(k)), A, d, X);
     const double q[3] = {X[0] - t * d[0], X[1] - t * d[1], X[2] - t * d[2]};
     const double reach = e_r[e] + b.radius[b.bond_a[k]] + skin;
     if (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] >= reach * reach) continue;
@@ -186,8 +186,9 @@ void Engine::Impl::rebuildSegmentPairs() {
   ss_pairs.clear();
   for (const auto& [k1, k2] : ss_c) {
     double A1[3], d1[3], off[3], d2[3];
-    const SegmentClosest c = segmentsClosest(static_cast<std::size_t>(k1),
-                                             static_cast<std::size_t>(k2), A1, d1, off, d2);
+    const SegmentClosest c =
+        segmentsClosest(segmentGeometry(static_cast<std::size_t>(k1)),
+                        segmentGeometry(static_cast<std::size_t>(k2)), A1, d1, off, d2);
     const double reach = b.radius[b.bond_a[k1]] + b.radius[b.bond_a[k2]] + skin;
     if (c.distance_squared >= reach * reach) continue;
     SegPair P{k1, k2, 0, 0, 0, 0};
@@ -255,17 +256,7 @@ inline bool Engine::Impl::contactPair(const double ca[3], double ra, const doubl
 void Engine::Impl::updateSegmentGeometry() {
   const std::size_t nb = b.bondCount();
   sg.resize(nb);
-  forEach(nb, [&](std::size_t k) {
-    double A[3], d[3];
-    segment(k, A, d);
-    SegGeom& G = sg[k];
-    G.ax = A[0], G.ay = A[1], G.az = A[2];
-    G.dx = d[0], G.dy = d[1], G.dz = d[2];
-    const int i = b.bond_a[k];
-    G.r = b.radius[i];
-    G.mat = b.material[i];
-    G.index = seg_index[k];
-  });
+  forEach(nb, [&](std::size_t k) { sg[k] = segmentGeometry(k); });
 }
 
 void Engine::Impl::segmentForces() {
@@ -288,7 +279,7 @@ void Engine::Impl::segmentForces() {
     const std::size_t k = static_cast<std::size_t>(P.s);
     const SegGeom& G = sg[k];
     double A[3], d[3], X[3];
-    const double xi = elementOnSegmentG(static_cast<std::size_t>(P.a), G, A, d, X);
+    const double xi = elementOnSegment(static_cast<std::size_t>(P.a), G, A, d, X);
     bool touch = false;
     // A node shared by two segments of a fibre is the first one's end: the second
     // does not take contacts there again.
@@ -330,7 +321,7 @@ void Engine::Impl::segmentForces() {
     const std::size_t k1 = static_cast<std::size_t>(P.a), k2 = static_cast<std::size_t>(P.s);
     const SegGeom &G1 = sg[k1], &G2 = sg[k2];
     double A1[3], d1[3], off[3], d2[3];
-    const SegmentClosest c = segmentsClosestG(G1, G2, A1, d1, off, d2);
+    const SegmentClosest c = segmentsClosest(G1, G2, A1, d1, off, d2);
     bool touch = false;
     const double ca[3] = {A1[0] + c.s * d1[0], A1[1] + c.s * d1[1], A1[2] + c.s * d1[2]};
     const double cb[3] = {A1[0] + off[0] + c.t * d2[0], A1[1] + off[1] + c.t * d2[1],
