@@ -16,6 +16,7 @@
 #include <sstream>
 #include <vector>
 
+#include "dem/contact_frame.hpp"
 #include "dem/engine.hpp"
 #include "dem/fibre_bond.hpp"
 #include "dem/hertz_mindlin.hpp"
@@ -266,13 +267,6 @@ struct Engine::Impl {
       image = 1;
     }
     return true;
-  }
-
-  // Velocity of body i's material point at world position c.
-  inline void pointVelocity(std::int32_t i, double ax, double ay, double az, double v[3]) const {
-    v[0] = b.vx[i] + b.wy[i] * az - b.wz[i] * ay;
-    v[1] = b.vy[i] + b.wz[i] * ax - b.wx[i] * az;
-    v[2] = b.vz[i] + b.wx[i] * ay - b.wy[i] * ax;
   }
 
   // An offset shorter than a quarter of the box is its own minimum image (the rounded

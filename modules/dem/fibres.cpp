@@ -227,24 +227,17 @@ inline bool Engine::Impl::contactPair(const double ca[3], double ra, const doubl
   // virtual sphere's centre.
   const double arm_a[3] = {oa[0] + n[0] * la, oa[1] + n[1] * la, oa[2] + n[2] * la};
   const double arm_b[3] = {-n[0] * lb, -n[1] * lb, -n[2] * lb};
-  const double vpa[3] = {va[0] + wa[1] * arm_a[2] - wa[2] * arm_a[1],
-                         va[1] + wa[2] * arm_a[0] - wa[0] * arm_a[2],
-                         va[2] + wa[0] * arm_a[1] - wa[1] * arm_a[0]};
-  const double vpb[3] = {vb[0] + wb[1] * arm_b[2] - wb[2] * arm_b[1],
-                         vb[1] + wb[2] * arm_b[0] - wb[0] * arm_b[2],
-                         vb[2] + wb[0] * arm_b[1] - wb[1] * arm_b[0]};
+  double vpa[3], vpb[3];
+  pointVelocity(va, wa, arm_a, vpa);
+  pointVelocity(vb, wb, arm_b, vpb);
   const double vrel[3] = {vpb[0] - vpa[0], vpb[1] - vpa[1], vpb[2] - vpa[2]};
   const double r_eff = ra * rb / (ra + rb), m_eff = ma * mb / (ma + mb);
   const ContactForce f =
       hertzMindlinForce(n, overlap, vrel, r_eff, m_eff, mats.pair(mat_a, mat_b), dt, s.cohesion, u);
   for (int c = 0; c < 3; ++c)
     R.f[c] = f.f[c];
-  R.ta[0] = arm_a[1] * f.f[2] - arm_a[2] * f.f[1];
-  R.ta[1] = arm_a[2] * f.f[0] - arm_a[0] * f.f[2];
-  R.ta[2] = arm_a[0] * f.f[1] - arm_a[1] * f.f[0];
-  R.tb[0] = -(arm_b[1] * f.f[2] - arm_b[2] * f.f[1]);
-  R.tb[1] = -(arm_b[2] * f.f[0] - arm_b[0] * f.f[2]);
-  R.tb[2] = -(arm_b[0] * f.f[1] - arm_b[1] * f.f[0]);
+  momentOf(arm_a, f.f, R.ta);
+  reactionMomentOf(arm_b, f.f, R.tb);
   const MaterialPair& mp = mats.pair(mat_a, mat_b);
   if (mp.rolling_friction > 0.0)
     addRollingTorque(mp.rolling_friction, r_eff, f.elastic, n, wa, wb, R.ta, R.tb);

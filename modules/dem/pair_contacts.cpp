@@ -38,10 +38,12 @@ void Engine::Impl::pairForces() {
     const double ca = A.r - 0.5 * overlap, cb = B.r - 0.5 * overlap;
     const double arm_a[3] = {A.ox + n[0] * ca, A.oy + n[1] * ca, A.oz + n[2] * ca};
     const double arm_b[3] = {B.ox - n[0] * cb, B.oy - n[1] * cb, B.oz - n[2] * cb};
-    const double vrel[3] = {
-        (B.vx + B.wy * arm_b[2] - B.wz * arm_b[1]) - (A.vx + A.wy * arm_a[2] - A.wz * arm_a[1]),
-        (B.vy + B.wz * arm_b[0] - B.wx * arm_b[2]) - (A.vy + A.wz * arm_a[0] - A.wx * arm_a[2]),
-        (B.vz + B.wx * arm_b[1] - B.wy * arm_b[0]) - (A.vz + A.wx * arm_a[1] - A.wy * arm_a[0])};
+    const double va[3] = {A.vx, A.vy, A.vz}, wa[3] = {A.wx, A.wy, A.wz};
+    const double vb[3] = {B.vx, B.vy, B.vz}, wb[3] = {B.wx, B.wy, B.wz};
+    double pa[3], pb[3];
+    pointVelocity(va, wa, arm_a, pa);
+    pointVelocity(vb, wb, arm_b, pb);
+    const double vrel[3] = {pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]};
     double u[3] = {P.ux, P.uy, P.uz};
     if (!P.touch) u[0] = u[1] = u[2] = 0.0;
     const ContactForce f =
@@ -50,14 +52,9 @@ void Engine::Impl::pairForces() {
     P.touch = 1;
     PairForce F;
     F.f[0] = f.f[0], F.f[1] = f.f[1], F.f[2] = f.f[2];
-    F.ta[0] = arm_a[1] * f.f[2] - arm_a[2] * f.f[1];
-    F.ta[1] = arm_a[2] * f.f[0] - arm_a[0] * f.f[2];
-    F.ta[2] = arm_a[0] * f.f[1] - arm_a[1] * f.f[0];
-    F.tb[0] = -(arm_b[1] * f.f[2] - arm_b[2] * f.f[1]);
-    F.tb[1] = -(arm_b[2] * f.f[0] - arm_b[0] * f.f[2]);
-    F.tb[2] = -(arm_b[0] * f.f[1] - arm_b[1] * f.f[0]);
+    momentOf(arm_a, f.f, F.ta);
+    reactionMomentOf(arm_b, f.f, F.tb);
     if (P.mp->rolling_friction > 0.0) {
-      const double wa[3] = {A.wx, A.wy, A.wz}, wb[3] = {B.wx, B.wy, B.wz};
       addRollingTorque(P.mp->rolling_friction, P.r_eff, f.elastic, n, wa, wb, F.ta, F.tb);
     }
     if (record_pair_forces) pair_f[p] = {F.f[0], F.f[1], F.f[2]};

@@ -33,14 +33,13 @@ inline void Engine::Impl::elementWallForce(std::size_t e, std::size_t w, double 
   const double ca = e_r[e] - c.overlap;
   const double cp[3] = {p[0] + c.normal[0] * ca, p[1] + c.normal[1] * ca, p[2] + c.normal[2] * ca};
   const double arm[3] = {cp[0] - b.px[i], cp[1] - b.py[i], cp[2] - b.pz[i]};
-  double va[3];
-  pointVelocity(i, arm[0], arm[1], arm[2], va);
+  const double v[3] = {b.vx[i], b.vy[i], b.vz[i]}, w_body[3] = {b.wx[i], b.wy[i], b.wz[i]};
+  double va[3], vw[3];
+  pointVelocity(v, w_body, arm, va);
   const double rw[3] = {cp[0] - W.spec.position[0], cp[1] - W.spec.position[1],
                         cp[2] - W.spec.position[2]};
   const auto& om = W.spec.angular_velocity;
-  const double vw[3] = {W.spec.velocity[0] + om[1] * rw[2] - om[2] * rw[1],
-                        W.spec.velocity[1] + om[2] * rw[0] - om[0] * rw[2],
-                        W.spec.velocity[2] + om[0] * rw[1] - om[1] * rw[0]};
+  pointVelocity(W.spec.velocity.data(), om.data(), rw, vw);
   const double vrel[3] = {vw[0] - va[0], vw[1] - va[1], vw[2] - va[2]};
   double u[3] = {w_ux[k], w_uy[k], w_uz[k]};
   const ContactForce f =
@@ -49,19 +48,17 @@ inline void Engine::Impl::elementWallForce(std::size_t e, std::size_t w, double 
   w_ux[k] = u[0], w_uy[k] = u[1], w_uz[k] = u[2];
   for (int d = 0; d < 3; ++d)
     sf[d] += f.f[d];
-  st[0] += arm[1] * f.f[2] - arm[2] * f.f[1];
-  st[1] += arm[2] * f.f[0] - arm[0] * f.f[2];
-  st[2] += arm[0] * f.f[1] - arm[1] * f.f[0];
+  double t[3];
+  momentOf(arm, f.f, t);
+  for (int d = 0; d < 3; ++d)
+    st[d] += t[d];
   // On the wall: the opposite force, torque about the wall's position.
   w_f[3 * k] = -f.f[0], w_f[3 * k + 1] = -f.f[1], w_f[3 * k + 2] = -f.f[2];
-  w_t[3 * k] = -(rw[1] * f.f[2] - rw[2] * f.f[1]);
-  w_t[3 * k + 1] = -(rw[2] * f.f[0] - rw[0] * f.f[2]);
-  w_t[3 * k + 2] = -(rw[0] * f.f[1] - rw[1] * f.f[0]);
+  reactionMomentOf(rw, f.f, &w_t[3 * k]);
   const MaterialPair& mp = mats.pair(b.material[i], W.spec.material);
   if (mp.rolling_friction > 0.0) {
-    const double wa[3] = {b.wx[i], b.wy[i], b.wz[i]};
     double ta[3] = {0, 0, 0}, tw[3] = {0, 0, 0};
-    addRollingTorque(mp.rolling_friction, e_r[e], f.elastic, c.normal, wa, om.data(), ta, tw);
+    addRollingTorque(mp.rolling_friction, e_r[e], f.elastic, c.normal, w_body, om.data(), ta, tw);
     for (int d = 0; d < 3; ++d)
       st[d] += ta[d], w_t[3 * k + d] += tw[d];
   }
