@@ -5,7 +5,9 @@
 # (the powder differs per seed; the pile cache cannot share piles across steps). The
 # issue asked for 0.2 mm: the default size table's largest clumps (108 um) make the
 # neighbour cell 112 um, and a periodic axis needs 3 cells (0.337 mm); 0.2 mm fails at
-# the spread's start.
+# the spread's start. Seed 2's cloud has a 149 um sphere and needs 0.449 mm: at 0.34 mm
+# its three cases stop at the spread's start too (docs/paper-reproduction.md, "Known
+# problem"); seeds 1 and 3 run.
 # Compare packing density, roughness, coordination number and the roller force's peak
 # and mean against the seed-to-seed scatter (summary.csv). Started 2026-12-16 on this
 # machine in the background (one thread, one case at a time; resume with --resume):
