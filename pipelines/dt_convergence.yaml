@@ -5,9 +5,9 @@
 # (the powder differs per seed; the pile cache cannot share piles across steps). The
 # issue asked for 0.2 mm: the default size table's largest clumps (108 um) make the
 # neighbour cell 112 um, and a periodic axis needs 3 cells (0.337 mm); 0.2 mm fails at
-# the spread's start. Seed 2's cloud has a 149 um sphere and needs 0.449 mm: at 0.34 mm
-# its three cases stop at the spread's start too (docs/paper-reproduction.md, "Known
-# problem"); seeds 1 and 3 run.
+# the spread's start. Uncut, seed 2's cloud has a 149 um sphere and needs 0.449 mm, so
+# the size table is cut at 105 um here, as in the reduced studies (every contact sphere
+# then fits 3 cells across 0.317 mm; docs/paper-reproduction.md).
 # Compare packing density, roughness, coordination number and the roller force's peak
 # and mean against the seed-to-seed scatter (summary.csv). Started 2026-12-16 on this
 # machine in the background (one thread, one case at a time; resume with --resume):
@@ -33,6 +33,7 @@ nodes:
     module: powder_generator
     params:
       polymer_count: 2354
+      size_max: 105 um
       fibre_weight_fraction: 20 %
       fibre_diameter: 8 um
       fibre_length_min: 80 um

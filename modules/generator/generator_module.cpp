@@ -43,6 +43,7 @@ struct GeneratorSpec {
   std::filesystem::path size_file;
   SizeBasis basis = SizeBasis::kVolume;
   double median = 0, sigma = 0, size_lo = 0, size_hi = 0, fixed_size = 0;
+  std::optional<double> table_max;  // table: sizes above it cut off (size_max)
   bool default_shapes = true;
   std::vector<ShapeEntry> shapes;
   double small_size_limit = 35e-6;
@@ -140,6 +141,7 @@ void PowderGenerator::run(RunContext& ctx, PortData& io) {
   std::optional<SizeDistribution> dist;
   if (s_.distribution == "table") {
     dist = SizeDistribution::fromCsv(s_.size_file, s_.basis);
+    if (s_.table_max) dist = dist->truncatedAbove(*s_.table_max);
   } else if (s_.distribution == "lognormal") {
     dist = SizeDistribution::lognormal(s_.median, s_.sigma, s_.basis, s_.size_lo, s_.size_hi);
   }
@@ -591,7 +593,9 @@ void registerPowderGeneratorModule(ModuleRegistry& registry) {
           .def("auto")
           .allowAuto()
           .positive(),
-      param::real("size_max", UnitKind::kLength, "lognormal: truncation; auto = 99.9 % quantile")
+      param::real("size_max", UnitKind::kLength,
+                  "lognormal: truncation, auto = 99.9 % quantile; table: the table cut above "
+                  "it and renormalised, auto = no cut; fixed: a bound the size must keep")
           .def("auto")
           .allowAuto()
           .positive(),
@@ -703,7 +707,7 @@ void registerPowderGeneratorModule(ModuleRegistry& registry) {
       if (p.isSet(key) && !p.isAuto(key) && s.distribution != kind)
         throw ParamError(key, "'" + key + "' applies to size_distribution: " + kind + " only");
     };
-    for (const char* k : {"d10", "d50", "d90", "sigma", "size_min", "size_max"})
+    for (const char* k : {"d10", "d50", "d90", "sigma", "size_min"})
       onlyFor(k, "lognormal");
     onlyFor("size", "fixed");
     if (s.distribution == "table") {
@@ -713,10 +717,19 @@ void registerPowderGeneratorModule(ModuleRegistry& registry) {
                                           "' not found (looked beside the pipeline file and in " +
                                           dataDir().string() + ")");
       // Read now, so that validate names a bad row by file:line before anything runs.
+      std::optional<SizeDistribution> table;
       try {
-        (void)SizeDistribution::fromCsv(s.size_file, s.basis);
+        table = SizeDistribution::fromCsv(s.size_file, s.basis);
       } catch (const std::exception& e) {
         throw ParamError("size_file", e.what());
+      }
+      if (!p.isAuto("size_max")) {
+        s.table_max = p.real("size_max");
+        try {
+          (void)table->truncatedAbove(*s.table_max);
+        } catch (const std::exception& e) {
+          throw ParamError("size_max", e.what());
+        }
       }
     } else if (s.distribution == "lognormal") {
       if (!p.isSet("d50")) throw ParamError("d50", "a log-normal needs d50 (its median)");
@@ -748,6 +761,13 @@ void registerPowderGeneratorModule(ModuleRegistry& registry) {
     } else {
       if (!p.isSet("size")) throw ParamError("size", "size_distribution: fixed needs 'size'");
       s.fixed_size = p.real("size");
+      // A bound the one size must keep (a pipeline that caps its table may be run with
+      // one size).
+      if (!p.isAuto("size_max") && s.fixed_size > p.real("size_max"))
+        throw ParamError("size_max", "the fixed size " +
+                                         formatQuantity(s.fixed_size, UnitKind::kLength) +
+                                         " is above size_max " +
+                                         formatQuantity(p.real("size_max"), UnitKind::kLength));
     }
     if (p.isSet("shapes")) {
       s.default_shapes = false;

@@ -1,5 +1,6 @@
 #include "generator/size_distribution.hpp"
 
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -57,6 +58,23 @@ SizeDistribution SizeDistribution::fromKnots(std::vector<double> size,
     s.cum3_[k + 1] = s.cum3_[k] + s.density_[k] * power_integral(a, b, 3 - r);
   }
   return s;
+}
+
+SizeDistribution SizeDistribution::truncatedAbove(double hi) const {
+  if (hi >= d_.back()) return *this;
+  if (!(hi > d_.front())) {
+    char msg[160];
+    std::snprintf(msg, sizeof msg,
+                  ": a cut at %.6g um leaves nothing: its smallest size is %.6g um", hi * 1e6,
+                  d_.front() * 1e6);
+    throw std::invalid_argument(source_ + msg);
+  }
+  std::vector<double> size, cumulative;
+  for (double d : d_)
+    if (d < hi) size.push_back(d), cumulative.push_back(cdf(d, basis_));
+  size.push_back(hi);
+  cumulative.push_back(cdf(hi, basis_));
+  return fromKnots(size, cumulative, static_cast<SizeBasis>(basis_), source_);
 }
 
 SizeDistribution SizeDistribution::fromCsv(const std::filesystem::path& file, SizeBasis basis) {

@@ -35,6 +35,10 @@ class SizeDistribution {
   static SizeDistribution lognormal(double median, double sigma, SizeBasis basis, double lo,
                                     double hi);
 
+  /// The distribution without its sizes above `hi` (the knots below it and `hi`, on the
+  /// same basis, renormalised): the same shape below hi. Itself where hi is at or above
+  /// the largest size. Throws std::invalid_argument where hi is at or below the smallest.
+  SizeDistribution truncatedAbove(double hi) const;
   /// Cumulative number fraction Q0(d) and volume fraction Q3(d).
   double cdfNumber(double d) const { return cdf(d, 0); }
   double cdfVolume(double d) const { return cdf(d, 3); }

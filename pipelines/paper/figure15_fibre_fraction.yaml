@@ -27,6 +27,10 @@ nodes:
     module: powder_generator
     params:
       polymer_count: polymers
+      # Reduced: the size table cut at 105 um, so that every contact sphere fits 3
+      # neighbour cells across 325 um (uncut, 2 of 3 seeds' clouds held a larger one
+      # and stopped at the spread's start); full: 200 um, above the table (no cut).
+      size_max: 200 um - 95 um * reduced
       fibre_weight_fraction: w
       fibre_diameter: 8 um
       fibre_length_min: 80 um

@@ -235,6 +235,30 @@ TEST(SizeDistribution, SamplesPassTheKolmogorovSmirnovTestAt5000) {
   EXPECT_NEAR(d.quantile(0.5, 3) * 1e6, 56.0, 0.5);
 }
 
+// A table cut above a size (size_max): the same shape below the cut, renormalised, no
+// size above it; a cut at or above the largest size is the table itself.
+TEST(SizeDistribution, ATableCutAboveASizeKeepsItsShapeBelow) {
+  const auto d =
+      SizeDistribution::fromCsv(dataDir() / "psd" / "pa12_default.csv", SizeBasis::kVolume);
+  const double hi = 105e-6;
+  const auto c = d.truncatedAbove(hi);
+  EXPECT_DOUBLE_EQ(c.maxSize(), hi);
+  EXPECT_DOUBLE_EQ(c.minSize(), d.minSize());
+  for (double x : {20e-6, 40e-6, 56e-6, 80e-6, 100e-6}) {
+    EXPECT_NEAR(c.cdfVolume(x), d.cdfVolume(x) / d.cdfVolume(hi), 1e-12) << x;
+    EXPECT_NEAR(c.cdfNumber(x), d.cdfNumber(x) / d.cdfNumber(hi), 1e-12) << x;
+  }
+  std::mt19937_64 rng(7);
+  std::vector<double> s(5000);
+  for (double& x : s) {
+    x = c.sample(rng);
+    ASSERT_LE(x, hi);
+  }
+  EXPECT_LT(ksStatistic(s, [&](double x) { return c.cdfNumber(x); }), ksCritical1Percent(5000));
+  EXPECT_DOUBLE_EQ(d.truncatedAbove(1e-3).maxSize(), d.maxSize());
+  EXPECT_THROW(d.truncatedAbove(0.5 * d.minSize()), std::invalid_argument);
+}
+
 TEST(SizeDistribution, BadTablesAreRefusedWithTheirLine) {
   TempDir t("psd");
   auto err = [&](const std::string& body) {
@@ -417,6 +441,42 @@ TEST(PowderGenerator, AStopRequestIsHeardWhileSampling) {
     EXPECT_STREQ(i.where, "while sampling particle sizes and shapes");
   }
   clearStopRequest();
+}
+
+// The default table cut at 105 um (the reduced spreading studies: every contact sphere
+// then fits 3 neighbour cells across 325 um): no particle wider, the sizes still pass
+// the KS test against the cut table; a cut that leaves nothing, or a fixed size above
+// the bound, is refused by key.
+TEST(PowderGenerator, SizeMaxCutsTheTable) {
+  const std::string region = "region_x: [0 um, 2000 um]\nregion_y: [0 um, 650 um]\n";
+  const GenRun r =
+      generate("polymer_count: 3000\nsize_max: 105 um\nsolid_fraction: 10 %\n" + region);
+  EXPECT_EQ(r.metrics.at("polymer_count"), 3000);
+  double largest = 0.0;
+  for (std::size_t i = 0; i < r.bodies.size(); ++i)
+    largest = std::max(largest, r.bodies.radius[i]);
+  EXPECT_LE(largest, 52.5e-6 * (1 + 1e-12));
+  EXPECT_GT(largest, 45e-6);  // the top of the cut table is sampled
+  EXPECT_LT(r.metrics.at("size_ks_statistic"), r.metrics.at("size_ks_critical_1pct"));
+  auto err = [&](const std::string& cfg) {
+    try {
+      generate(cfg);
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(err("polymer_count: 10\nsize_max: 1 um\n" + region)
+                .find("a cut at 1 um leaves nothing: its smallest size is 15.14 um"),
+            std::string::npos)
+      << err("polymer_count: 10\nsize_max: 1 um\n" + region);
+  EXPECT_NE(
+      err("polymer_count: 10\nsize_distribution: fixed\nsize: 50 um\nsize_max: 40 um\n" + region)
+          .find("the fixed size 50 um is above size_max 40 um"),
+      std::string::npos);
+  EXPECT_EQ(err("polymer_count: 200\nsolid_fraction: 10 %\nsize_distribution: fixed\nsize: 50 "
+                "um\nsize_max: 60 um\nregion_x: [0 um, 300 um]\nregion_y: [0 um, 300 um]\n"),
+            "no error");
 }
 
 TEST(PowderGenerator, BadInputsGetOneClearSentence) {
