@@ -3,11 +3,12 @@
 # powder per width (4,500 x 0.34 / 0.65 = 2,354 PA12 clumps, fibres at w = 20 %: the same
 # pile height), at the spec's step (Eqs. 15-16: 5.07e-9 s), 2x and 3x it, 3 seeds each
 # (the powder differs per seed; the pile cache cannot share piles across steps). The
-# issue asked for 0.2 mm: the default size table's largest clumps (108 um) make the
-# neighbour cell 112 um, and a periodic axis needs 3 cells (0.337 mm); 0.2 mm fails at
-# the spread's start. Uncut, seed 2's cloud has a 149 um sphere and needs 0.449 mm, so
-# the size table is cut at 105 um here, as in the reduced studies (every contact sphere
-# then fits 3 cells across 0.317 mm; docs/paper-reproduction.md).
+# issue asked for 0.2 mm: a periodic axis needs 3 neighbour cells of the largest contact
+# sphere's diameter plus the skin, and seed 3's cloud has a 111.5 um sphere (cell 112 um,
+# 0.337 mm); 0.2 mm failed at the spread's start. Uncut, seed 2's cloud has a 149 um
+# sphere and needs 0.449 mm, so the size table is cut at 105 um here, as in the reduced
+# studies (every contact sphere then fits 3 cells across 0.317 mm;
+# docs/paper-reproduction.md).
 # Compare packing density, roughness, coordination number and the roller force's peak
 # and mean against the seed-to-seed scatter (summary.csv). Started 2026-12-16 on this
 # machine in the background (one thread, one case at a time; resume with --resume):
