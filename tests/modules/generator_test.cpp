@@ -59,6 +59,16 @@ GenRun generate(const std::string& params, std::uint64_t seed = 1, const BodySto
   return r;
 }
 
+// What generating with these parameters throws, or "no error".
+std::string generateError(const std::string& params) {
+  try {
+    generate(params);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
 // Independent check of a member set: a fine grid of its own (not clumpMassProperties),
 // volume and principal moments about the centre of mass, unit density.
 struct Fine {
@@ -458,74 +468,64 @@ TEST(PowderGenerator, SizeMaxCutsTheTable) {
   EXPECT_LE(largest, 52.5e-6 * (1 + 1e-12));
   EXPECT_GT(largest, 45e-6);  // the top of the cut table is sampled
   EXPECT_LT(r.metrics.at("size_ks_statistic"), r.metrics.at("size_ks_critical_1pct"));
-  auto err = [&](const std::string& cfg) {
-    try {
-      generate(cfg);
-    } catch (const std::exception& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
-  EXPECT_NE(err("polymer_count: 10\nsize_max: 1 um\n" + region)
+  EXPECT_NE(generateError("polymer_count: 10\nsize_max: 1 um\n" + region)
                 .find("a cut at 1 um leaves nothing: its smallest size is 15.14 um"),
             std::string::npos)
-      << err("polymer_count: 10\nsize_max: 1 um\n" + region);
+      << generateError("polymer_count: 10\nsize_max: 1 um\n" + region);
   EXPECT_NE(
-      err("polymer_count: 10\nsize_distribution: fixed\nsize: 50 um\nsize_max: 40 um\n" + region)
+      generateError("polymer_count: 10\nsize_distribution: fixed\nsize: 50 um\nsize_max: 40 um\n" +
+                    region)
           .find("the fixed size 50 um is above size_max 40 um"),
       std::string::npos);
-  EXPECT_EQ(err("polymer_count: 200\nsolid_fraction: 10 %\nsize_distribution: fixed\nsize: 50 "
-                "um\nsize_max: 60 um\nregion_x: [0 um, 300 um]\nregion_y: [0 um, 300 um]\n"),
-            "no error");
+  EXPECT_EQ(
+      generateError("polymer_count: 200\nsolid_fraction: 10 %\nsize_distribution: fixed\nsize: 50 "
+                    "um\nsize_max: 60 um\nregion_x: [0 um, 300 um]\nregion_y: [0 um, 300 um]\n"),
+      "no error");
 }
 
 TEST(PowderGenerator, BadInputsGetOneClearSentence) {
-  auto err = [&](const std::string& cfg) {
-    try {
-      generate(cfg);
-    } catch (const std::exception& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
   const std::string region = "region_x: [0 um, 300 um]\nregion_y: [0 um, 300 um]\n";
-  EXPECT_NE(err("polymer_count: 10\nsize_distribution: fixed\nsize: -5 um\n" + region).find("size"),
+  EXPECT_NE(generateError("polymer_count: 10\nsize_distribution: fixed\nsize: -5 um\n" + region)
+                .find("size"),
             std::string::npos);
-  EXPECT_NE(err("polymer_count: 10\nfibre_weight_fraction: 120 %\n" + region)
+  EXPECT_NE(generateError("polymer_count: 10\nfibre_weight_fraction: 120 %\n" + region)
                 .find("fibre_weight_fraction"),
             std::string::npos);
-  EXPECT_NE(err("polymer_count: 10\nsize_file: nowhere.csv\n" + region).find("not found"),
+  EXPECT_NE(generateError("polymer_count: 10\nsize_file: nowhere.csv\n" + region).find("not found"),
             std::string::npos);
-  EXPECT_NE(err(region).find("say how much powder"), std::string::npos);
-  EXPECT_NE(err("polymer_count: 10\nregion_height: 100 um\n" + region).find("only one of"),
-            std::string::npos);
-  EXPECT_NE(err("polymer_count: 10\nsize_distribution: lognormal\nd50: 50 um\n" + region)
+  EXPECT_NE(generateError(region).find("say how much powder"), std::string::npos);
+  EXPECT_NE(
+      generateError("polymer_count: 10\nregion_height: 100 um\n" + region).find("only one of"),
+      std::string::npos);
+  EXPECT_NE(generateError("polymer_count: 10\nsize_distribution: lognormal\nd50: 50 um\n" + region)
                 .find("needs sigma, or d10 and d90"),
             std::string::npos);
-  EXPECT_NE(err("polymer_count: 10\nsolid_fraction: 90 %\n" + region).find("solid_fraction"),
-            std::string::npos);
+  EXPECT_NE(
+      generateError("polymer_count: 10\nsolid_fraction: 90 %\n" + region).find("solid_fraction"),
+      std::string::npos);
   // Unreachable: 70 % of monodisperse spheres is beyond random close packing.
-  EXPECT_NE(err("polymer_count: 150\nsize_distribution: fixed\nsize: 40 um\nsolid_fraction: "
-                "70 %\nregion_x: [0 um, 200 um]\nregion_y: [0 um, 200 um]\n")
-                .find("jammed"),
-            std::string::npos);
+  EXPECT_NE(
+      generateError("polymer_count: 150\nsize_distribution: fixed\nsize: 40 um\nsolid_fraction: "
+                    "70 %\nregion_x: [0 um, 200 um]\nregion_y: [0 um, 200 um]\n")
+          .find("jammed"),
+      std::string::npos);
   // A count no machine here could hold is refused when the node is built, so `validate`
   // names it by file, line and key (it used to run for minutes, deaf to Ctrl-C, and end
   // in bad_alloc).
-  const std::string huge = err("polymer_count: 1e12\n" + region);
+  const std::string huge = generateError("polymer_count: 1e12\n" + region);
   EXPECT_NE(huge.find("1e+12 bodies need about 3e+06 GB"), std::string::npos) << huge;
   // A particle or fibre wider than the region (radius 1e300 m used to run with status ok
   // and solid fraction null).
   const std::string giant =
-      err("polymer_count: 10\nsize_distribution: fixed\nsize: 1e300 m\n" + region);
+      generateError("polymer_count: 10\nsize_distribution: fixed\nsize: 1e300 m\n" + region);
   EXPECT_NE(giant.find("does not fit in the region's 300 um x 300 um footprint"), std::string::npos)
       << giant;
-  const std::string broad =
-      err("polymer_count: 10\nsize_distribution: lognormal\nd50: 50 um\nsigma: 0.2\nsize_max: "
-          "400 um\n" +
-          region);
+  const std::string broad = generateError(
+      "polymer_count: 10\nsize_distribution: lognormal\nd50: 50 um\nsigma: 0.2\nsize_max: "
+      "400 um\n" +
+      region);
   EXPECT_NE(broad.find("the largest particle (size_max"), std::string::npos) << broad;
   const std::string pole =
-      err("polymer_count: 10\nfibre_count: 3\nfibre_length_max: 1 mm\n" + region);
+      generateError("polymer_count: 10\nfibre_count: 3\nfibre_length_max: 1 mm\n" + region);
   EXPECT_NE(pole.find("a fibre of 1000 um does not fit"), std::string::npos) << pole;
 }
