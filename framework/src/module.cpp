@@ -1,5 +1,7 @@
 #include "powderbed/module.hpp"
 
+#include <algorithm>
+
 #include "powderbed/interrupt.hpp"
 
 namespace powderbed {
@@ -84,6 +86,17 @@ std::vector<const ModuleInfo*> ModuleRegistry::all() const {
   for (const auto& kv : modules_)
     v.push_back(&kv.second);
   return v;
+}
+
+std::optional<IterationPath> splitIterationPath(const std::string& path) {
+  const std::size_t open = path.find('['), close = path.find("].");
+  if (open == std::string::npos || close == std::string::npos || close < open + 2)
+    return std::nullopt;
+  const std::string digits = path.substr(open + 1, close - open - 1);
+  if (digits.size() > 9 ||
+      !std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; }))
+    return std::nullopt;
+  return IterationPath{path.substr(0, open), std::stoll(digits), path.substr(close + 2)};
 }
 
 }  // namespace powderbed

@@ -131,21 +131,13 @@ using PortMap = std::map<std::string, ProductPtr>;
 // order they were first recorded. Rewritten after every iteration.
 void writeIterationTable(const fs::path& file, const std::string& repeat,
                          const std::vector<RecordedMetric>& all, long long done) {
-  const std::string prefix = repeat + "[";
   std::vector<std::pair<std::string, std::string>> cols;  // (node.metric, unit)
   std::vector<std::vector<std::pair<std::size_t, double>>> rows(static_cast<std::size_t>(done));
   for (const auto& m : all) {
-    if (m.node.rfind(prefix, 0) != 0) continue;
-    const std::size_t close = m.node.find("].", prefix.size());
-    if (close == std::string::npos) continue;
-    long long k = -1;
-    try {
-      k = std::stoll(m.node.substr(prefix.size(), close - prefix.size()));
-    } catch (const std::exception&) {
-      continue;
-    }
-    if (k < 0 || k >= done) continue;
-    const std::string key = m.node.substr(close + 2) + "." + m.metric.name;
+    const auto at = splitIterationPath(m.node);
+    if (!at || at->repeat != repeat || at->iteration >= done) continue;
+    const long long k = at->iteration;
+    const std::string key = at->node + "." + m.metric.name;
     std::size_t c = 0;
     while (c < cols.size() && cols[c].first != key)
       ++c;

@@ -17,6 +17,7 @@
 #include "render/report_html.hpp"
 #include "render/web_view.hpp"
 
+#include "powderbed/module.hpp"
 #include "powderbed/output_file.hpp"
 
 #ifndef POWDERBED_VERSION
@@ -43,15 +44,10 @@ std::string iterationTables(const YAML::Node& j) {
   };
   std::vector<std::pair<std::string, Table>> tables;
   for (const auto& node : j["metrics"]) {
-    const std::string path = node.first.as<std::string>();
-    const std::size_t open = path.find('['), close = path.find("].");
-    if (open == std::string::npos || close == std::string::npos || close < open + 2) continue;
-    const std::string digits = path.substr(open + 1, close - open - 1);
-    if (digits.size() > 9 ||
-        !std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; }))
-      continue;
-    const std::string repeat = path.substr(0, open), inner = path.substr(close + 2);
-    const long long k = std::stoll(digits);
+    const auto at = splitIterationPath(node.first.as<std::string>());
+    if (!at) continue;
+    const std::string &repeat = at->repeat, &inner = at->node;
+    const long long k = at->iteration;
     auto t = std::find_if(tables.begin(), tables.end(),
                           [&](const auto& x) { return x.first == repeat; });
     if (t == tables.end()) t = tables.insert(tables.end(), {repeat, Table{}});

@@ -218,3 +218,15 @@ sweep:
   EXPECT_EQ(lines[1].substr(0, 28), "case_000,ok,1 um,1,2,1e-06,0");
   EXPECT_EQ(lines[6].substr(0, 30), "case_005,ok,2 um,10,11,2e-06,0");
 }
+
+// The metric paths of a repeat's nodes, as iterations.csv and the report's table read
+// them; anything else is not an iteration's.
+TEST(IterationPath, SplitsIntoRepeatIterationAndNode) {
+  const auto p = splitIterationPath("layers[12].analyse");
+  ASSERT_TRUE(p);
+  EXPECT_EQ(p->repeat, "layers");
+  EXPECT_EQ(p->iteration, 12);
+  EXPECT_EQ(p->node, "analyse");
+  for (const char* bad : {"analyse", "layers[].x", "layers[1x].x", "layers[1]", "a[1234567890].x"})
+    EXPECT_FALSE(splitIterationPath(bad)) << bad;
+}

@@ -14,6 +14,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -95,6 +96,15 @@ struct RecordedMetric {
   int iteration = -1;
   Metric metric;
 };
+
+/// A node path inside a repeat, "R[k].node", split: the repeat, the iteration, the inner
+/// node. Empty for a path that is not of that form (a top-level node).
+struct IterationPath {
+  std::string repeat;
+  long long iteration = 0;
+  std::string node;
+};
+std::optional<IterationPath> splitIterationPath(const std::string& path);
 
 class MetricsSink {
  public:
