@@ -52,10 +52,9 @@ bool Engine::Impl::updateElementPositions() {
   const std::size_t ne = e_body.size();
   const double *px = b.px.data(), *py = b.py.data(), *pz = b.pz.data();
   es.resize(ne);
-  // Whether an element has moved more than half the skin since the last rebuild (only
-  // when ex0 is that rebuild's: before the first, rebuild() follows anyway).
+  // Whether an element has moved more than half the skin since the last rebuild (ex0 is
+  // sized with the elements; before the first rebuild it is zero and rebuild() follows).
   const double limit = 0.25 * skin * skin;
-  const bool check = ex0.size() == ne;
   auto one = [&](std::size_t e) {
     const std::int32_t i = e_body[e];
     double w[3] = {0, 0, 0};
@@ -70,7 +69,6 @@ bool Engine::Impl::updateElementPositions() {
     st.vx = b.vx[i], st.vy = b.vy[i], st.vz = b.vz[i];
     st.wx = b.wx[i], st.wy = b.wy[i], st.wz = b.wz[i];
     st.ox = w[0], st.oy = w[1], st.oz = w[2];
-    if (!check) return false;
     const double dx = st.x - ex0[e], dy = st.y - ey0[e], dz = st.z - ez0[e];
     return dx * dx + dy * dy + dz * dz > limit;
   };
