@@ -300,14 +300,23 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
                                  std::to_string(threads));
   if (resuming) logger.info("powderbed", "resuming the run in " + dir.string());
   RunOptions o{dir, threads, &logger, &progress, {}, resuming, vm.count("restart-unfinished") > 0};
-  if (world.active() && l.cases.empty() && !l.spec.calibrate) {
+  const NodeSpec* apart = world.active() && l.cases.empty() && !l.spec.calibrate
+                              ? firstIndependentRepeat(l.spec, registry)
+                              : nullptr;
+  if (apart) {
+    logger.info("powderbed", "MPI: " + std::to_string(world.size) + " ranks, this is rank " +
+                                 std::to_string(world.rank) + "; the iterations of repeat '" +
+                                 apart->name + "' run over the ranks");
+  } else if (world.active() && l.cases.empty() && !l.spec.calibrate) {
     // One pipeline is one process's work: rank 0 runs it.
     if (world.rank != 0) {
       logger.info("powderbed", "a pipeline without a sweep runs on rank 0 only");
       return kExitOk;
     }
-    logger.warn("powderbed", "mpirun with a pipeline that has no sweep: rank 0 runs it, " +
-                                 std::to_string(world.size - 1) + " rank(s) have nothing to do");
+    logger.warn("powderbed",
+                "mpirun with a pipeline that has no sweep and no independent "
+                "repeat: rank 0 runs it, " +
+                    std::to_string(world.size - 1) + " rank(s) have nothing to do");
   }
   if (world.active() && !l.cases.empty())
     logger.info("powderbed", "MPI: " + std::to_string(world.size) + " ranks, this is rank " +
@@ -315,6 +324,7 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
   RunResult r;
   try {
     r = l.spec.calibrate  ? runCalibration(l.spec, registry, o, world)
+        : apart           ? runPipelineOverRanks(l.spec, registry, o, world)
         : l.cases.empty() ? runPipeline(l.spec, registry, o)
         : world.active()  ? runSweepOverRanks(l.spec, l.cases, registry, o, world)
                           : runSweep(l.spec, l.cases, registry, o);

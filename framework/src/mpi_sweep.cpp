@@ -239,6 +239,109 @@ std::vector<std::optional<RunResult>> runCasesOverRanks(const std::vector<SweepC
 
 }  // namespace sweep_detail
 
+namespace {
+// Rank 0: iterations 0..count-1 of `repeat` over the ranks, in order as ranks come free.
+std::vector<RunResult> farmIterations(const PipelineSpec& spec, const ModuleRegistry& registry,
+                                      const RunOptions& options, const MpiWorld& world,
+                                      const std::string& repeat, long long count) {
+  std::vector<std::optional<RunResult>> done(static_cast<std::size_t>(std::max(0LL, count)));
+  std::mutex mutex;
+  long long next = 0;
+  auto take = [&]() -> std::optional<long long> {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (next >= count || stopRequested()) return std::nullopt;
+    return next++;
+  };
+  options.logger->info(repeat, std::to_string(count) + " independent iterations over " +
+                                   std::to_string(world.size) + " MPI ranks");
+  auto handOut = [&](int rank) {
+    const auto k = take();
+    if (!k) return false;
+    options.logger->info(
+        repeat, "iteration " + std::to_string(*k + 1) + " on rank " + std::to_string(rank));
+    sendText("iteration " + std::to_string(*k) + " " + repeat, rank, kTagToWorker);
+    return true;
+  };
+  int busy = 0;
+  for (int rank = 1; rank < world.size; ++rank)
+    busy += handOut(rank) ? 1 : 0;
+  // Rank 0 works too, on a thread that makes no MPI call.
+  std::thread local([&] {
+    while (auto k = take()) {
+      RunResult r = runRepeatIteration(spec, registry, options, repeat, *k);
+      std::lock_guard<std::mutex> lock(mutex);
+      done[static_cast<std::size_t>(*k)] = std::move(r);
+    }
+  });
+  while (busy > 0) {
+    int from = 0;
+    const std::string msg = receiveText(MPI_ANY_SOURCE, kTagToRoot, &from);
+    const std::size_t nl = msg.find('\n');
+    const auto k = static_cast<std::size_t>(std::atoll(msg.c_str() + 5));  // "done K\n..."
+    RunResult r;
+    try {
+      r = resume_detail::decodeResult(nl == std::string::npos ? "" : msg.substr(nl + 1));
+    } catch (const std::exception& e) {
+      r.status = RunResult::Status::kFailed;
+      r.message = "rank " + std::to_string(from) + ": " + e.what();
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (k < done.size()) done[k] = std::move(r);
+    }
+    --busy;
+    busy += handOut(from) ? 1 : 0;
+  }
+  local.join();
+  std::vector<RunResult> out(done.size());
+  for (std::size_t k = 0; k < done.size(); ++k) {
+    if (done[k]) {
+      out[k] = std::move(*done[k]);
+    } else {
+      out[k].status = RunResult::Status::kInterrupted;
+      out[k].message = "interrupted before iteration " + std::to_string(k + 1) + " began";
+    }
+  }
+  return out;
+}
+}  // namespace
+
+RunResult runPipelineOverRanks(const PipelineSpec& spec, const ModuleRegistry& registry,
+                               const RunOptions& options, const MpiWorld& world) {
+  if (!world.active()) return runPipeline(spec, registry, options);
+  if (world.rank != 0) {
+    // Run the iterations rank 0 sends until it sends its result.
+    while (true) {
+      const std::string msg = receiveText(0, kTagToWorker, nullptr);
+      if (msg.rfind("iteration ", 0) != 0)
+        return resume_detail::decodeResult(msg.substr(std::min(msg.size(), msg.find('\n') + 1)));
+      char* end = nullptr;
+      const long long k = std::strtoll(msg.c_str() + 10, &end, 10);
+      const std::string repeat = end && *end == ' ' ? std::string(end + 1) : std::string();
+      const RunResult r = runRepeatIteration(spec, registry, options, repeat, k);
+      sendText("done " + std::to_string(k) + "\n" + resume_detail::encodeResult(r), 0, kTagToRoot);
+    }
+  }
+  RunOptions o = options;
+  o.iteration_farm = [&](const std::string& repeat, long long count) {
+    return farmIterations(spec, registry, options, world, repeat, count);
+  };
+  RunResult r;
+  try {
+    r = runPipeline(spec, registry, o);
+  } catch (...) {
+    RunResult failed;
+    failed.status = RunResult::Status::kFailed;
+    failed.message = "rank 0 stopped";
+    for (int k = 1; k < world.size; ++k)
+      sendText("end\n" + resume_detail::encodeResult(failed), k, kTagToWorker);
+    throw;
+  }
+  for (int k = 1; k < world.size; ++k)
+    sendText("end\n" + resume_detail::encodeResult(r), k, kTagToWorker);
+  return r;
+}
+
 RunResult runSweepOverRanks(const PipelineSpec& spec, const std::vector<SweepCase>& cases,
                             const ModuleRegistry& registry, const RunOptions& options,
                             const MpiWorld& world) {
@@ -278,6 +381,10 @@ RunResult runSweepOverRanks(const PipelineSpec& spec, const std::vector<SweepCas
                             const ModuleRegistry& registry, const RunOptions& options,
                             const MpiWorld&) {
   return runSweep(spec, cases, registry, options);
+}
+RunResult runPipelineOverRanks(const PipelineSpec& spec, const ModuleRegistry& registry,
+                               const RunOptions& options, const MpiWorld&) {
+  return runPipeline(spec, registry, options);
 }
 namespace sweep_detail {
 std::vector<std::optional<RunResult>> runCasesOverRanks(const std::vector<SweepCase>& cases,

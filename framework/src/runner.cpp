@@ -181,6 +181,12 @@ struct Executor {
   const ModuleRegistry& registry;
   RunContext::Shared shared;
   RunResult& result;
+  const RunOptions& options;
+  // Iterations that ran apart (RunOptions::iteration_farm) are read back: every node
+  // from its record, none run.
+  bool read_back = false;
+  // runRepeatIteration's restore of the outer nodes an iteration reads.
+  bool restoring_inputs = false;
 
   ProductPtr lookup(const PortRef& r, const Frame& f) const {
     if (f.repeat && r.node == f.repeat->name) {
@@ -228,7 +234,10 @@ struct Executor {
     for (const auto& m : rec->metrics)
       shared.metrics->add(m);
     result.wall_times.emplace_back(path, rec->wall_s);
-    shared.logger->info(path, "finished in an earlier try: outputs and metrics restored");
+    shared.logger->info(path, read_back ? "ran apart: outputs and metrics read back"
+                              : restoring_inputs
+                                  ? "outputs read from its record"
+                                  : "finished in an earlier try: outputs and metrics restored");
     f.store[n.name] = io.outputs();
     return true;
   }
@@ -240,7 +249,9 @@ struct Executor {
     Params params = resolveParams(info->params, &n.params, scope, n.name, n.mark, errors);
     if (!errors.empty()) throw ConfigError(errors);
     std::unique_ptr<Module> module = info->make(params);
-    if (shared.resume && restore(n, *info, f, path)) return;
+    if ((shared.resume || read_back) && restore(n, *info, f, path)) return;
+    if (read_back)
+      throw NodeFailure("node '" + path + "' ran apart but left no record to read back");
     PortData io;
     for (const auto& in : n.inputs)
       io.inputs()[in.first] = lookup(in.second, f);
@@ -286,6 +297,29 @@ struct Executor {
     f.store[n.name] = io.outputs();
   }
 
+  // Iteration `it` of repeat `n` on `inputs`: its nodes in <dir>/<repeat>/<kkk>/; returns
+  // its outputs.
+  PortMap runIteration(const NodeSpec& n, Frame& f, const VariableScope& scope, const fs::path& dir,
+                       const PortMap& inputs, long long it, long long count) {
+    std::vector<Diagnostic> errors;
+    VariableScope is = repeatScope(n, it, count, scope, errors);
+    if (!errors.empty()) throw ConfigError(errors);
+    char sub[24];
+    std::snprintf(sub, sizeof sub, "%03lld", it);
+    std::string vars;
+    for (const auto& v : n.variables)
+      vars += " " + v.key + "=" + std::to_string(is[v.key].value) + " " + siSymbol(is[v.key].dim);
+    shared.logger->info(n.name,
+                        "iteration " + std::to_string(it + 1) + "/" + std::to_string(count) + vars);
+    Frame inner{&n.children, &n, &inputs, {}, &f};
+    runFrame(inner, is, dir / n.name / sub, n.name + "[" + std::to_string(it) + "].",
+             static_cast<int>(it));
+    PortMap outputs;
+    for (const auto& out : n.outputs)
+      outputs[out.first] = lookup(out.second, inner);
+    return outputs;
+  }
+
   void runRepeat(const NodeSpec& n, Frame& f, const VariableScope& scope, const fs::path& dir) {
     std::vector<Diagnostic> errors;
     const long long count = repeatCount(n, scope, errors);
@@ -293,29 +327,32 @@ struct Executor {
     PortMap inputs;
     for (const auto& in : n.inputs)
       inputs[in.first] = lookup(in.second, f);
+    // Independent iterations may run apart (over MPI ranks). They are then read back in
+    // order, so that metrics and tables are the serial run's, up to the first that did
+    // not finish, which stops the run as it would have stopped here.
+    std::vector<RunResult> apart;
+    if (options.iteration_farm && !f.parent && independentRepeat(n, spec, registry)) {
+      apart = options.iteration_farm(n.name, count);
+      read_back = true;
+    }
     PortMap outputs;
     for (long long it = 0; it < count; ++it) {
-      VariableScope is = repeatScope(n, it, count, scope, errors);
-      if (!errors.empty()) throw ConfigError(errors);
-      char sub[24];
-      std::snprintf(sub, sizeof sub, "%03lld", it);
-      std::string vars;
-      for (const auto& v : n.variables)
-        vars += " " + v.key + "=" + std::to_string(is[v.key].value) + " " + siSymbol(is[v.key].dim);
-      shared.logger->info(
-          n.name, "iteration " + std::to_string(it + 1) + "/" + std::to_string(count) + vars);
-      Frame inner{&n.children, &n, &inputs, {}, &f};
-      runFrame(inner, is, dir / n.name / sub, n.name + "[" + std::to_string(it) + "].",
-               static_cast<int>(it));
-      outputs.clear();
-      for (const auto& out : n.outputs)
-        outputs[out.first] = lookup(out.second, inner);
+      if (read_back) {
+        const RunResult& r = apart[static_cast<std::size_t>(it)];
+        if (r.status == RunResult::Status::kInterrupted) throw Interrupted{"in a repeat"};
+        if (r.status == RunResult::Status::kFailed) {
+          if (r.bad_input) throw CheckpointError(r.message);
+          throw NodeFailure(r.message);
+        }
+      }
+      outputs = runIteration(n, f, scope, dir, inputs, it, count);
       // Feedback: an output named like an input is that input next time.
       for (auto& in : inputs)
         if (outputs.count(in.first)) in.second = outputs[in.first];
       writeIterationTable(dir / n.name / "iterations.csv", n.name, shared.metrics->snapshot(),
                           it + 1);
     }
+    read_back = false;
     f.store[n.name] = outputs;
   }
 
@@ -336,6 +373,23 @@ struct Executor {
     }
   }
 };
+
+RunContext::Shared sharedFor(const PipelineSpec& spec, const RunOptions& options, MetricsSink& sink,
+                             MaterialTable& materials) {
+  RunContext::Shared shared;
+  shared.run_dir = options.run_dir;
+  shared.cache_dir = options.cache_dir.empty() ? options.run_dir / "cache" : options.cache_dir;
+  shared.logger = options.logger;
+  shared.progress = options.progress;
+  shared.metrics = &sink;
+  shared.materials = &materials;
+  shared.seed = spec.seed;
+  shared.threads = std::max(1, options.threads);
+  shared.resume = options.resume;
+  shared.restart_unfinished = options.restart_unfinished;
+  shared.top_dir = options.top_dir.empty() ? options.run_dir : options.top_dir;
+  return shared;
+}
 
 const char* statusName(RunResult::Status s) {
   switch (s) {
@@ -411,19 +465,7 @@ RunResult runPipeline(const PipelineSpec& spec, const ModuleRegistry& registry,
                       "# " + spec.name + ": every parameter, defaults filled in\n" +
                           emitYaml(resolvedConfig(spec, registry)));
   MetricsSink sink;
-  RunContext::Shared shared;
-  shared.run_dir = options.run_dir;
-  shared.cache_dir = options.cache_dir.empty() ? options.run_dir / "cache" : options.cache_dir;
-  shared.logger = options.logger;
-  shared.progress = options.progress;
-  shared.metrics = &sink;
-  shared.materials = &materials;
-  shared.seed = spec.seed;
-  shared.threads = std::max(1, options.threads);
-  shared.resume = options.resume;
-  shared.restart_unfinished = options.restart_unfinished;
-  shared.top_dir = options.top_dir.empty() ? options.run_dir : options.top_dir;
-  Executor ex{spec, registry, shared, result};
+  Executor ex{spec, registry, sharedFor(spec, options, sink, materials), result, options};
   Frame top{&spec.nodes, nullptr, nullptr, {}, nullptr};
   try {
     ex.runFrame(top, scope, options.run_dir, "", -1);
@@ -457,6 +499,110 @@ RunResult runPipeline(const PipelineSpec& spec, const ModuleRegistry& registry,
     }
   }
   runFinishers(registry, options, false);
+  return result;
+}
+
+namespace {
+// The top-level nodes (not the repeat's own) that `repeat` or its nodes read.
+std::vector<std::string> outerNodesRead(const NodeSpec& repeat) {
+  std::vector<std::string> names;
+  auto add = [&](const PortRef& r) {
+    if (r.node == repeat.name) return;
+    for (const NodeSpec& c : repeat.children)
+      if (c.name == r.node) return;
+    if (std::find(names.begin(), names.end(), r.node) == names.end()) names.push_back(r.node);
+  };
+  for (const auto& in : repeat.inputs)
+    add(in.second);
+  for (const NodeSpec& c : repeat.children)
+    for (const auto& in : c.inputs)
+      add(in.second);
+  return names;
+}
+
+bool outputsSavable(const NodeSpec& n, const ModuleRegistry& registry) {
+  const ModuleInfo* info = n.is_repeat ? nullptr : registry.find(n.module);
+  if (!info) return false;
+  for (const auto& out : info->outputs)
+    if (!registry.productCodec(out.types[0])) return false;
+  return true;
+}
+
+const NodeSpec* topNode(const PipelineSpec& spec, const std::string& name) {
+  for (const NodeSpec& n : spec.nodes)
+    if (n.name == name) return &n;
+  return nullptr;
+}
+}  // namespace
+
+bool independentRepeat(const NodeSpec& repeat, const PipelineSpec& spec,
+                       const ModuleRegistry& registry) {
+  if (!repeat.is_repeat) return false;
+  for (const auto& out : repeat.outputs)
+    for (const auto& in : repeat.inputs)
+      if (out.first == in.first) return false;
+  for (const NodeSpec& c : repeat.children)
+    if (!outputsSavable(c, registry)) return false;
+  for (const std::string& name : outerNodesRead(repeat)) {
+    const NodeSpec* o = topNode(spec, name);
+    if (!o || !outputsSavable(*o, registry)) return false;
+  }
+  return true;
+}
+
+const NodeSpec* firstIndependentRepeat(const PipelineSpec& spec, const ModuleRegistry& registry) {
+  for (const NodeSpec& n : spec.nodes)
+    if (independentRepeat(n, spec, registry)) return &n;
+  return nullptr;
+}
+
+RunResult runRepeatIteration(const PipelineSpec& spec, const ModuleRegistry& registry,
+                             const RunOptions& options, const std::string& repeat, long long k) {
+  RunResult result;
+  try {
+    const NodeSpec* n = topNode(spec, repeat);
+    if (!n || !independentRepeat(*n, spec, registry))
+      throw std::runtime_error("'" + repeat + "' is not a repeat whose iterations run apart");
+    std::vector<Diagnostic> errors;
+    MaterialTable materials = buildMaterials(spec, errors);
+    const VariableScope scope = pipelineVariables(spec, errors);
+    const long long count = repeatCount(*n, scope, errors);
+    if (!errors.empty()) throw ConfigError(errors);
+    RunOptions local = options;
+    local.iteration_farm = nullptr;
+    MetricsSink sink;
+    Executor ex{spec, registry, sharedFor(spec, local, sink, materials), result, local};
+    Frame top{&spec.nodes, nullptr, nullptr, {}, nullptr};
+    // What the iteration reads outside the repeat, as the nodes' records saved it.
+    ex.restoring_inputs = true;
+    for (const std::string& name : outerNodesRead(*n)) {
+      const NodeSpec* o = topNode(spec, name);
+      if (!ex.restore(*o, *registry.find(o->module), top, o->name))
+        throw CheckpointError("node '" + name + "', which repeat '" + repeat +
+                              "' reads, has no resume record in " + options.run_dir.string());
+    }
+    ex.restoring_inputs = false;
+    PortMap inputs;
+    for (const auto& in : n->inputs)
+      inputs[in.first] = ex.lookup(in.second, top);
+    ex.runIteration(*n, top, scope, options.run_dir, inputs, k, count);
+  } catch (const Interrupted& i) {
+    result.status = RunResult::Status::kInterrupted;
+    result.message = std::string("interrupted ") + (i.where ? i.where : "");
+  } catch (const CheckpointError& e) {
+    result.status = RunResult::Status::kFailed;
+    result.bad_input = true;
+    result.message = e.what();
+  } catch (const ConfigError& e) {
+    result.status = RunResult::Status::kFailed;
+    result.bad_input = true;
+    result.message = e.what();
+  } catch (const std::exception& e) {
+    result.status = RunResult::Status::kFailed;
+    result.message = e.what();
+  }
+  result.metrics.clear();
+  result.wall_times.clear();
   return result;
 }
 

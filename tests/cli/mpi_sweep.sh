@@ -75,3 +75,48 @@ done
 grep -q "going on from checkpoint" "$work"/res_mpi/case_*/run.log ||
   { echo "no case went on from a checkpoint"; exit 1; }
 echo "mpirun -n 2, interrupted and resumed: as the serial run"
+
+# A repeat of independent iterations (replicates: no output feeds an input) without a
+# sweep: the iterations run over the ranks, and every iteration's bed and series, the
+# iteration table, the bed handed on after the repeat and the metrics are the serial run's.
+rep=$3/tests/data/mpi_repeat.yaml
+"$bin" run "$rep" --out "$work/rep_serial" -j1 --log-level warn
+"$mpirun" -n 2 --oversubscribe "$bin" run "$rep" --out "$work/rep_mpi" -j1 --log-level warn
+same_repeat() {
+  for k in 000 001 002 003; do
+    cmp "$work/$1/replicates/$k/drop/bed_final.h5" "$work/$2/replicates/$k/drop/bed_final.h5"
+    cmp "$work/$1/replicates/$k/drop/timeseries.csv" "$work/$2/replicates/$k/drop/timeseries.csv"
+  done
+  cmp "$work/$1/replicates/iterations.csv" "$work/$2/replicates/iterations.csv"
+  cmp "$work/$1/after/bed_final.h5" "$work/$2/after/bed_final.h5"
+  # metrics.json but for the commit and the wall times.
+  for run in $1 $2; do
+    sed -e '/"commit"/d' -e '/"wall_time_s"/,$d' "$work/$run/metrics.json" > "$work/$run.metrics"
+  done
+  cmp "$work/$1.metrics" "$work/$2.metrics"
+}
+same_repeat rep_serial rep_mpi
+grep -q "replicates: iteration [0-9] on rank 1" "$work/rep_mpi/run.log" ||
+  { echo "rank 1 ran no iteration"; exit 1; }
+grep -q "replicates\[[0-3]\].drop: running dem" "$work/rep_mpi/run.rank1.log"
+echo "mpirun -n 2, a repeat of replicates: as the serial run"
+
+# The same, stopped once an iteration has finished and resumed under mpirun: the
+# unfinished iterations go on from their checkpoints, on whichever rank takes them.
+"$bin" run "$rep" --out "$work/rres_serial" -j1 --log-level warn --set drop.duration=8ms
+"$mpirun" -n 2 --oversubscribe "$bin" run "$rep" --out "$work/rres_mpi" -j1 --log-level warn \
+  --set drop.duration=8ms > "$work/rres_first.log" 2>&1 &
+pid=$!
+n=0
+while ! grep -qs "drop: done" "$work/rres_mpi/run.log" "$work/rres_mpi/run.rank1.log" &&
+  [ $n -lt 600 ]; do sleep 0.05; n=$((n + 1)); done
+kill -INT $pid
+wait $pid || true
+[ "$(cat "$work/rres_mpi/resume/status")" = interrupted ] ||
+  { echo "the MPI repeat was not interrupted"; cat "$work/rres_first.log"; exit 1; }
+"$mpirun" -n 2 --oversubscribe "$bin" run --resume "$work/rres_mpi" -j1 --log-level warn
+[ "$(cat "$work/rres_mpi/resume/status")" = ok ] || { echo "the resumed MPI repeat did not end ok"; exit 1; }
+same_repeat rres_serial rres_mpi
+grep -q "drop: going on from checkpoint" "$work"/rres_mpi/run*.log ||
+  { echo "no iteration went on from a checkpoint"; exit 1; }
+echo "mpirun -n 2, a repeat of replicates interrupted and resumed: as the serial run"

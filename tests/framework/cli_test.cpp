@@ -181,28 +181,6 @@ TEST_F(Cli, ThreadsAreCappedAtTheCoresThisProcessMayUse) {
 
 namespace {
 
-// Spheres as text, for the resume tests (the bed file module is not in these tests).
-ProductCodec sphereCodec() {
-  ProductCodec c;
-  c.extension = ".txt";
-  c.save = [](const Product& p, const MaterialTable&, const fs::path& f) {
-    std::ofstream out(f);
-    out.precision(17);
-    const BodyStore& b = dynamic_cast<const ParticlesProduct&>(p).bodies;
-    for (std::size_t i = 0; i < b.size(); ++i)
-      out << b.px[i] << " " << b.py[i] << " " << b.pz[i] << " " << b.radius[i] << "\n";
-  };
-  c.load = [](const fs::path& f, MaterialTable&) -> std::shared_ptr<const Product> {
-    auto out = std::make_shared<ParticlesProduct>();
-    std::ifstream in(f);
-    double x, y, z, r;
-    while (in >> x >> y >> z >> r)
-      out->bodies.addSphere({x, y, z}, r, 0, 1000.0);
-    return out;
-  };
-  return c;
-}
-
 const char* kStopping = R"(
 pipeline: {name: stopping}
 nodes:
@@ -223,7 +201,7 @@ std::string slurp(const fs::path& p) {
 // An interrupted run goes on with --resume: the nodes that finished are restored, not
 // run again, and what they measured is in metrics.json; a finished run stays finished.
 TEST_F(Cli, ResumeRestoresFinishedNodesAndRunsTheRest) {
-  registry.addProductCodec(product::kParticles, sphereCodec());
+  registry.addProductCodec(product::kParticles, powderbed::testing::sphereTextCodec());
   const std::string file = tmp.write("stopping.yaml", kStopping);
   const fs::path dir = tmp.path() / "run";
   EXPECT_EQ(cli({"run", file, "--out", dir.string(), "--log-level", "off"}), kExitRunFailed);
@@ -245,7 +223,7 @@ TEST_F(Cli, ResumeRestoresFinishedNodesAndRunsTheRest) {
 }
 
 TEST_F(Cli, ResumeRefusesOtherSettingsAChangedPipelineAndDamagedRecords) {
-  registry.addProductCodec(product::kParticles, sphereCodec());
+  registry.addProductCodec(product::kParticles, powderbed::testing::sphereTextCodec());
   const std::string file = tmp.write("stopping.yaml", kStopping);
   const fs::path dir = tmp.path() / "run";
   EXPECT_EQ(cli({"run", file, "--out", dir.string(), "--log-level", "off"}), kExitRunFailed);
@@ -284,7 +262,7 @@ TEST_F(Cli, ResumeRefusesOtherSettingsAChangedPipelineAndDamagedRecords) {
 // A sweep stopped in its first case goes on case by case: cases that finished are kept
 // (not run again), and summary.csv ends with every case.
 TEST_F(Cli, ResumedSweepKeepsFinishedCasesAndEndsWithEveryCase) {
-  registry.addProductCodec(product::kParticles, sphereCodec());
+  registry.addProductCodec(product::kParticles, powderbed::testing::sphereTextCodec());
   const std::string file = tmp.write("sweep.yaml", std::string(kStopping) + R"(sweep:
   parameters:
     src.count: [2, 3, 4]
@@ -311,7 +289,7 @@ TEST_F(Cli, ResumedSweepKeepsFinishedCasesAndEndsWithEveryCase) {
 
 // A folder a run is using (its lock held) is neither resumed nor cleared by --force.
 TEST_F(Cli, AFolderInUseIsNeitherResumedNorCleared) {
-  registry.addProductCodec(product::kParticles, sphereCodec());
+  registry.addProductCodec(product::kParticles, powderbed::testing::sphereTextCodec());
   const std::string file = tmp.write("stopping.yaml", kStopping);
   const fs::path dir = tmp.path() / "run";
   EXPECT_EQ(cli({"run", file, "--out", dir.string(), "--log-level", "off"}), kExitRunFailed);

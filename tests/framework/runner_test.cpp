@@ -99,6 +99,109 @@ nodes:
                                       "layers[3].g", "sink"}));
 }
 
+// A repeat whose outputs feed none of its inputs is a set of replicates: its iterations
+// may run apart (over MPI ranks, runPipelineOverRanks) and be read back. Here they run
+// in reverse order through runRepeatIteration, each reading what it needs from the
+// records, and the run's metrics must be the serial run's, value for value and in order.
+const char* kReplicates = R"(
+pipeline: {name: replicates, seed: 5}
+nodes:
+  src: {module: t_source, params: {count: 2}}
+  reps:
+    repeat: 4
+    inputs: {base: src.particles}
+    nodes:
+      g: {module: t_grow, inputs: {particles: reps.base}, params: {add: index + 1}}
+      noisy: {module: t_response, params: {x: index, noise: 1}}
+    outputs: {grown: g.particles}
+  sink: {module: t_sink, inputs: {particles: reps.grown}}
+)";
+
+TEST_F(Runner, IndependentRepeatIterationsRunApartAsTheSerialRunDoes) {
+  const PipelineSpec spec = powderbed::testing::pipelineFromText(kReplicates, "r.yaml");
+  ASSERT_TRUE(validatePipeline(spec, registry).empty());
+  // Without a codec for the particles, nothing can be read back: not independent.
+  EXPECT_EQ(firstIndependentRepeat(spec, registry), nullptr);
+  registry.addProductCodec(product::kParticles, powderbed::testing::sphereTextCodec());
+  ASSERT_NE(firstIndependentRepeat(spec, registry), nullptr);
+  // A repeat whose output feeds its input (layer on layer) is not.
+  const PipelineSpec layered = powderbed::testing::pipelineFromText(R"(
+nodes:
+  src: {module: t_source}
+  layers:
+    repeat: 2
+    inputs: {bed: src.particles}
+    nodes: {g: {module: t_grow, inputs: {particles: layers.bed}}}
+    outputs: {bed: g.particles}
+)",
+                                                                    "l.yaml");
+  EXPECT_EQ(firstIndependentRepeat(layered, registry), nullptr);
+
+  const fs::path serial_dir = tmp.path() / "serial", apart_dir = tmp.path() / "apart";
+  prepareRunFolder(serial_dir, false);
+  const RunResult serial = runPipeline(spec, registry, {serial_dir, 1, &logger, nullptr, {}});
+  ASSERT_EQ(serial.status, RunResult::Status::kOk) << serial.message;
+
+  prepareRunFolder(apart_dir, false);
+  RunOptions o{apart_dir, 1, &logger, nullptr, {}};
+  std::vector<long long> asked;
+  o.iteration_farm = [&](const std::string& repeat, long long count) {
+    EXPECT_EQ(repeat, "reps");
+    std::vector<RunResult> out(static_cast<std::size_t>(count));
+    for (long long k = count - 1; k >= 0; --k) {
+      asked.push_back(k);
+      out[static_cast<std::size_t>(k)] = runRepeatIteration(spec, registry, o, repeat, k);
+    }
+    return out;
+  };
+  powderbed::testing::executionLog().clear();
+  const RunResult apart = runPipeline(spec, registry, o);
+  ASSERT_EQ(apart.status, RunResult::Status::kOk) << apart.message;
+  EXPECT_EQ(asked, (std::vector<long long>{3, 2, 1, 0}));
+  // Each iteration's nodes ran once, apart and in reverse; the read-back ran nothing.
+  EXPECT_EQ(powderbed::testing::executionLog(),
+            (std::vector<std::string>{"src", "reps[3].g", "reps[3].noisy", "reps[2].g",
+                                      "reps[2].noisy", "reps[1].g", "reps[1].noisy", "reps[0].g",
+                                      "reps[0].noisy", "sink"}));
+  ASSERT_EQ(apart.metrics.size(), serial.metrics.size());
+  for (std::size_t i = 0; i < serial.metrics.size(); ++i) {
+    EXPECT_EQ(apart.metrics[i].node, serial.metrics[i].node);
+    EXPECT_EQ(apart.metrics[i].metric.name, serial.metrics[i].metric.name);
+    EXPECT_EQ(apart.metrics[i].metric.value, serial.metrics[i].metric.value)
+        << serial.metrics[i].node << "." << serial.metrics[i].metric.name;
+  }
+  // Each iteration kept its own seed (the noise differs), and the last one's output went on.
+  EXPECT_NE(metric(apart, "reps[0].noisy", "u") - 10.0, metric(apart, "reps[1].noisy", "u") - 50.0);
+  EXPECT_EQ(metric(apart, "sink", "count"), 6.0);
+  std::ifstream a(serial_dir / "reps" / "iterations.csv"), b(apart_dir / "reps" / "iterations.csv");
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(a), {}),
+            std::string(std::istreambuf_iterator<char>(b), {}));
+
+  // An iteration that did not finish stops the run there, keeping the ones before it.
+  const fs::path stopped_dir = tmp.path() / "stopped";
+  prepareRunFolder(stopped_dir, false);
+  RunOptions s{stopped_dir, 1, &logger, nullptr, {}};
+  s.iteration_farm = [&](const std::string& repeat, long long count) {
+    std::vector<RunResult> out(static_cast<std::size_t>(count));
+    for (long long k = 0; k < count; ++k) {
+      if (k == 2) {
+        out[2].status = RunResult::Status::kInterrupted;
+        continue;
+      }
+      out[static_cast<std::size_t>(k)] = runRepeatIteration(spec, registry, s, repeat, k);
+    }
+    return out;
+  };
+  const RunResult stopped = runPipeline(spec, registry, s);
+  EXPECT_EQ(stopped.status, RunResult::Status::kInterrupted);
+  EXPECT_EQ(metric(stopped, "reps[1].g", "count"), 4.0);
+  for (const auto& m : stopped.metrics) {
+    EXPECT_NE(m.node, "reps[2].g");
+    EXPECT_NE(m.node, "reps[3].g");  // ran apart, but not read back past the stop
+    EXPECT_NE(m.node, "sink");
+  }
+}
+
 TEST_F(Runner, FailureKeepsWhatWasWrittenAndReportsTheNode) {
   const auto r = run(R"(
 nodes:

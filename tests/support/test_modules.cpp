@@ -31,6 +31,27 @@ std::unique_ptr<Module> lambda(F f) {
 
 }  // namespace
 
+ProductCodec sphereTextCodec() {
+  ProductCodec c;
+  c.extension = ".txt";
+  c.save = [](const Product& p, const MaterialTable&, const std::filesystem::path& f) {
+    std::ofstream out(f);
+    out.precision(17);
+    const BodyStore& b = dynamic_cast<const ParticlesProduct&>(p).bodies;
+    for (std::size_t i = 0; i < b.size(); ++i)
+      out << b.px[i] << " " << b.py[i] << " " << b.pz[i] << " " << b.radius[i] << "\n";
+  };
+  c.load = [](const std::filesystem::path& f, MaterialTable&) -> std::shared_ptr<const Product> {
+    auto out = std::make_shared<ParticlesProduct>();
+    std::ifstream in(f);
+    double x, y, z, r;
+    while (in >> x >> y >> z >> r)
+      out->bodies.addSphere({x, y, z}, r, 0, 1000.0);
+    return out;
+  };
+  return c;
+}
+
 void registerTestModules(ModuleRegistry& r) {
   executionLog().clear();
   {

@@ -24,4 +24,8 @@ std::vector<std::string>& executionLog();
 ///                                   writes topDir() to top_dir.txt)
 void registerTestModules(ModuleRegistry& registry);
 
+/// Spheres (position and radius) as text, a particles codec for the resume tests (the
+/// bed file module is not in the framework's tests).
+ProductCodec sphereTextCodec();
+
 }  // namespace powderbed::testing

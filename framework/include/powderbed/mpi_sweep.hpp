@@ -41,4 +41,15 @@ RunResult runSweepOverRanks(const PipelineSpec& spec, const std::vector<SweepCas
                             const ModuleRegistry& registry, const RunOptions& options,
                             const MpiWorld& world);
 
+/// Runs a pipeline without a sweep over the ranks; every rank calls it. Rank 0 runs the
+/// pipeline and hands the iterations of each independent repeat (independentRepeat) out
+/// one at a time to whichever rank is free (itself included, on a thread of its own); the
+/// other ranks run those iterations (runRepeatIteration) until rank 0 is done. Every
+/// iteration is the serial run's bit for bit (its seed comes from its node paths, never
+/// from the rank); rank 0 reads each back in order and writes metrics.json, the
+/// iteration table and the report as the serial run does. Every rank returns rank 0's
+/// result.
+RunResult runPipelineOverRanks(const PipelineSpec& spec, const ModuleRegistry& registry,
+                               const RunOptions& options, const MpiWorld& world);
+
 }  // namespace powderbed

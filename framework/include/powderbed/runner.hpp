@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -47,6 +48,17 @@ void prepareRunFolder(const std::filesystem::path& dir, bool force);
 std::filesystem::path defaultRunFolder(const std::string& pipeline_name,
                                        const std::filesystem::path& base = "runs");
 
+struct RunResult {
+  enum class Status { kOk, kFailed, kInterrupted };
+
+  Status status = Status::kOk;
+  std::string message;  // why it failed or where it stopped
+  std::vector<RecordedMetric> metrics;
+  std::vector<std::pair<std::string, double>> wall_times;  // node path, seconds
+  /// A failure that is the input's fault (a damaged checkpoint): exit code 2, not 1.
+  bool bad_input = false;
+};
+
 struct RunOptions {
   std::filesystem::path run_dir;
   int threads = 1;
@@ -63,16 +75,12 @@ struct RunOptions {
   bool restart_unfinished = false;
   /// The folder the user gave (a sweep's or calibration's); empty: run_dir.
   std::filesystem::path top_dir{};
-};
-
-struct RunResult {
-  enum class Status { kOk, kFailed, kInterrupted };
-  Status status = Status::kOk;
-  std::string message;  // why it failed or where it stopped
-  std::vector<RecordedMetric> metrics;
-  std::vector<std::pair<std::string, double>> wall_times;  // node path, seconds
-  /// A failure that is the input's fault (a damaged checkpoint): exit code 2, not 1.
-  bool bad_input = false;
+  /// Set by a run over MPI ranks (runPipelineOverRanks): runs iterations 0..count-1 of
+  /// the independent repeat `repeat` (independentRepeat) somewhere else, each through
+  /// runRepeatIteration, and returns each one's status. Empty: iterations run here, in
+  /// turn.
+  std::function<std::vector<RunResult>(const std::string& repeat, long long count)>
+      iteration_farm{};
 };
 
 /// How a run was started, kept in <run>/resume/invocation.txt for `--resume`.
@@ -103,6 +111,24 @@ Json metricsJson(const PipelineSpec& spec, const RunResult& result);
 /// worst status over the cases.
 RunResult runSweep(const PipelineSpec& spec, const std::vector<SweepCase>& cases,
                    const ModuleRegistry& registry, const RunOptions& options);
+
+/// True when the top-level repeat `repeat` has independent iterations that can run
+/// apart: no output feeds an input (each iteration reads what iteration 0 reads: a
+/// set of replicates, each with its own seed from its node paths), and every output of
+/// the nodes it reads and of its own nodes can be saved in a resume record.
+bool independentRepeat(const NodeSpec& repeat, const PipelineSpec& spec,
+                       const ModuleRegistry& registry);
+/// The first independent top-level repeat of `spec`, or null.
+const NodeSpec* firstIndependentRepeat(const PipelineSpec& spec, const ModuleRegistry& registry);
+
+/// Runs iteration `k` of the independent repeat named `repeat` of the run in
+/// options.run_dir, apart from the rest of the pipeline: the outer nodes it reads are
+/// restored from their resume records, its nodes run (or, on --resume, are restored or go
+/// on from their checkpoints) in <run_dir>/<repeat>/<kkk>/ and write their records, as
+/// the same iteration of a whole run would, bit for bit. The result has the status and
+/// message only. Never throws.
+RunResult runRepeatIteration(const PipelineSpec& spec, const ModuleRegistry& registry,
+                             const RunOptions& options, const std::string& repeat, long long k);
 
 /// One CSV field, quoted if needed.
 std::string csvField(const std::string& s);
