@@ -62,7 +62,43 @@ double caseCost(const SweepCase& c, const ModuleRegistry& registry) {
   return std::max(bodies, 1.0) * time;
 }
 
+// Iteration k's cost hint (bodies x simulated time over the repeat's nodes), 0 where a
+// node gives none.
+double iterationCost(const NodeSpec& repeat, long long k, long long count,
+                     const ModuleRegistry& registry, const VariableScope& scope) {
+  std::vector<Diagnostic> errors;
+  const VariableScope is = repeatScope(repeat, k, count, scope, errors);
+  if (!errors.empty()) return 0.0;
+  double bodies = 0.0, time = 0.0;
+  for (const NodeSpec& ch : repeat.children) {
+    const CostHint h = nodeCost(ch, registry, is);
+    bodies += h.bodies;
+    time += h.simulated_time;
+  }
+  return std::max(bodies, 1.0) * time;
+}
+
 }  // namespace
+
+std::vector<long long> iterationOrder(const PipelineSpec& spec, const std::string& repeat,
+                                      long long count, const ModuleRegistry& registry) {
+  std::vector<long long> order(static_cast<std::size_t>(std::max(0LL, count)));
+  for (std::size_t k = 0; k < order.size(); ++k)
+    order[k] = static_cast<long long>(k);
+  const NodeSpec* n = nullptr;
+  for (const NodeSpec& x : spec.nodes)
+    if (x.name == repeat && x.is_repeat) n = &x;
+  std::vector<Diagnostic> errors;
+  const VariableScope scope = pipelineVariables(spec, errors);
+  if (!n || !errors.empty()) return order;
+  std::vector<double> cost(order.size());
+  for (std::size_t k = 0; k < order.size(); ++k)
+    cost[k] = iterationCost(*n, static_cast<long long>(k), count, registry, scope);
+  std::stable_sort(order.begin(), order.end(), [&](long long a, long long b) {
+    return cost[static_cast<std::size_t>(a)] > cost[static_cast<std::size_t>(b)];
+  });
+  return order;
+}
 
 std::vector<std::size_t> caseOrder(const std::vector<SweepCase>& cases,
                                    const ModuleRegistry& registry) {
@@ -245,15 +281,17 @@ std::vector<RunResult> farmIterations(const PipelineSpec& spec, const ModuleRegi
                                       const RunOptions& options, const MpiWorld& world,
                                       const std::string& repeat, long long count) {
   std::vector<std::optional<RunResult>> done(static_cast<std::size_t>(std::max(0LL, count)));
+  const std::vector<long long> order = iterationOrder(spec, repeat, count, registry);
   std::mutex mutex;
-  long long next = 0;
+  std::size_t next = 0;
   auto take = [&]() -> std::optional<long long> {
     std::lock_guard<std::mutex> lock(mutex);
-    if (next >= count || stopRequested()) return std::nullopt;
-    return next++;
+    if (next >= order.size() || stopRequested()) return std::nullopt;
+    return order[next++];
   };
   options.logger->info(repeat, std::to_string(count) + " independent iterations over " +
-                                   std::to_string(world.size) + " MPI ranks");
+                                   std::to_string(world.size) +
+                                   " MPI ranks, longest first by the cost hints");
   auto handOut = [&](int rank) {
     const auto k = take();
     if (!k) return false;

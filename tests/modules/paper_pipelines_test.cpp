@@ -250,4 +250,12 @@ TEST(PaperPipelines, SweepCasesAreHandedOutLongestFirst) {
   const std::vector<std::string> slowest_first = {"0.05 m/s", "0.1 m/s", "0.15 m/s", "0.3 m/s"};
   for (std::size_t k = 0; k < 12; ++k)
     EXPECT_EQ(speed[order[k]].values.front().second, slowest_first[k / 3]) << k;
+  // The iterations of an independent repeat, too: iteration k doses 30 + 10 k clumps.
+  const std::string rep = POWDERBED_SOURCE_DIR "/tests/data/mpi_repeat.yaml";
+  const PipelineSpec reps = parsePipeline(loadConfigFile(rep), rep);
+  EXPECT_EQ(iterationOrder(reps, "replicates", 4, reg), (std::vector<long long>{3, 2, 1, 0}));
+  ASSERT_NE(firstIndependentRepeat(reps, reg), nullptr);
+  EXPECT_EQ(firstIndependentRepeat(reps, reg)->name, "replicates");
+  // A stack of layers feeds each layer the last: not independent.
+  EXPECT_EQ(firstIndependentRepeat(load("../multilayer.yaml", {}), reg), nullptr);
 }

@@ -31,6 +31,12 @@ std::string mpiBroadcast(const std::string& text);
 std::vector<std::size_t> caseOrder(const std::vector<SweepCase>& cases,
                                    const ModuleRegistry& registry);
 
+/// The order the iterations of repeat `repeat` are handed out in over the ranks: longest
+/// first by the cost hints of its nodes in each iteration's scope, in iteration order
+/// where the hints are equal or absent.
+std::vector<long long> iterationOrder(const PipelineSpec& spec, const std::string& repeat,
+                                      long long count, const ModuleRegistry& registry);
+
 /// Runs the cases of a sweep over the ranks; every rank calls it with the same cases.
 /// Rank 0 hands out cases one at a time, longest first, to whichever rank asks (itself
 /// included, on a thread of its own), collects the results and writes summary.csv,
@@ -43,9 +49,9 @@ RunResult runSweepOverRanks(const PipelineSpec& spec, const std::vector<SweepCas
 
 /// Runs a pipeline without a sweep over the ranks; every rank calls it. Rank 0 runs the
 /// pipeline and hands the iterations of each independent repeat (independentRepeat) out
-/// one at a time to whichever rank is free (itself included, on a thread of its own); the
-/// other ranks run those iterations (runRepeatIteration) until rank 0 is done. Every
-/// iteration is the serial run's bit for bit (its seed comes from its node paths, never
+/// one at a time, longest first (iterationOrder), to whichever rank is free (itself included, on a
+/// thread of its own); the other ranks run those iterations (runRepeatIteration) until rank 0 is
+/// done. Every iteration is the serial run's bit for bit (its seed comes from its node paths, never
 /// from the rank); rank 0 reads each back in order and writes metrics.json, the
 /// iteration table and the report as the serial run does. Every rank returns rank 0's
 /// result.
