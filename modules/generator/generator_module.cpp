@@ -784,6 +784,12 @@ void registerPowderGeneratorModule(ModuleRegistry& registry) {
           se.file = resolvePath(e, "file");
           if (!std::filesystem::exists(se.file))
             throw ParamError("shapes", "shape file '" + e.string("file") + "' not found");
+          // Read now, so that validate names a bad row by file:line before anything runs.
+          try {
+            (void)readShapeMembers(se.file);
+          } catch (const std::exception& x) {
+            throw ParamError("shapes", x.what());
+          }
         } else {
           if (e.isSet("file"))
             throw ParamError("shapes",

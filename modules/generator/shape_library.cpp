@@ -142,7 +142,7 @@ ShapeTemplate makeShapeTemplate(std::string name, std::string source,
   return t;
 }
 
-ShapeTemplate loadShapeFile(const std::filesystem::path& file, int resolution) {
+std::vector<ClumpMember> readShapeMembers(const std::filesystem::path& file) {
   std::ifstream in(file);
   if (!in) throw std::invalid_argument(file.string() + ": cannot open the shape file");
   std::string line;
@@ -184,9 +184,14 @@ ShapeTemplate loadShapeFile(const std::filesystem::path& file, int resolution) {
       throw std::invalid_argument(where + ": member radius " + cols[3] + " is not positive");
     members.push_back({{v[0], v[1], v[2]}, v[3]});
   }
+  if (!header) throw std::invalid_argument(file.string() + ": the header 'x, y, z, r' is missing");
   if (members.empty())
     throw std::invalid_argument(file.string() + ": the shape file holds no members");
-  return makeShapeTemplate(file.stem().string(), file.string(), std::move(members), resolution);
+  return members;
+}
+
+ShapeTemplate loadShapeFile(const std::filesystem::path& file, int resolution) {
+  return makeShapeTemplate(file.stem().string(), file.string(), readShapeMembers(file), resolution);
 }
 
 std::vector<ShapeTemplate> loadShapeLibrary(const std::filesystem::path& dir, int resolution) {

@@ -42,8 +42,12 @@ Ball minimalEnclosingBall(const std::vector<ClumpMember>& members);
 ShapeTemplate makeShapeTemplate(std::string name, std::string source,
                                 std::vector<ClumpMember> members, int resolution = 96);
 
-/// Reads a template file: '#' comments, a header `x, y, z, r`, one member per row (any
-/// consistent length unit; the template is normalised). Errors name file and line.
+/// The members of a template file as written: '#' comments, a header `x, y, z, r`, one
+/// member per row (any consistent length unit). Errors (std::invalid_argument) name file
+/// and line. What `validate` reads; loadShapeFile adds the mass properties.
+std::vector<ClumpMember> readShapeMembers(const std::filesystem::path& file);
+/// Reads a template file (readShapeMembers) and normalises it to unit size, with its
+/// voxel mass properties (Eqs. 7-8) at `resolution`.
 ShapeTemplate loadShapeFile(const std::filesystem::path& file, int resolution = 96);
 
 /// The shipped library: the nine files in `dir`, in their numbered order.

@@ -483,6 +483,35 @@ TEST(PowderGenerator, SizeMaxCutsTheTable) {
       "no error");
 }
 
+// A shape template file is read when the node is built, so that `validate` names a bad
+// row by file and line before anything runs (it used to pass validate and fail at run
+// time, naming no key).
+TEST(PowderGenerator, ValidateReadsShapeFilesAndNamesTheBadRow) {
+  ModuleRegistry reg;
+  initialize(reg);
+  TempDir t("shapes");
+  t.write("bad.csv", "x, y, z, r\n0, 0, 0, 1\n1, 0, abc, 1\n");
+  t.write("empty.csv", "# no header, no members\n");
+  t.write("good.csv", "x, y, z, r\n0, 0, 0, 1\n1, 0, 0, 0.8\n");
+  auto problems = [&](const std::string& shape_file) {
+    const std::string file = t.write("p.yaml",
+                                     "nodes:\n  gen:\n    module: powder_generator\n    params:\n"
+                                     "      polymer_count: 10\n      region_x: [0 um, 300 um]\n"
+                                     "      region_y: [0 um, 300 um]\n      shapes: [{file: " +
+                                         shape_file + "}]\n");
+    std::string all;
+    for (const Diagnostic& d : validatePipeline(parsePipeline(loadConfigFile(file), file), reg))
+      all += d.str() + "\n";
+    return all;
+  };
+  const std::string bad = problems("bad.csv");
+  EXPECT_NE(bad.find("key 'shapes'"), std::string::npos) << bad;
+  EXPECT_NE(bad.find("bad.csv:3: 'abc' is not a number"), std::string::npos) << bad;
+  EXPECT_NE(problems("empty.csv").find("empty.csv: the header 'x, y, z, r' is missing"),
+            std::string::npos);
+  EXPECT_EQ(problems("good.csv"), "");
+}
+
 TEST(PowderGenerator, BadInputsGetOneClearSentence) {
   const std::string region = "region_x: [0 um, 300 um]\nregion_y: [0 um, 300 um]\n";
   EXPECT_NE(generateError("polymer_count: 10\nsize_distribution: fixed\nsize: -5 um\n" + region)
