@@ -938,6 +938,102 @@ struct Validator {
     }
   }
 
+  // ---- facts across nodes (ModuleInfo::facts), once every node's own checks passed ----
+  struct FactFrame {
+    std::map<std::string, PortFacts> nodes;  // node -> its outputs' facts
+    const NodeSpec* repeat;
+    PortFacts repeat_inputs;
+    const FactFrame* parent;
+  };
+
+  static ProductFacts factsOf(const PortRef& r, const FactFrame& f) {
+    if (f.repeat && r.node == f.repeat->name) {
+      auto it = f.repeat_inputs.find(r.port);
+      return it == f.repeat_inputs.end() ? ProductFacts{} : it->second;
+    }
+    auto it = f.nodes.find(r.node);
+    if (it != f.nodes.end()) {
+      auto p = it->second.find(r.port);
+      return p == it->second.end() ? ProductFacts{} : p->second;
+    }
+    return f.parent ? factsOf(r, *f.parent) : ProductFacts{};
+  }
+
+  // Bounds over two products (iterations, feedback): a bound either one lacks is unknown.
+  static ProductFacts widest(const ProductFacts& a, const ProductFacts& b) {
+    ProductFacts out;
+    for (const auto& [k, v] : a) {
+      auto it = b.find(k);
+      if (it != b.end()) out[k] = std::max(v, it->second);
+    }
+    return out;
+  }
+
+  void factsOfFrame(const std::vector<NodeSpec>& nodes, FactFrame& f, const VariableScope& scope,
+                    const std::string& when) {
+    std::vector<Diagnostic> ignored;  // cycles were reported already
+    for (std::size_t i : topologicalOrder(nodes, f.repeat ? f.repeat->name : "", ignored)) {
+      const NodeSpec& n = nodes[i];
+      if (n.is_repeat) {
+        factsOfRepeat(n, f, scope);
+        continue;
+      }
+      const ModuleInfo* info = registry.find(n.module);
+      PortFacts out;
+      if (info && info->facts) {
+        PortFacts in;
+        for (const auto& [port, ref] : n.inputs)
+          in[port] = factsOf(ref, f);
+        std::vector<Diagnostic> local;
+        const Params p = resolveParams(info->params, &n.params, scope, n.name, n.mark, local);
+        try {
+          if (local.empty()) out = info->facts(p, in);
+        } catch (const ParamError& e) {
+          const SourceMark& m = p.markOf(e.key());
+          Diagnostic d{m.line ? m : n.mark, n.name, e.key(), e.what()};
+          if (!when.empty()) d.message += " (" + when + ")";
+          bool dup = false;
+          for (const auto& o : errors)
+            dup = dup || (o.node == d.node && o.key == d.key);
+          if (!dup) errors.push_back(std::move(d));
+        }
+      }
+      f.nodes[n.name] = std::move(out);
+    }
+  }
+
+  void factsOfRepeat(const NodeSpec& n, FactFrame& f, const VariableScope& scope) {
+    std::vector<Diagnostic> ignored;
+    const long long count = std::max(1LL, repeatCount(n, scope, ignored));
+    PortFacts inputs;
+    for (const auto& [port, ref] : n.inputs)
+      inputs[port] = factsOf(ref, f);
+    PortFacts outputs;
+    // Every iteration on the widest inputs so far; again while what feeds back widens them.
+    for (int pass = 0; pass < 4; ++pass) {
+      PortFacts outs;
+      for (long long it = 0; it < count; ++it) {
+        FactFrame inner{{}, &n, inputs, &f};
+        factsOfFrame(n.children, inner, repeatScope(n, it, count, scope, ignored),
+                     "iteration " + std::to_string(it));
+        for (const auto& [name, ref] : n.outputs) {
+          const ProductFacts o = factsOf(ref, inner);
+          outs[name] = it == 0 ? o : widest(outs[name], o);
+        }
+      }
+      outputs = outs;
+      bool widened = false;
+      for (auto& [port, in] : inputs) {
+        auto fed = outputs.find(port);
+        if (fed == outputs.end()) continue;
+        ProductFacts w = widest(in, fed->second);
+        if (w != in) in = std::move(w), widened = true;
+      }
+      if (!widened) break;
+    }
+    f.nodes[n.name] = std::move(outputs);
+  }
+
   void run() {
     materials = buildMaterials(spec, errors);
     const VariableScope scope = pipelineVariables(spec, errors);
@@ -945,6 +1041,10 @@ struct Validator {
     for (const auto& n : spec.nodes)
       checkNode(n, top, scope);
     topologicalOrder(spec.nodes, "", errors);
+    if (errors.empty()) {
+      FactFrame facts{{}, nullptr, {}, nullptr};
+      factsOfFrame(spec.nodes, facts, scope, "");
+    }
   }
 };
 

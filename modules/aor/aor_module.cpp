@@ -394,6 +394,10 @@ void registerAorModule(ModuleRegistry& registry) {
     c.engine.cohesion = p.boolean("cohesion");
     return std::make_unique<AorModule>(std::move(c));
   };
+  m.facts = [](const Params&, const PortFacts& in) {
+    const auto it = in.find("powder");  // the pile: the same bodies, no periodic axis
+    return PortFacts{{"bed", it == in.end() ? ProductFacts{} : it->second}};
+  };
   m.cost = [](const Params& p) {
     CostHint h;
     h.simulated_time = 2.0 * p.real("settle_max");

@@ -362,6 +362,17 @@ void registerDemModule(ModuleRegistry& registry) {
     }
     return std::make_unique<DemModule>(std::move(c));
   };
+  m.facts = [](const Params& p, const PortFacts& in) {
+    const auto it = in.find("particles");
+    const ProductFacts powder = it == in.end() ? ProductFacts{} : it->second;
+    const auto lo = p.vector3("domain_min"), hi = p.vector3("domain_max");
+    const char* keys[3] = {"periodic_x", "periodic_y", "periodic_z"};
+    for (int k = 0; k < 3; ++k)
+      if (p.boolean(keys[k]))
+        dem::checkPeriodicLength(powder, hi[k] - lo[k], "xyz"[k],
+                                 p.isAuto("skin") ? 0.0 : p.real("skin"), "domain_max");
+    return PortFacts{{"bed", powder}};
+  };
   m.cost = [](const Params& p) {
     CostHint h;
     h.simulated_time = p.real("duration");

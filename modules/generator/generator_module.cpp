@@ -549,6 +549,244 @@ void PowderGenerator::run(RunContext& ctx, PortData& io) {
   io.setOutput("particles", out);
 }
 
+// The node's settings from its resolved parameters; ParamError for what cannot be.
+GeneratorSpec generatorSpec(const Params& p) {
+  GeneratorSpec s;
+  s.material = p.string("material");
+  if (!p.isAuto("polymer_count")) s.polymer_count = p.integer("polymer_count");
+  s.distribution = p.string("size_distribution");
+  s.basis = p.string("size_basis") == "volume" ? SizeBasis::kVolume : SizeBasis::kNumber;
+  auto onlyFor = [&](const std::string& key, const std::string& kind) {
+    if (p.isSet(key) && !p.isAuto(key) && s.distribution != kind)
+      throw ParamError(key, "'" + key + "' applies to size_distribution: " + kind + " only");
+  };
+  for (const char* k : {"d10", "d50", "d90", "sigma", "size_min"})
+    onlyFor(k, "lognormal");
+  onlyFor("size", "fixed");
+  if (s.distribution == "table") {
+    s.size_file = resolvePath(p, "size_file");
+    if (!std::filesystem::exists(s.size_file))
+      throw ParamError("size_file", "size distribution file '" + p.string("size_file") +
+                                        "' not found (looked beside the pipeline file and in " +
+                                        dataDir().string() + ")");
+    // Read now, so that validate names a bad row by file:line before anything runs.
+    std::optional<SizeDistribution> table;
+    try {
+      table = SizeDistribution::fromCsv(s.size_file, s.basis);
+    } catch (const std::exception& e) {
+      throw ParamError("size_file", e.what());
+    }
+    if (!p.isAuto("size_max")) {
+      s.table_max = p.real("size_max");
+      try {
+        (void)table->truncatedAbove(*s.table_max);
+      } catch (const std::exception& e) {
+        throw ParamError("size_max", e.what());
+      }
+    }
+  } else if (s.distribution == "lognormal") {
+    if (!p.isSet("d50")) throw ParamError("d50", "a log-normal needs d50 (its median)");
+    s.median = p.real("d50");
+    if (p.isSet("sigma")) {
+      if (p.isSet("d10") || p.isSet("d90"))
+        throw ParamError("sigma", "give either sigma or d10 and d90, not both");
+      s.sigma = p.real("sigma");
+    } else {
+      if (!p.isSet("d10") || !p.isSet("d90"))
+        throw ParamError("d10", "a log-normal needs sigma, or d10 and d90, beside d50");
+      const double d10 = p.real("d10"), d90 = p.real("d90");
+      if (!(d10 < s.median && s.median < d90))
+        throw ParamError("d10", "the quantiles must rise: d10 < d50 < d90");
+      s.sigma = std::log(d90 / d10) / (2 * 1.2815515655446004);
+      const double geo = std::sqrt(d10 * d90);
+      if (std::abs(geo / s.median - 1) > 0.05)
+        throw ParamError("d50",
+                         "d10 and d90 are not symmetric about d50 on a log scale (their "
+                         "geometric mean is " +
+                             formatQuantity(geo, UnitKind::kLength) +
+                             "): not a log-normal; give a table instead");
+    }
+    s.size_lo =
+        p.isAuto("size_min") ? s.median * std::exp(-3.0902323 * s.sigma) : p.real("size_min");
+    s.size_hi =
+        p.isAuto("size_max") ? s.median * std::exp(3.0902323 * s.sigma) : p.real("size_max");
+    if (!(s.size_hi > s.size_lo)) throw ParamError("size_max", "size_max must exceed size_min");
+  } else {
+    if (!p.isSet("size")) throw ParamError("size", "size_distribution: fixed needs 'size'");
+    s.fixed_size = p.real("size");
+    // A bound the one size must keep (a pipeline that caps its table may be run with
+    // one size).
+    if (!p.isAuto("size_max") && s.fixed_size > p.real("size_max"))
+      throw ParamError("size_max", "the fixed size " +
+                                       formatQuantity(s.fixed_size, UnitKind::kLength) +
+                                       " is above size_max " +
+                                       formatQuantity(p.real("size_max"), UnitKind::kLength));
+  }
+  if (p.isSet("shapes")) {
+    s.default_shapes = false;
+    int k = 0;
+    for (const Params& e : p.sections("shapes")) {
+      ++k;
+      ShapeEntry se;
+      se.name = e.isSet("name") ? e.string("name") : "shape" + std::to_string(k);
+      se.min_size = e.real("min_size");
+      const std::string solid = e.string("solid");
+      if (solid == "none") {
+        if (!e.isSet("file"))
+          throw ParamError("shapes", "shape " + std::to_string(k) + " needs a file or a solid");
+        se.file = resolvePath(e, "file");
+        if (!std::filesystem::exists(se.file))
+          throw ParamError("shapes", "shape file '" + e.string("file") + "' not found");
+        // Read now, so that validate names a bad row by file:line before anything runs.
+        try {
+          (void)readShapeMembers(se.file);
+        } catch (const std::exception& x) {
+          throw ParamError("shapes", x.what());
+        }
+      } else {
+        if (e.isSet("file"))
+          throw ParamError("shapes", "shape " + std::to_string(k) + " has both a file and a solid");
+        SuperquadricSpec q;
+        q.semi_axes = e.vector3("semi_axes");
+        for (double a : q.semi_axes)
+          if (!(a > 0)) throw ParamError("shapes", "semi_axes must be > 0");
+        q.exponent = solid == "ellipsoid" ? 2.0 : e.real("exponent");
+        q.spheres = static_cast<int>(e.integer("spheres"));
+        se.solid = q;
+      }
+      s.shapes.push_back(se);
+    }
+    if (s.shapes.empty()) throw ParamError("shapes", "the shape list is empty");
+    bool any_small = false;
+    for (const auto& e : s.shapes)
+      any_small = any_small || e.min_size == 0.0;
+    if (!any_small)
+      throw ParamError("shapes", "no shape is used for the smallest sizes (every min_size > 0)");
+  }
+  s.small_size_limit = p.real("small_size_limit");
+  s.small_size_shapes = p.integer("small_size_shapes");
+  s.min_member_radius = p.real("min_member_radius");
+  s.shape_resolution = static_cast<int>(p.integer("shape_resolution"));
+  s.weight_fraction = p.real("fibre_weight_fraction");
+  if (!p.isAuto("fibre_count")) {
+    if (s.weight_fraction > 0)
+      throw ParamError("fibre_count", "give fibre_count or fibre_weight_fraction, not both");
+    s.fibre_count = p.integer("fibre_count");
+  }
+  s.fibre_material = p.string("fibre_material");
+  s.fibre_diameter = p.real("fibre_diameter");
+  s.fibre_diameter_sd = p.real("fibre_diameter_sd");
+  s.length_distribution = p.string("fibre_length_distribution");
+  s.length_min = p.real("fibre_length_min");
+  s.length_max = p.real("fibre_length_max");
+  s.length_mean = p.real("fibre_length_mean");
+  s.length_sd = p.real("fibre_length_sd");
+  if (s.length_max < s.length_min)
+    throw ParamError("fibre_length_max", "fibre_length_max is below fibre_length_min");
+  if (s.length_distribution != "uniform" && s.length_min > s.fibre_diameter &&
+      (s.length_mean < s.length_min || s.length_mean > s.length_max) &&
+      s.length_distribution == "normal")
+    throw ParamError("fibre_length_mean", "fibre_length_mean lies outside [min, max]");
+  const double shortest = s.length_distribution == "fixed" ? s.length_mean : s.length_min;
+  if ((s.weight_fraction > 0 || (s.fibre_count && *s.fibre_count > 0)) &&
+      shortest <= s.fibre_diameter)
+    throw ParamError(s.length_distribution == "fixed" ? "fibre_length_mean" : "fibre_length_min",
+                     "fibres must be longer than their diameter " +
+                         formatQuantity(s.fibre_diameter, UnitKind::kLength));
+  s.segments = static_cast<int>(p.integer("fibre_segments"));
+  // Counts that cannot fit in this machine's memory are refused now, not after hours of
+  // placement: a body costs about 3 kB once the engine holds it (its state, members,
+  // neighbour lists; 0.8 kB of it is the Figure 7 checkpoint's per body).
+  {
+    const double bodies =
+        (s.polymer_count ? static_cast<double>(*s.polymer_count) : 0.0) +
+        (s.fibre_count ? static_cast<double>(*s.fibre_count) * (s.segments + 1) : 0.0);
+    const double need = bodies * 3e3;
+    const double have =
+        static_cast<double>(sysconf(_SC_PHYS_PAGES)) * static_cast<double>(sysconf(_SC_PAGE_SIZE));
+    if (have > 0 && need > have) {
+      char msg[240];
+      std::snprintf(msg, sizeof msg,
+                    "%.3g bodies need about %.3g GB (about 3 kB each in the engine); this "
+                    "machine has %.3g GB",
+                    bodies, need / 1e9, have / 1e9);
+      throw ParamError(s.polymer_count ? "polymer_count" : "fibre_count", msg);
+    }
+  }
+  // region
+  const auto& rx = p.realList("region_x");
+  const auto& ry = p.realList("region_y");
+  if (rx.size() != 2 || !(rx[1] > rx[0]))
+    throw ParamError("region_x", "region_x must be two values [x0, x1] with x0 < x1");
+  if (ry.size() != 2 || !(ry[1] > ry[0]))
+    throw ParamError("region_y", "region_y must be two values [y0, y1] with y0 < y1");
+  s.region.lo = {rx[0], ry[0], 0.0};
+  s.region.hi = {rx[1], ry[1], 0.0};
+  // A particle wider than the region cannot be placed in it (and in a periodic width it
+  // would overlap its own image): refused here, so that `validate` names the key.
+  {
+    const double dx = rx[1] - rx[0], dy = ry[1] - ry[0];
+    const std::string footprint =
+        formatQuantity(dx, UnitKind::kLength) + " x " + formatQuantity(dy, UnitKind::kLength);
+    auto mustFit = [&](double size, double room, const char* key, const char* what) {
+      if (size > room)
+        throw ParamError(key, std::string(what) + " of " + formatQuantity(size, UnitKind::kLength) +
+                                  " does not fit in the region's " + footprint + " footprint");
+    };
+    const double narrow = std::min(dx, dy), wide = std::max(dx, dy);
+    if (s.distribution == "fixed") mustFit(s.fixed_size, narrow, "size", "a particle");
+    if (s.distribution == "lognormal")
+      mustFit(s.size_hi, narrow, p.isAuto("size_max") ? "d50" : "size_max",
+              "the largest particle (size_max, or d50 x exp(3.09 sigma))");
+    if (s.weight_fraction > 0 || (s.fibre_count && *s.fibre_count > 0))
+      mustFit(s.length_distribution == "fixed" ? s.length_mean : s.length_max, wide,
+              s.length_distribution == "fixed" ? "fibre_length_mean" : "fibre_length_max",
+              "a fibre");
+  }
+  s.z_auto = p.isAuto("region_z_min");
+  if (!s.z_auto) s.region.lo[2] = p.real("region_z_min");
+  s.height_auto = p.isAuto("region_height");
+  if (!s.height_auto) s.region.hi[2] = s.region.lo[2] + p.real("region_height");
+  if (p.string("region_shape") == "heap") s.region.heap_angle = p.real("heap_angle");
+  if (p.isSet("powder_volume")) s.powder_volume = p.real("powder_volume");
+  s.solid_fraction = p.real("solid_fraction");
+  const int amounts =
+      (s.polymer_count ? 1 : 0) + (s.powder_volume ? 1 : 0) + (s.height_auto ? 0 : 1);
+  if (amounts == 0)
+    throw ParamError("polymer_count",
+                     "say how much powder: polymer_count, powder_volume or region_height");
+  if (amounts > 1)
+    throw ParamError(s.polymer_count ? "polymer_count" : "powder_volume",
+                     "give only one of polymer_count, powder_volume and region_height: the "
+                     "other follows from solid_fraction");
+  s.placement.attempts = static_cast<int>(p.integer("insert_attempts"));
+  return s;
+}
+
+// The largest contact sphere the node's new bodies may hold, where the settings bound it:
+// a clump's members lie inside its enclosing sphere, and the shipped library's sphere is
+// used at every size, so half the largest size the distribution can draw; a fibre's
+// radius. Unknown (none) for own shape templates and for fibre diameters drawn from a
+// normal distribution.
+std::optional<double> largestContactRadius(const GeneratorSpec& s) {
+  double r = 0.0;
+  if (!s.polymer_count || *s.polymer_count > 0) {
+    if (!s.default_shapes) return std::nullopt;
+    double d = s.fixed_size;
+    if (s.distribution == "lognormal") d = s.size_hi;
+    if (s.distribution == "table") {
+      d = SizeDistribution::fromCsv(s.size_file, s.basis).maxSize();
+      if (s.table_max) d = std::min(d, *s.table_max);
+    }
+    r = 0.5 * d;
+  }
+  if (s.weight_fraction > 0 || (s.fibre_count && *s.fibre_count > 0)) {
+    if (s.fibre_diameter_sd > 0) return std::nullopt;
+    r = std::max(r, 0.5 * s.fibre_diameter);
+  }
+  return r;
+}
+
 }  // namespace
 
 void registerPowderGeneratorModule(ModuleRegistry& registry) {
@@ -698,218 +936,19 @@ void registerPowderGeneratorModule(ModuleRegistry& registry) {
       param::integer("insert_attempts", "random positions tried per body").def("200").min(1),
   };
   m.make = [](const Params& p) -> std::unique_ptr<Module> {
-    GeneratorSpec s;
-    s.material = p.string("material");
-    if (!p.isAuto("polymer_count")) s.polymer_count = p.integer("polymer_count");
-    s.distribution = p.string("size_distribution");
-    s.basis = p.string("size_basis") == "volume" ? SizeBasis::kVolume : SizeBasis::kNumber;
-    auto onlyFor = [&](const std::string& key, const std::string& kind) {
-      if (p.isSet(key) && !p.isAuto(key) && s.distribution != kind)
-        throw ParamError(key, "'" + key + "' applies to size_distribution: " + kind + " only");
-    };
-    for (const char* k : {"d10", "d50", "d90", "sigma", "size_min"})
-      onlyFor(k, "lognormal");
-    onlyFor("size", "fixed");
-    if (s.distribution == "table") {
-      s.size_file = resolvePath(p, "size_file");
-      if (!std::filesystem::exists(s.size_file))
-        throw ParamError("size_file", "size distribution file '" + p.string("size_file") +
-                                          "' not found (looked beside the pipeline file and in " +
-                                          dataDir().string() + ")");
-      // Read now, so that validate names a bad row by file:line before anything runs.
-      std::optional<SizeDistribution> table;
-      try {
-        table = SizeDistribution::fromCsv(s.size_file, s.basis);
-      } catch (const std::exception& e) {
-        throw ParamError("size_file", e.what());
-      }
-      if (!p.isAuto("size_max")) {
-        s.table_max = p.real("size_max");
-        try {
-          (void)table->truncatedAbove(*s.table_max);
-        } catch (const std::exception& e) {
-          throw ParamError("size_max", e.what());
-        }
-      }
-    } else if (s.distribution == "lognormal") {
-      if (!p.isSet("d50")) throw ParamError("d50", "a log-normal needs d50 (its median)");
-      s.median = p.real("d50");
-      if (p.isSet("sigma")) {
-        if (p.isSet("d10") || p.isSet("d90"))
-          throw ParamError("sigma", "give either sigma or d10 and d90, not both");
-        s.sigma = p.real("sigma");
-      } else {
-        if (!p.isSet("d10") || !p.isSet("d90"))
-          throw ParamError("d10", "a log-normal needs sigma, or d10 and d90, beside d50");
-        const double d10 = p.real("d10"), d90 = p.real("d90");
-        if (!(d10 < s.median && s.median < d90))
-          throw ParamError("d10", "the quantiles must rise: d10 < d50 < d90");
-        s.sigma = std::log(d90 / d10) / (2 * 1.2815515655446004);
-        const double geo = std::sqrt(d10 * d90);
-        if (std::abs(geo / s.median - 1) > 0.05)
-          throw ParamError("d50",
-                           "d10 and d90 are not symmetric about d50 on a log scale (their "
-                           "geometric mean is " +
-                               formatQuantity(geo, UnitKind::kLength) +
-                               "): not a log-normal; give a table instead");
-      }
-      s.size_lo =
-          p.isAuto("size_min") ? s.median * std::exp(-3.0902323 * s.sigma) : p.real("size_min");
-      s.size_hi =
-          p.isAuto("size_max") ? s.median * std::exp(3.0902323 * s.sigma) : p.real("size_max");
-      if (!(s.size_hi > s.size_lo)) throw ParamError("size_max", "size_max must exceed size_min");
-    } else {
-      if (!p.isSet("size")) throw ParamError("size", "size_distribution: fixed needs 'size'");
-      s.fixed_size = p.real("size");
-      // A bound the one size must keep (a pipeline that caps its table may be run with
-      // one size).
-      if (!p.isAuto("size_max") && s.fixed_size > p.real("size_max"))
-        throw ParamError("size_max", "the fixed size " +
-                                         formatQuantity(s.fixed_size, UnitKind::kLength) +
-                                         " is above size_max " +
-                                         formatQuantity(p.real("size_max"), UnitKind::kLength));
+    return std::make_unique<PowderGenerator>(generatorSpec(p));
+  };
+  m.facts = [](const Params& p, const PortFacts& in) {
+    const std::optional<double> own = largestContactRadius(generatorSpec(p));
+    ProductFacts out;
+    const auto base = in.find("base");
+    std::optional<double> r = own;
+    if (r && base != in.end()) {
+      const auto b = base->second.find(facts::kMaxContactRadius);
+      r = b == base->second.end() ? std::nullopt : std::optional<double>(std::max(*r, b->second));
     }
-    if (p.isSet("shapes")) {
-      s.default_shapes = false;
-      int k = 0;
-      for (const Params& e : p.sections("shapes")) {
-        ++k;
-        ShapeEntry se;
-        se.name = e.isSet("name") ? e.string("name") : "shape" + std::to_string(k);
-        se.min_size = e.real("min_size");
-        const std::string solid = e.string("solid");
-        if (solid == "none") {
-          if (!e.isSet("file"))
-            throw ParamError("shapes", "shape " + std::to_string(k) + " needs a file or a solid");
-          se.file = resolvePath(e, "file");
-          if (!std::filesystem::exists(se.file))
-            throw ParamError("shapes", "shape file '" + e.string("file") + "' not found");
-          // Read now, so that validate names a bad row by file:line before anything runs.
-          try {
-            (void)readShapeMembers(se.file);
-          } catch (const std::exception& x) {
-            throw ParamError("shapes", x.what());
-          }
-        } else {
-          if (e.isSet("file"))
-            throw ParamError("shapes",
-                             "shape " + std::to_string(k) + " has both a file and a solid");
-          SuperquadricSpec q;
-          q.semi_axes = e.vector3("semi_axes");
-          for (double a : q.semi_axes)
-            if (!(a > 0)) throw ParamError("shapes", "semi_axes must be > 0");
-          q.exponent = solid == "ellipsoid" ? 2.0 : e.real("exponent");
-          q.spheres = static_cast<int>(e.integer("spheres"));
-          se.solid = q;
-        }
-        s.shapes.push_back(se);
-      }
-      if (s.shapes.empty()) throw ParamError("shapes", "the shape list is empty");
-      bool any_small = false;
-      for (const auto& e : s.shapes)
-        any_small = any_small || e.min_size == 0.0;
-      if (!any_small)
-        throw ParamError("shapes", "no shape is used for the smallest sizes (every min_size > 0)");
-    }
-    s.small_size_limit = p.real("small_size_limit");
-    s.small_size_shapes = p.integer("small_size_shapes");
-    s.min_member_radius = p.real("min_member_radius");
-    s.shape_resolution = static_cast<int>(p.integer("shape_resolution"));
-    s.weight_fraction = p.real("fibre_weight_fraction");
-    if (!p.isAuto("fibre_count")) {
-      if (s.weight_fraction > 0)
-        throw ParamError("fibre_count", "give fibre_count or fibre_weight_fraction, not both");
-      s.fibre_count = p.integer("fibre_count");
-    }
-    s.fibre_material = p.string("fibre_material");
-    s.fibre_diameter = p.real("fibre_diameter");
-    s.fibre_diameter_sd = p.real("fibre_diameter_sd");
-    s.length_distribution = p.string("fibre_length_distribution");
-    s.length_min = p.real("fibre_length_min");
-    s.length_max = p.real("fibre_length_max");
-    s.length_mean = p.real("fibre_length_mean");
-    s.length_sd = p.real("fibre_length_sd");
-    if (s.length_max < s.length_min)
-      throw ParamError("fibre_length_max", "fibre_length_max is below fibre_length_min");
-    if (s.length_distribution != "uniform" && s.length_min > s.fibre_diameter &&
-        (s.length_mean < s.length_min || s.length_mean > s.length_max) &&
-        s.length_distribution == "normal")
-      throw ParamError("fibre_length_mean", "fibre_length_mean lies outside [min, max]");
-    const double shortest = s.length_distribution == "fixed" ? s.length_mean : s.length_min;
-    if ((s.weight_fraction > 0 || (s.fibre_count && *s.fibre_count > 0)) &&
-        shortest <= s.fibre_diameter)
-      throw ParamError(s.length_distribution == "fixed" ? "fibre_length_mean" : "fibre_length_min",
-                       "fibres must be longer than their diameter " +
-                           formatQuantity(s.fibre_diameter, UnitKind::kLength));
-    s.segments = static_cast<int>(p.integer("fibre_segments"));
-    // Counts that cannot fit in this machine's memory are refused now, not after hours of
-    // placement: a body costs about 3 kB once the engine holds it (its state, members,
-    // neighbour lists; 0.8 kB of it is the Figure 7 checkpoint's per body).
-    {
-      const double bodies =
-          (s.polymer_count ? static_cast<double>(*s.polymer_count) : 0.0) +
-          (s.fibre_count ? static_cast<double>(*s.fibre_count) * (s.segments + 1) : 0.0);
-      const double need = bodies * 3e3;
-      const double have = static_cast<double>(sysconf(_SC_PHYS_PAGES)) *
-                          static_cast<double>(sysconf(_SC_PAGE_SIZE));
-      if (have > 0 && need > have) {
-        char msg[240];
-        std::snprintf(msg, sizeof msg,
-                      "%.3g bodies need about %.3g GB (about 3 kB each in the engine); this "
-                      "machine has %.3g GB",
-                      bodies, need / 1e9, have / 1e9);
-        throw ParamError(s.polymer_count ? "polymer_count" : "fibre_count", msg);
-      }
-    }
-    // region
-    const auto& rx = p.realList("region_x");
-    const auto& ry = p.realList("region_y");
-    if (rx.size() != 2 || !(rx[1] > rx[0]))
-      throw ParamError("region_x", "region_x must be two values [x0, x1] with x0 < x1");
-    if (ry.size() != 2 || !(ry[1] > ry[0]))
-      throw ParamError("region_y", "region_y must be two values [y0, y1] with y0 < y1");
-    s.region.lo = {rx[0], ry[0], 0.0};
-    s.region.hi = {rx[1], ry[1], 0.0};
-    // A particle wider than the region cannot be placed in it (and in a periodic width it
-    // would overlap its own image): refused here, so that `validate` names the key.
-    {
-      const double dx = rx[1] - rx[0], dy = ry[1] - ry[0];
-      const std::string footprint =
-          formatQuantity(dx, UnitKind::kLength) + " x " + formatQuantity(dy, UnitKind::kLength);
-      auto mustFit = [&](double size, double room, const char* key, const char* what) {
-        if (size > room)
-          throw ParamError(key, std::string(what) + " of " +
-                                    formatQuantity(size, UnitKind::kLength) +
-                                    " does not fit in the region's " + footprint + " footprint");
-      };
-      const double narrow = std::min(dx, dy), wide = std::max(dx, dy);
-      if (s.distribution == "fixed") mustFit(s.fixed_size, narrow, "size", "a particle");
-      if (s.distribution == "lognormal")
-        mustFit(s.size_hi, narrow, p.isAuto("size_max") ? "d50" : "size_max",
-                "the largest particle (size_max, or d50 x exp(3.09 sigma))");
-      if (s.weight_fraction > 0 || (s.fibre_count && *s.fibre_count > 0))
-        mustFit(s.length_distribution == "fixed" ? s.length_mean : s.length_max, wide,
-                s.length_distribution == "fixed" ? "fibre_length_mean" : "fibre_length_max",
-                "a fibre");
-    }
-    s.z_auto = p.isAuto("region_z_min");
-    if (!s.z_auto) s.region.lo[2] = p.real("region_z_min");
-    s.height_auto = p.isAuto("region_height");
-    if (!s.height_auto) s.region.hi[2] = s.region.lo[2] + p.real("region_height");
-    if (p.string("region_shape") == "heap") s.region.heap_angle = p.real("heap_angle");
-    if (p.isSet("powder_volume")) s.powder_volume = p.real("powder_volume");
-    s.solid_fraction = p.real("solid_fraction");
-    const int amounts =
-        (s.polymer_count ? 1 : 0) + (s.powder_volume ? 1 : 0) + (s.height_auto ? 0 : 1);
-    if (amounts == 0)
-      throw ParamError("polymer_count",
-                       "say how much powder: polymer_count, powder_volume or region_height");
-    if (amounts > 1)
-      throw ParamError(s.polymer_count ? "polymer_count" : "powder_volume",
-                       "give only one of polymer_count, powder_volume and region_height: the "
-                       "other follows from solid_fraction");
-    s.placement.attempts = static_cast<int>(p.integer("insert_attempts"));
-    return std::make_unique<PowderGenerator>(std::move(s));
+    if (r) out[facts::kMaxContactRadius] = *r;
+    return PortFacts{{"particles", out}};
   };
   m.cost = [](const Params& p) {
     // Fibres add about 2.5 bodies per polymer particle and unit weight fraction (the

@@ -169,6 +169,15 @@ void registerLatticeModule(ModuleRegistry& registry) {
       throw ParamError("cells_x", "more than 20 million unit cells");
     return std::make_unique<LatticeModule>(s, p.string("material"));
   };
+  m.facts = [](const Params& p, const PortFacts& in) {
+    ProductFacts out{{facts::kMaxContactRadius, p.real("radius")}};
+    if (const auto base = in.find("base"); base != in.end()) {
+      const auto b = base->second.find(facts::kMaxContactRadius);
+      if (b == base->second.end()) return PortFacts{{"particles", {}}};
+      out[facts::kMaxContactRadius] = std::max(out[facts::kMaxContactRadius], b->second);
+    }
+    return PortFacts{{"particles", out}};
+  };
   registry.add(std::move(m));
 }
 

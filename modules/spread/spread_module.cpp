@@ -711,6 +711,13 @@ void registerSpreadModule(ModuleRegistry& registry) {
     c.engine.bond_damping = p.real("bond_damping");
     return std::make_unique<SpreadModule>(std::move(c));
   };
+  m.facts = [](const Params& p, const PortFacts& in) {
+    const auto it = in.find("powder");
+    const ProductFacts powder = it == in.end() ? ProductFacts{} : it->second;
+    // Periodic along y over the width; the engine's skin is automatic here.
+    dem::checkPeriodicLength(powder, p.real("width"), 'y', 0.0, "width");
+    return PortFacts{{"bed", powder}};
+  };
   m.cost = [](const Params& p) {
     // The settles at most, and the pass over the substrate.
     CostHint h;

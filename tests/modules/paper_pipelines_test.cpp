@@ -259,3 +259,70 @@ TEST(PaperPipelines, SweepCasesAreHandedOutLongestFirst) {
   // A stack of layers feeds each layer the last: not independent.
   EXPECT_EQ(firstIndependentRepeat(load("../multilayer.yaml", {}), reg), nullptr);
 }
+
+// A periodic axis narrower than 3 neighbour cells of the largest contact sphere the
+// incoming powder may hold is refused by `validate`, naming the consumer's key, across
+// nodes and into a repeat (it used to pass validate and stop every case 15 s into the
+// run). The bound is half the largest size the generator can draw (the shipped sphere is
+// used at every size), the lattice's radius; unknown where a source cannot say.
+TEST(PaperPipelines, ValidateRefusesAPeriodicWidthTheIncomingPowderCannotFit) {
+  ModuleRegistry reg;
+  initialize(reg);
+  auto problems = [&](const PipelineSpec& spec) {
+    std::string all;
+    for (const auto& d : validatePipeline(spec, reg))
+      all += d.str() + "\n";
+    return all;
+  };
+  // The default table reaches 190.55 um: r = 95.275 um, 3 cells of 190.55 um = 571.65 um.
+  EXPECT_EQ(problems(load("../multilayer.yaml", {"width=572 um"})), "");
+  const std::string narrow = problems(load("../multilayer.yaml", {"width=560 um"}));
+  EXPECT_NE(narrow.find("node 'spread', key 'width': the periodic length along y (560 um) is "
+                        "under the 3 neighbour cells"),
+            std::string::npos)
+      << narrow;
+  EXPECT_NE(narrow.find("contact spheres up to 95.275 um in radius"), std::string::npos) << narrow;
+  EXPECT_NE(narrow.find("so at least 571.65 um"), std::string::npos) << narrow;
+  // The reduced studies cut the table at 105 um to fit their 325 um.
+  EXPECT_EQ(problems(load("figure11_layer_thickness.yaml", {"reduced=1"})), "");
+  EXPECT_NE(problems(load("figure11_layer_thickness.yaml", {"reduced=1", "cloud.size_max=200 um"}))
+                .find("key 'width'"),
+            std::string::npos);
+
+  powderbed::testing::TempDir tmp("facts");
+  auto text = [&](const std::string& body) {
+    const std::string file = tmp.write("p.yaml", body);
+    return parsePipeline(loadConfigFile(file), file);
+  };
+  // dem: each periodic axis of its box, with the skin it is given.
+  const std::string lattice_dem = R"(
+nodes:
+  lat: {module: lattice, params: {lattice: sc, radius: 20 um, cells_x: 4, cells_y: 4, cells_z: 1}}
+  drop:
+    module: dem
+    inputs: {particles: lat.particles}
+    params: {duration: 1 ms, periodic_x: true, domain_max: [WIDTH, 0 um, 0 um], skin: 2 um}
+)";
+  auto withWidth = [&](const std::string& w) {
+    std::string s = lattice_dem;
+    s.replace(s.find("WIDTH"), 5, w);
+    return text(s);
+  };
+  EXPECT_EQ(problems(withWidth("126 um")), "");  // 3 x (40 + 2) um
+  EXPECT_NE(problems(withWidth("125 um")).find("node 'drop', key 'domain_max'"), std::string::npos)
+      << problems(withWidth("125 um"));
+  // Own shape templates: the generator does not bound them, and nothing is refused.
+  tmp.write("blob.csv", "x, y, z, r\n0, 0, 0, 1\n1, 0, 0, 1\n");
+  EXPECT_EQ(problems(text(R"(
+nodes:
+  cloud:
+    module: powder_generator
+    params: {polymer_count: 10, size_distribution: fixed, size: 100 um, shapes: [{file: blob.csv}],
+             region_x: [0 um, 200 um], region_y: [0 um, 200 um]}
+  drop:
+    module: dem
+    inputs: {particles: cloud.particles}
+    params: {duration: 1 ms, periodic_y: true, domain_max: [0 um, 200 um, 0 um]}
+)")),
+            "");
+}

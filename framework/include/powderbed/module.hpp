@@ -240,6 +240,18 @@ struct CostHint {
   double simulated_time = 0.0;  // s
 };
 
+/// What validation knows of a product before anything runs: upper bounds by name (see
+/// facts::), none when nothing is known. A product whose bound is unknown has no entry.
+using ProductFacts = std::map<std::string, double>;
+/// Facts by port name.
+using PortFacts = std::map<std::string, ProductFacts>;
+namespace facts {
+/// The largest radius [m] a contact sphere (clump member, sphere, fibre node) of the
+/// product's bodies may have: what sets the coarsest neighbour cell, so the narrowest
+/// periodic box an engine can take.
+inline constexpr const char* kMaxContactRadius = "max_contact_radius";
+}  // namespace facts
+
 struct ModuleInfo {
   std::string name;
   std::string summary;
@@ -248,6 +260,13 @@ struct ModuleInfo {
   ModuleFactory make;
   /// Optional: the node's cost hint from its resolved parameters.
   std::function<CostHint(const Params&)> cost;
+  /// Optional: what `validate` can know across nodes. From the node's resolved
+  /// parameters and the facts of its connected inputs (by port; an input whose source
+  /// knows nothing has an empty entry), the facts of its outputs (by port). Throws
+  /// ParamError for inputs its parameters cannot take (a periodic box narrower than the
+  /// largest particle it may get needs). Called in the graph's order, once per iteration
+  /// inside a repeat, only when every node's own checks passed.
+  std::function<PortFacts(const Params&, const PortFacts& inputs)> facts;
 };
 
 class ModuleRegistry {
