@@ -391,6 +391,31 @@ RunContext::Shared sharedFor(const PipelineSpec& spec, const RunOptions& options
   return shared;
 }
 
+// Runs `body`, turning what it throws into `result`'s status and message: a stop,
+// a damaged checkpoint or record (bad input), a failure. A ConfigError is bad input
+// where `config_errors`, and goes on to the caller otherwise.
+template <class F>
+void recordFailure(RunResult& result, F&& body, bool config_errors = false) {
+  try {
+    body();
+  } catch (const Interrupted& i) {
+    result.status = RunResult::Status::kInterrupted;
+    result.message = std::string("interrupted ") + (i.where ? i.where : "");
+  } catch (const CheckpointError& e) {
+    result.status = RunResult::Status::kFailed;
+    result.bad_input = true;
+    result.message = e.what();
+  } catch (const ConfigError& e) {
+    if (!config_errors) throw;
+    result.status = RunResult::Status::kFailed;
+    result.bad_input = true;
+    result.message = e.what();
+  } catch (const std::exception& e) {
+    result.status = RunResult::Status::kFailed;
+    result.message = e.what();
+  }
+}
+
 const char* statusName(RunResult::Status s) {
   switch (s) {
     case RunResult::Status::kOk:
@@ -467,21 +492,12 @@ RunResult runPipeline(const PipelineSpec& spec, const ModuleRegistry& registry,
   MetricsSink sink;
   Executor ex{spec, registry, sharedFor(spec, options, sink, materials), result, options};
   Frame top{&spec.nodes, nullptr, nullptr, {}, nullptr};
-  try {
-    ex.runFrame(top, scope, options.run_dir, "", -1);
-  } catch (const Interrupted& i) {
-    result.status = RunResult::Status::kInterrupted;
-    result.message = std::string("interrupted ") + (i.where ? i.where : "");
-  } catch (const CheckpointError& e) {
-    result.status = RunResult::Status::kFailed;
-    result.bad_input = true;
-    result.message = std::string(e.what()) +
-                     "; to run the unfinished nodes from their start instead, add "
-                     "--restart-unfinished";
-  } catch (const std::exception& e) {
-    result.status = RunResult::Status::kFailed;
-    result.message = e.what();
-  }
+  // A bad configuration found only now (ConfigError) goes to the caller, as validation's.
+  recordFailure(result, [&] { ex.runFrame(top, scope, options.run_dir, "", -1); });
+  if (result.bad_input)
+    result.message +=
+        "; to run the unfinished nodes from their start instead, add "
+        "--restart-unfinished";
   result.metrics = sink.snapshot();
   try {
     writeFileAtomically(options.run_dir / "metrics.json", metricsJson(spec, result).dump() + "\n");
@@ -559,48 +575,37 @@ const NodeSpec* firstIndependentRepeat(const PipelineSpec& spec, const ModuleReg
 RunResult runRepeatIteration(const PipelineSpec& spec, const ModuleRegistry& registry,
                              const RunOptions& options, const std::string& repeat, long long k) {
   RunResult result;
-  try {
-    const NodeSpec* n = topNode(spec, repeat);
-    if (!n || !independentRepeat(*n, spec, registry))
-      throw std::runtime_error("'" + repeat + "' is not a repeat whose iterations run apart");
-    std::vector<Diagnostic> errors;
-    MaterialTable materials = buildMaterials(spec, errors);
-    const VariableScope scope = pipelineVariables(spec, errors);
-    const long long count = repeatCount(*n, scope, errors);
-    if (!errors.empty()) throw ConfigError(errors);
-    RunOptions local = options;
-    local.iteration_farm = nullptr;
-    MetricsSink sink;
-    Executor ex{spec, registry, sharedFor(spec, local, sink, materials), result, local};
-    Frame top{&spec.nodes, nullptr, nullptr, {}, nullptr};
-    // What the iteration reads outside the repeat, as the nodes' records saved it.
-    ex.restoring_inputs = true;
-    for (const std::string& name : outerNodesRead(*n)) {
-      const NodeSpec* o = topNode(spec, name);
-      if (!ex.restore(*o, *registry.find(o->module), top, o->name))
-        throw CheckpointError("node '" + name + "', which repeat '" + repeat +
-                              "' reads, has no resume record in " + options.run_dir.string());
-    }
-    ex.restoring_inputs = false;
-    PortMap inputs;
-    for (const auto& in : n->inputs)
-      inputs[in.first] = ex.lookup(in.second, top);
-    ex.runIteration(*n, top, scope, options.run_dir, inputs, k, count);
-  } catch (const Interrupted& i) {
-    result.status = RunResult::Status::kInterrupted;
-    result.message = std::string("interrupted ") + (i.where ? i.where : "");
-  } catch (const CheckpointError& e) {
-    result.status = RunResult::Status::kFailed;
-    result.bad_input = true;
-    result.message = e.what();
-  } catch (const ConfigError& e) {
-    result.status = RunResult::Status::kFailed;
-    result.bad_input = true;
-    result.message = e.what();
-  } catch (const std::exception& e) {
-    result.status = RunResult::Status::kFailed;
-    result.message = e.what();
-  }
+  recordFailure(
+      result,
+      [&] {
+        const NodeSpec* n = topNode(spec, repeat);
+        if (!n || !independentRepeat(*n, spec, registry))
+          throw std::runtime_error("'" + repeat + "' is not a repeat whose iterations run apart");
+        std::vector<Diagnostic> errors;
+        MaterialTable materials = buildMaterials(spec, errors);
+        const VariableScope scope = pipelineVariables(spec, errors);
+        const long long count = repeatCount(*n, scope, errors);
+        if (!errors.empty()) throw ConfigError(errors);
+        RunOptions local = options;
+        local.iteration_farm = nullptr;
+        MetricsSink sink;
+        Executor ex{spec, registry, sharedFor(spec, local, sink, materials), result, local};
+        Frame top{&spec.nodes, nullptr, nullptr, {}, nullptr};
+        // What the iteration reads outside the repeat, as the nodes' records saved it.
+        ex.restoring_inputs = true;
+        for (const std::string& name : outerNodesRead(*n)) {
+          const NodeSpec* o = topNode(spec, name);
+          if (!ex.restore(*o, *registry.find(o->module), top, o->name))
+            throw CheckpointError("node '" + name + "', which repeat '" + repeat +
+                                  "' reads, has no resume record in " + options.run_dir.string());
+        }
+        ex.restoring_inputs = false;
+        PortMap inputs;
+        for (const auto& in : n->inputs)
+          inputs[in.first] = ex.lookup(in.second, top);
+        ex.runIteration(*n, top, scope, options.run_dir, inputs, k, count);
+      },
+      /*config_errors=*/true);
   result.metrics.clear();
   result.wall_times.clear();
   return result;

@@ -11,6 +11,16 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 # CI runs as root; Open MPI refuses that unless told.
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+# stop_and_resume PID RUN FIRST_LOG: SIGINT to mpirun PID (it passes it to the ranks),
+# check that RUN says interrupted, resume it under mpirun and check that it ends ok.
+stop_and_resume() {
+  kill -INT "$1"
+  wait "$1" || true
+  [ "$(cat "$2/resume/status")" = interrupted ] ||
+    { echo "the MPI run in $2 was not interrupted"; cat "$3"; exit 1; }
+  "$mpirun" -n 2 --oversubscribe "$bin" run --resume "$2" -j1 --log-level warn
+  [ "$(cat "$2/resume/status")" = ok ] || { echo "the resumed MPI run in $2 did not end ok"; exit 1; }
+}
 "$bin" run "$pipe" --out "$work/serial" -j1 --log-level warn
 "$mpirun" -n 2 --oversubscribe "$bin" run "$pipe" --out "$work/mpi" -j1 --log-level warn
 # summary.csv, but for each case's wall time (its next-to-last column).
@@ -53,12 +63,7 @@ res=$3/tests/data/mpi_resume.yaml
 pid=$!
 n=0
 while [ ! -f "$work/res_mpi/summary.csv" ] && [ $n -lt 600 ]; do sleep 0.1; n=$((n + 1)); done
-kill -INT $pid
-wait $pid || true
-[ "$(cat "$work/res_mpi/resume/status")" = interrupted ] ||
-  { echo "the MPI run was not interrupted"; cat "$work/res_first.log"; exit 1; }
-"$mpirun" -n 2 --oversubscribe "$bin" run --resume "$work/res_mpi" -j1 --log-level warn
-[ "$(cat "$work/res_mpi/resume/status")" = ok ] || { echo "the resumed MPI run did not end ok"; exit 1; }
+stop_and_resume $pid "$work/res_mpi" "$work/res_first.log"
 for run in res_serial res_mpi; do
   sed -E 's/,[0-9.]+,([^,]*)$/,\1/' "$work/$run/summary.csv" > "$work/$run.csv"
 done
@@ -110,12 +115,7 @@ pid=$!
 n=0
 while ! grep -qs "drop: done" "$work/rres_mpi/run.log" "$work/rres_mpi/run.rank1.log" &&
   [ $n -lt 600 ]; do sleep 0.05; n=$((n + 1)); done
-kill -INT $pid
-wait $pid || true
-[ "$(cat "$work/rres_mpi/resume/status")" = interrupted ] ||
-  { echo "the MPI repeat was not interrupted"; cat "$work/rres_first.log"; exit 1; }
-"$mpirun" -n 2 --oversubscribe "$bin" run --resume "$work/rres_mpi" -j1 --log-level warn
-[ "$(cat "$work/rres_mpi/resume/status")" = ok ] || { echo "the resumed MPI repeat did not end ok"; exit 1; }
+stop_and_resume $pid "$work/rres_mpi" "$work/rres_first.log"
 same_repeat rres_serial rres_mpi
 grep -q "drop: going on from checkpoint" "$work"/rres_mpi/run*.log ||
   { echo "no iteration went on from a checkpoint"; exit 1; }
