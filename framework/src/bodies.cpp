@@ -271,6 +271,9 @@ void BodyStore::validate() const {
     throw std::runtime_error("body store arrays have inconsistent sizes");
   for (std::size_t i = 0; i < n; ++i) {
     const std::string who = std::string(bodyKindName(kind[i])) + " id " + std::to_string(id[i]);
+    // Ids count up from 0 (the next is the largest plus one): a file's must leave room.
+    if (id[i] < 0 || id[i] >= kMaxBodyId)
+      throw std::runtime_error(who + " lies outside the ids 0 .. 2^62 - 1");
     const double vals[] = {px[i], py[i], pz[i], vx[i], vy[i], vz[i], wx[i], wy[i], wz[i]};
     for (double v : vals)
       if (!std::isfinite(v))
@@ -284,7 +287,8 @@ void BodyStore::validate() const {
       throw std::runtime_error(who + " has an orientation that is not a unit quaternion");
     if (kind[i] == BodyKind::kClump) {
       if (member_first[i] < 0 || member_count[i] <= 0 ||
-          static_cast<std::size_t>(member_first[i] + member_count[i]) > memberCount())
+          static_cast<std::size_t>(static_cast<std::int64_t>(member_first[i]) + member_count[i]) >
+              memberCount())
         throw std::runtime_error(who + " has an invalid member range");
       for (int k = member_first[i]; k < member_first[i] + member_count[i]; ++k)
         if (!(member_r[k] > 0.0)) throw std::runtime_error(who + " has a member of radius <= 0");
@@ -297,6 +301,16 @@ void BodyStore::validate() const {
     if (bond_a[k] < 0 || bond_b[k] < 0 || static_cast<std::size_t>(bond_a[k]) >= n ||
         static_cast<std::size_t>(bond_b[k]) >= n || !(bond_rest_length[k] > 0.0))
       throw std::runtime_error("bond " + std::to_string(k) + " is invalid");
+  for (std::size_t f = 0; f < fibreCount(); ++f) {
+    const std::string who = "fibre id " + std::to_string(fibre_id[f]);
+    if (fibre_id[f] < 0 || fibre_id[f] >= kMaxBodyId)
+      throw std::runtime_error(who + " lies outside the ids 0 .. 2^62 - 1");
+    if (fibre_bond_count[f] > 0 &&
+        (fibre_first_bond[f] < 0 ||
+         static_cast<std::size_t>(static_cast<std::int64_t>(fibre_first_bond[f]) +
+                                  fibre_bond_count[f]) > bondCount()))
+      throw std::runtime_error(who + " has an invalid bond range");
+  }
 }
 
 }  // namespace powderbed

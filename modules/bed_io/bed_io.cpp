@@ -601,12 +601,12 @@ BedProduct readBedFile(const std::string& path, MaterialTable& mats, BedExtra* e
       b.fibre_radius.size() != nf || b.fibre_material.size() != nf || b.bond_b.size() != nbond ||
       b.bond_rest_length.size() != nbond || b.bond_fibre.size() != nbond)
     r.fail("the fibre datasets differ in length");
-  b.restoreIdCounters();
   try {
     b.validate();
   } catch (const std::exception& e) {
     throw std::runtime_error(path + ": " + e.what());
   }
+  b.restoreIdCounters();
   ContactList& c = bed.contacts;
   c.body_a = r.ints("contacts/body_a");
   c.body_b = r.ints("contacts/body_b");

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include <cmath>
 
 #include "powderbed/bodies.hpp"
@@ -96,4 +98,37 @@ TEST(BodyStore, ValidateNamesTheBadBody) {
   } catch (const std::runtime_error& e) {
     EXPECT_STREQ(e.what(), "sphere id 0 has a non-finite position, velocity or spin");
   }
+}
+
+// What fuzz/run.sh bed found in damaged files: an id at the top of the range (the next
+// id, the largest plus one, overflowed), and member and bond ranges whose ends overflow
+// an int. Each is one sentence now, before any arithmetic on them.
+TEST(BodyStore, ValidateRefusesIdsAndRangesThatWouldOverflow) {
+  auto refusal = [](const BodyStore& b) {
+    try {
+      b.validate();
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  BodyStore b;
+  b.addSphere({0, 0, 0}, 1, 0, 1);
+  b.addClump({5, 0, 0}, {1, 0, 0, 0}, {{{0, 0, 0}, 1.0}}, {1.0, {1, 1, 1}}, 0);
+  b.addFibre({{0, 0, 0}, {3, 0, 0}, {6, 0, 0}}, 0.5, 0, {1, 1, 1}, {1e-3, 1e-3, 1e-3});
+  ASSERT_EQ(refusal(b), "no error");
+  BodyStore top = b;
+  top.id[0] = std::numeric_limits<std::int64_t>::max();
+  EXPECT_EQ(refusal(top), "sphere id 9223372036854775807 lies outside the ids 0 .. 2^62 - 1");
+  top.id[0] = -3;
+  EXPECT_EQ(refusal(top), "sphere id -3 lies outside the ids 0 .. 2^62 - 1");
+  BodyStore members = b;
+  members.member_first[1] = std::numeric_limits<std::int32_t>::max();
+  EXPECT_EQ(refusal(members), "clump id 1 has an invalid member range");
+  BodyStore bonds = b;
+  bonds.fibre_first_bond[0] = std::numeric_limits<std::int32_t>::max();
+  EXPECT_EQ(refusal(bonds), "fibre id 0 has an invalid bond range");
+  bonds.fibre_first_bond[0] = 0;
+  bonds.fibre_id[0] = std::numeric_limits<std::int64_t>::max();
+  EXPECT_EQ(refusal(bonds), "fibre id 9223372036854775807 lies outside the ids 0 .. 2^62 - 1");
 }

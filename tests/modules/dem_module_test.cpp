@@ -460,7 +460,8 @@ TEST(BedFile, AContactNamingAMissingBodyIsRefused) {
 // Damaged bed files that fuzz/run.sh bed found (tests/data/fuzz/bed/): headers claiming
 // billions of rows made the reader allocate them (std::bad_alloc, or ASan's "requested
 // allocation size exceeds maximum"), an attribute larger than expected overflowed the
-// reader's buffer, and a material column shorter than the names was read past its end. Each is now one sentence naming the file and what is wrong.
+// reader's buffer, and a material column shorter than the names was read past its end.
+// Each is now one sentence naming the file and what is wrong.
 TEST(BedFile, DamagedFilesFoundByFuzzingAreRefusedWithOneSentence) {
   const std::map<std::string, std::string> expect = {
       {"huge_orientation_rows.h5", "dataset bodies/orientation claims 1086626725638 rows"},
@@ -469,6 +470,11 @@ TEST(BedFile, DamagedFilesFoundByFuzzingAreRefusedWithOneSentence) {
       {"huge_body_count.h5", "dataset bodies/id claims 587202810 rows"},
       {"oversized_attribute.h5", "attribute format_version has the wrong size"},
       {"short_material_column.h5", "material names and properties differ in count"},
+      // The second 30-minute run: undefined behaviour (UBSan) on an id at the top of its
+      // range and a member range whose end overflowed an int; refused by the checks of
+      // BodyStore::validate, which now run before the id counters are restored.
+      {"largest_body_id.h5", "clump id 4 has a non-finite position, velocity or spin"},
+      {"member_range_overflow.h5", "clump id 1 has an invalid member range"},
   };
   for (const auto& [name, what] : expect) {
     const std::string f = std::string(POWDERBED_SOURCE_DIR) + "/tests/data/fuzz/bed/" + name;

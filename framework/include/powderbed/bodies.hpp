@@ -38,6 +38,10 @@ struct MassProperties {
   std::array<double, 3> principal_inertia{};
 };
 
+/// Body and fibre ids lie in 0 .. kMaxBodyId - 1 (a file's are checked: the next id is
+/// the largest plus one).
+inline constexpr std::int64_t kMaxBodyId = std::int64_t{1} << 62;
+
 class BodyStore {
  public:
   // ---- per body ----------------------------------------------------------------
