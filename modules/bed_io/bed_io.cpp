@@ -117,10 +117,9 @@ struct Reader {
     H5Sget_simple_extent_dims(space, dims, nullptr);
     return dims[0];
   }
-  template <class T>
-  std::vector<T> read(const char* name, hid_t type, hsize_t cols) const {
-    Id ds(H5Dopen2(file, name, H5P_DEFAULT), H5Dclose);
-    if (ds.id < 0) fail(std::string("missing dataset ") + name);
+  // The rows of dataset `name` (open as `ds`) of `cols` columns of `bytes` each, after
+  // checking its shape and that the file holds what its header claims.
+  hsize_t shapeOf(hid_t ds, const char* name, hsize_t cols, std::size_t bytes) const {
     Id space(H5Dget_space(ds), H5Sclose);
     if (H5Sget_simple_extent_ndims(space) < 1 || H5Sget_simple_extent_ndims(space) > 2)
       fail(std::string("dataset ") + name + " has the wrong shape");
@@ -130,12 +129,25 @@ struct Reader {
     if (c != cols) fail(std::string("dataset ") + name + " has the wrong shape");
     // A damaged header can claim any size: no more values than the file stores for the
     // dataset (bed files are not compressed; 1,100 is deflate's best ratio, for others).
-    const double claimed = static_cast<double>(dims[0]) * static_cast<double>(c) * sizeof(T);
+    const double claimed = static_cast<double>(dims[0]) * static_cast<double>(c) * bytes;
     const double stored = static_cast<double>(H5Dget_storage_size(ds));
     if (claimed > 1100.0 * stored + 65536.0)
       fail(std::string("dataset ") + name + " claims " + std::to_string(dims[0]) +
            " rows, more than the file holds for it (a damaged file)");
-    std::vector<T> v(dims[0] * c);
+    return dims[0];
+  }
+  // The same for a dataset by name, without reading it.
+  hsize_t rowsChecked(const char* name, hsize_t cols, std::size_t bytes) const {
+    Id ds(H5Dopen2(file, name, H5P_DEFAULT), H5Dclose);
+    if (ds.id < 0) fail(std::string("missing dataset ") + name);
+    return shapeOf(ds, name, cols, bytes);
+  }
+  template <class T>
+  std::vector<T> read(const char* name, hid_t type, hsize_t cols) const {
+    Id ds(H5Dopen2(file, name, H5P_DEFAULT), H5Dclose);
+    if (ds.id < 0) fail(std::string("missing dataset ") + name);
+    const hsize_t rows = shapeOf(ds, name, cols, sizeof(T));
+    std::vector<T> v(rows * cols);
     if (!v.empty() && H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
       fail(std::string("cannot read ") + name);
     return v;
@@ -494,8 +506,56 @@ hid_t openBed(const std::string& path) {
 void checkBedFileHeader(const std::string& path) {
   Id file(openBed(path), H5Fclose);
   Reader r{file, path};
-  for (const char* group : {"bodies", "materials"})
+  for (const char* group : {"bodies", "materials", "members", "fibres", "contacts", "walls"})
     if (H5Lexists(file, group, H5P_DEFAULT) <= 0) r.fail(std::string("missing group ") + group);
+  // Every dataset's shape and claimed size, and that those of a group agree in length:
+  // what a damaged file gets wrong, known without reading the bodies.
+  struct Set {
+    const char* name;
+    hsize_t cols;
+    std::size_t bytes;
+  };
+  const std::vector<std::pair<const char*, std::vector<Set>>> groups = {
+      {"body",
+       {{"bodies/id", 1, 8},
+        {"bodies/kind", 1, 1},
+        {"bodies/material", 1, 4},
+        {"bodies/flags", 1, 1},
+        {"bodies/position", 3, 8},
+        {"bodies/velocity", 3, 8},
+        {"bodies/angular_velocity", 3, 8},
+        {"bodies/orientation", 4, 8},
+        {"bodies/mass", 1, 8},
+        {"bodies/principal_inertia", 3, 8},
+        {"bodies/radius", 1, 8},
+        {"bodies/member_first", 1, 4},
+        {"bodies/member_count", 1, 4},
+        {"bodies/fibre", 1, 4}}},
+      {"member", {{"members/offset", 3, 8}, {"members/radius", 1, 8}, {"members/body", 1, 4}}},
+      {"fibre",
+       {{"fibres/id", 1, 8},
+        {"fibres/first_bond", 1, 4},
+        {"fibres/bond_count", 1, 4},
+        {"fibres/radius", 1, 8},
+        {"fibres/material", 1, 4}}},
+      {"bond",
+       {{"fibres/bond_a", 1, 4},
+        {"fibres/bond_b", 1, 4},
+        {"fibres/bond_rest_length", 1, 8},
+        {"fibres/bond_fibre", 1, 4}}},
+      {"contact",
+       {{"contacts/body_a", 1, 4},
+        {"contacts/body_b", 1, 4},
+        {"contacts/point", 3, 8},
+        {"contacts/normal_force", 3, 8},
+        {"contacts/tangential_force", 3, 8}}}};
+  for (const auto& [what, sets] : groups) {
+    const hsize_t n = r.rowsChecked(sets[0].name, sets[0].cols, sets[0].bytes);
+    for (const Set& d : sets)
+      if (r.rowsChecked(d.name, d.cols, d.bytes) != n)
+        r.fail(std::string("the ") + what + " datasets differ in length (" + sets[0].name +
+               " and " + d.name + ")");
+  }
 }
 
 BedProduct readBedFile(const std::string& path, MaterialTable& mats, BedExtra* extra) {

@@ -384,6 +384,21 @@ void setFormatVersion(const std::string& path, double v) {
   H5Aclose(a);
   H5Fclose(file);
 }
+// Replaces the one-column dataset `name` of doubles with one of `rows` zeros (a file
+// whose datasets disagree, as a damaged or hand-edited one may).
+void resizeDoubles(const std::string& path, const char* name, hsize_t rows) {
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  ASSERT_GE(file, 0);
+  H5Ldelete(file, name, H5P_DEFAULT);
+  const hid_t space = H5Screate_simple(1, &rows, nullptr);
+  const hid_t ds =
+      H5Dcreate2(file, name, H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  const std::vector<double> zeros(rows, 0.0);
+  H5Dwrite(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, zeros.data());
+  H5Dclose(ds);
+  H5Sclose(space);
+  H5Fclose(file);
+}
 }  // namespace
 
 TEST(BedFile, ANewerFormatVersionIsRefused) {
@@ -432,6 +447,25 @@ TEST(BedFile, LoadBedChecksItsFileAtValidate) {
       << v;
   const std::string n = problems(text);
   EXPECT_NE(n.find("key 'file': " + text + ": not an HDF5 file"), std::string::npos) << n;
+  // The structure too: datasets of a group that disagree in length, and headers that
+  // claim more rows than the file holds, are named before anything runs.
+  const std::string uneven = (tmp.path() / "uneven.h5").string();
+  writeBedFile(bed, mats, uneven);
+  resizeDoubles(uneven, "bodies/radius", 3);
+  const std::string u = problems(uneven);
+  EXPECT_NE(u.find("key 'file': " + uneven +
+                   ": the body datasets differ in length (bodies/id and bodies/radius)"),
+            std::string::npos)
+      << u;
+  for (const auto& [name, what] : std::map<std::string, std::string>{
+           {"huge_orientation_rows.h5", "dataset bodies/orientation claims 1086626725638 rows"},
+           {"huge_member_rows.h5", "dataset members/offset claims 1099511628376 rows"},
+           {"huge_body_count.h5", "dataset bodies/id claims 587202810 rows"},
+           {"oversized_attribute.h5", "attribute format_version has the wrong size"}}) {
+    const std::string f = std::string(POWDERBED_SOURCE_DIR) + "/tests/data/fuzz/bed/" + name;
+    const std::string d = problems(f);
+    EXPECT_NE(d.find("key 'file': " + f + ": " + what), std::string::npos) << d;
+  }
 }
 
 // Contact indices out of range are named as read, not as 18446744073709551609 later.
