@@ -254,8 +254,7 @@ void Engine::Impl::updateSegmentGeometry() {
 
 void Engine::Impl::segmentForces() {
   if (b.bondCount() == 0) return;
-  updateSegmentGeometry();  // for bondForces() too
-  if (es_pairs.empty() && ss_pairs.empty()) return;
+  updateSegmentGeometry();  // for the bond loads too
   // Both sides of a segment pair are read at random: asked for a few pairs ahead (as in
   // pairForces()).
   constexpr std::size_t kAhead = 8;
@@ -351,35 +350,57 @@ void Engine::Impl::segmentForces() {
     acc[i].tx += wi * t[0], acc[i].ty += wi * t[1], acc[i].tz += wi * t[2];
     acc[j].tx += wj * t[0], acc[j].ty += wj * t[1], acc[j].tz += wj * t[2];
   };
-  // The touch flag is read from the pair (40 bytes; the loops above set it as they set
-  // the result's), not from the 152-byte result.
-  for (std::size_t p = 0; p < es_pairs.size(); ++p) {
-    if (!es_pairs[p].touch) continue;
-    const SegResult& R = es_res[p];
-    const std::int32_t ia = e_body[es_pairs[p].a];
-    acc[ia].fx += R.f[0], acc[ia].fy += R.f[1], acc[ia].fz += R.f[2];
-    acc[ia].tx += R.ta[0], acc[ia].ty += R.ta[1], acc[ia].tz += R.ta[2];
-    toNodes(static_cast<std::size_t>(es_pairs[p].s), R.xb, -1.0, R.f, R.tb);
-  }
-  for (std::size_t p = 0; p < ss_pairs.size(); ++p) {
-    if (!ss_pairs[p].touch) continue;
-    const SegResult& R = ss_res[p];
-    toNodes(static_cast<std::size_t>(ss_pairs[p].a), R.xa, 1.0, R.f, R.ta);
-    toNodes(static_cast<std::size_t>(ss_pairs[p].s), R.xb, -1.0, R.f, R.tb);
+  auto gather = [&] {
+    // The touch flag is read from the pair (40 bytes; the loops above set it as they set
+    // the result's), not from the 152-byte result.
+    for (std::size_t p = 0; p < es_pairs.size(); ++p) {
+      if (!es_pairs[p].touch) continue;
+      const SegResult& R = es_res[p];
+      const std::int32_t ia = e_body[es_pairs[p].a];
+      acc[ia].fx += R.f[0], acc[ia].fy += R.f[1], acc[ia].fz += R.f[2];
+      acc[ia].tx += R.ta[0], acc[ia].ty += R.ta[1], acc[ia].tz += R.ta[2];
+      toNodes(static_cast<std::size_t>(es_pairs[p].s), R.xb, -1.0, R.f, R.tb);
+    }
+    for (std::size_t p = 0; p < ss_pairs.size(); ++p) {
+      if (!ss_pairs[p].touch) continue;
+      const SegResult& R = ss_res[p];
+      toNodes(static_cast<std::size_t>(ss_pairs[p].a), R.xa, 1.0, R.f, R.ta);
+      toNodes(static_cast<std::size_t>(ss_pairs[p].s), R.xb, -1.0, R.f, R.tb);
+    }
+  };
+  // The bond loads read only the nodes' motion and the segment records, and write only
+  // their own: they are computed while the gather above runs, on the other threads (the
+  // gather alone on one thread left the second idle), and bondForces() adds them.
+  const std::size_t nb = b.bondCount();
+  auto load = [&](std::size_t k) {
+    const int i = b.bond_a[k], j = b.bond_b[k];
+    double A[3], d[3];
+    segmentOf(sg[k], A, d);
+    const double va[3] = {b.vx[i], b.vy[i], b.vz[i]}, vb[3] = {b.vx[j], b.vy[j], b.vz[j]};
+    const double wa[3] = {b.wx[i], b.wy[i], b.wz[i]}, wb[3] = {b.wx[j], b.wy[j], b.wz[j]};
+    bond_load[k] = bondForce(d, b.bond_rest_length[k], va, vb, wa, wb, bond_k[k], dt, bond_st[k]);
+  };
+  if (parallel && threads > 1) {
+#pragma omp parallel num_threads(threads)
+    {
+      const std::size_t t = static_cast<std::size_t>(omp_get_thread_num()),
+                        T = static_cast<std::size_t>(omp_get_num_threads());
+      if (t == 0) gather();
+      const std::size_t parts = T > 1 ? T - 1 : 1, part = T > 1 ? t - 1 : 0;
+      if (T == 1 || t > 0)
+        for (std::size_t k = nb * part / parts; k < nb * (part + 1) / parts; ++k)
+          load(k);
+    }
+  } else {
+    gather();
+    for (std::size_t k = 0; k < nb; ++k)
+      load(k);
   }
 }
 
 void Engine::Impl::bondForces() {
+  // The loads, computed beside the segment gather (segmentForces()), added in bond order.
   const std::size_t nb = b.bondCount();
-  if (nb == 0) return;
-  forEach(nb, [&](std::size_t k) {
-    const int i = b.bond_a[k], j = b.bond_b[k];
-    double A[3], d[3];
-    segmentOf(sg[k], A, d);  // segmentForces() refreshed it
-    const double va[3] = {b.vx[i], b.vy[i], b.vz[i]}, vb[3] = {b.vx[j], b.vy[j], b.vz[j]};
-    const double wa[3] = {b.wx[i], b.wy[i], b.wz[i]}, wb[3] = {b.wx[j], b.wy[j], b.wz[j]};
-    bond_load[k] = bondForce(d, b.bond_rest_length[k], va, vb, wa, wb, bond_k[k], dt, bond_st[k]);
-  });
   for (std::size_t k = 0; k < nb; ++k) {
     const int i = b.bond_a[k], j = b.bond_b[k];
     const BondLoad& L = bond_load[k];
