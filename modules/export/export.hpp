@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "powderbed/module.hpp"
-#include "vdb_analyser/analyser.hpp"
+#include "vdb_analyser/bed_grids.hpp"
 
 namespace powderbed {
 

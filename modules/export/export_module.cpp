@@ -64,8 +64,7 @@ class ExportModule final : public Module {
       // The analyser's grids, or the bed voxelised here (no porosity: that needs the
       // analysis box) over the bodies' extent.
       std::shared_ptr<const vdb::BedGrids> grids;
-      if (const auto g = io.input<VoxelGridProduct>("grids"))
-        grids = std::static_pointer_cast<const vdb::BedGrids>(g->handle);
+      if (const auto g = io.input<VoxelGridProduct>("grids")) grids = g->grids;
       if (!grids) {
         vdb::VoxelOptions vo;
         vo.voxel_um = c_.voxel_um;

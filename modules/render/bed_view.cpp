@@ -47,7 +47,7 @@
 
 #include "render/charts.hpp"
 #include "render/display.hpp"
-#include "vdb_analyser/analyser.hpp"
+#include "vdb_analyser/bed_grids.hpp"
 
 namespace powderbed::render {
 

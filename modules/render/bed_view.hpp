@@ -8,11 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "powderbed/products.hpp"
-
-namespace powderbed::vdb {
-struct BedGrids;
-}
+#include "powderbed/products.hpp"  // declares vdb::BedGrids
 
 namespace powderbed::render {
 

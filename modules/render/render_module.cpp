@@ -16,7 +16,7 @@
 #include "render/charts.hpp"
 #include "render/report.hpp"
 #include "render/web_view.hpp"
-#include "vdb_analyser/analyser.hpp"
+#include "vdb_analyser/bed_grids.hpp"
 
 namespace powderbed {
 
@@ -61,8 +61,7 @@ class RenderModule final : public Module {
     // A NaN or a negative radius stops here with the body's id, not deep in a grid.
     bed->bodies.validate();
     std::shared_ptr<const vdb::BedGrids> grids;
-    if (const auto g = io.input<VoxelGridProduct>("grids"))
-      grids = std::static_pointer_cast<const vdb::BedGrids>(g->handle);
+    if (const auto g = io.input<VoxelGridProduct>("grids")) grids = g->grids;
     std::vector<std::string> views = c_.views;
     if (views.empty()) {
       views = {"3d", "top", "slab", "vectors"};

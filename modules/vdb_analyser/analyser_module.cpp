@@ -11,6 +11,7 @@
 #include "powderbed/output_file.hpp"
 #include "vdb_analyser/analyser.hpp"
 #include "vdb_analyser/bed_analysis.hpp"
+#include "vdb_analyser/bed_grids.hpp"
 
 namespace powderbed {
 
@@ -306,7 +307,7 @@ class BedAnalyserModule final : public Module {
     auto vg = std::make_shared<VoxelGridProduct>();
     vg->voxel_size = c_.voxel.voxel_um * 1e-6;
     vg->origin = {box.lo[0] * 1e-6, box.lo[1] * 1e-6, box.lo[2] * 1e-6};
-    vg->handle = grids;
+    vg->grids = grids;
     io.setOutput("grids", vg);
     auto prof = std::make_shared<TimeSeriesProduct>();
     prof->names = {"x", "z"};

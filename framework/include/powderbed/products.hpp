@@ -12,6 +12,10 @@
 
 namespace powderbed {
 
+namespace vdb {
+struct BedGrids;
+}
+
 /// Names of the product types ports declare.
 namespace product {
 inline constexpr const char* kParticles = "particles";
@@ -95,14 +99,14 @@ struct ImagesProduct final : Product {
   const char* typeName() const override { return product::kImages; }
 };
 
-/// A voxel grid written by an analyser. The grid itself is opaque to the framework
-/// (it is an OpenVDB grid, which framework headers must not include): consumers get
-/// the file and the handle the producing module left.
+/// A voxel grid written by an analyser. The grids are OpenVDB grids, which framework
+/// headers must not include: declared here, defined by the analyser
+/// (vdb_analyser/bed_grids.hpp), which the modules that read them include.
 struct VoxelGridProduct final : Product {
   std::string file;
   double voxel_size = 0.0;  // m
   std::array<double, 3> origin{};
-  std::shared_ptr<void> handle;
+  std::shared_ptr<const vdb::BedGrids> grids;
   const char* typeName() const override { return product::kVoxelGrid; }
 };
 
