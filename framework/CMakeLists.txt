@@ -2,6 +2,7 @@
 # HDF5 (nor yaml-cpp or Boost): those stay in the .cpp files.
 add_library(powderbed_framework
   src/bodies.cpp
+  src/body_primitives.cpp
   src/calibration_spec.cpp
   src/calibrator.cpp
   src/cli.cpp

@@ -9,7 +9,7 @@
 #include "dem/settle_rule.hpp"
 #include "dem/step_driver.hpp"
 #include "dem/time_step_params.hpp"
-#include "generator/placement.hpp"
+#include "powderbed/body_primitives.hpp"
 #include "powderbed/interrupt.hpp"
 #include "powderbed/output_file.hpp"
 
