@@ -265,6 +265,8 @@ struct Executor {
       throw;
     } catch (const CheckpointError&) {
       throw;
+    } catch (const ConfigError&) {
+      throw;  // an input only the run could see: file:line:key, exit 2
     } catch (const std::exception& e) {
       throw NodeFailure("node '" + path + "' (" + n.module + ") failed: " + e.what());
     }
@@ -492,9 +494,21 @@ RunResult runPipeline(const PipelineSpec& spec, const ModuleRegistry& registry,
   MetricsSink sink;
   Executor ex{spec, registry, sharedFor(spec, options, sink, materials), result, options};
   Frame top{&spec.nodes, nullptr, nullptr, {}, nullptr};
-  // A bad configuration found only now (ConfigError) goes to the caller, as validation's.
-  recordFailure(result, [&] { ex.runFrame(top, scope, options.run_dir, "", -1); });
-  if (result.bad_input)
+  // An input only the run could see (a ConfigError from a node: file:line:key) is bad
+  // input, as a damaged checkpoint is; metrics.json keeps what ran before it.
+  bool config_error = false;
+  recordFailure(
+      result,
+      [&] {
+        try {
+          ex.runFrame(top, scope, options.run_dir, "", -1);
+        } catch (const ConfigError&) {
+          config_error = true;
+          throw;
+        }
+      },
+      /*config_errors=*/true);
+  if (result.bad_input && !config_error)
     result.message +=
         "; to run the unfinished nodes from their start instead, add "
         "--restart-unfinished";

@@ -52,6 +52,7 @@ struct DemConfig {
   bool speed_mean = false;  // speed_measure: mean
   bool snapshots = true;
   double checkpoint_interval = 600.0;
+  SourceMark domain_mark;  // of domain_max, for a periodic box the bodies do not fit
 };
 
 class DemModule final : public Module {
@@ -80,6 +81,9 @@ class DemModule final : public Module {
             std::make_unique<Engine>(ck->bed.bodies, mats, s, walls, ck->bed.engine_state.get());
       else
         engine = std::make_unique<Engine>(std::move(bodies), mats, s, walls, resume);
+    } catch (const dem::PeriodicBoxError& e) {
+      // Bodies whose size validate could not bound (a bed file, a particle list).
+      throw ConfigError(c_.domain_mark, ctx.nodePath(), "domain_max", e.what());
     } catch (const std::invalid_argument& e) {
       throw std::runtime_error(e.what());
     }
@@ -326,6 +330,7 @@ void registerDemModule(ModuleRegistry& registry) {
     c.engine.periodic = {p.boolean("periodic_x"), p.boolean("periodic_y"), p.boolean("periodic_z")};
     c.engine.periodic_lo = p.vector3("domain_min");
     c.engine.periodic_hi = p.vector3("domain_max");
+    c.domain_mark = p.markOf("domain_max");
     for (int k = 0; k < 3; ++k)
       if (c.engine.periodic[k] && !(c.engine.periodic_hi[k] > c.engine.periodic_lo[k]))
         throw ParamError("domain_max", std::string("periodic along ") + "xyz"[k] +

@@ -224,10 +224,10 @@ void Engine::Impl::rebuildLists() {
       if (s.periodic[k]) {
         L.n[k] = static_cast<int>(std::floor(box_len[k] / want));
         if (L.n[k] < 3)
-          throw std::invalid_argument("periodic box along " + std::string(1, "xyz"[k]) + " (" +
-                                      std::to_string(box_len[k] * 1e6) +
-                                      " um) is under 3 neighbour cells of " +
-                                      std::to_string(want * 1e6) + " um: make it wider");
+          throw PeriodicBoxError("periodic box along " + std::string(1, "xyz"[k]) + " (" +
+                                 std::to_string(box_len[k] * 1e6) +
+                                 " um) is under 3 neighbour cells of " +
+                                 std::to_string(want * 1e6) + " um: make it wider");
         L.lo[k] = s.periodic_lo[k];
         L.cell[k] = box_len[k] / L.n[k];
       } else {

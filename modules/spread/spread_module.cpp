@@ -28,6 +28,7 @@ struct SpreadConfig {
   long long layer_index = 0;
   double substrate_z = 0.0;
   double x0 = 0, x1 = 0, width = 650e-6;
+  SourceMark width_mark;  // for a periodic width the bodies do not fit
   double speed = 0.1;
   bool start_auto = true, end_auto = true;
   double start_x = 0, end_x = 0;
@@ -239,6 +240,9 @@ class SpreadModule final : public Module {
                                           cached.bed.engine_state.get());
       else
         engine = std::make_unique<Engine>(std::move(bodies), mats, s, walls, resume);
+    } catch (const dem::PeriodicBoxError& e) {
+      // Bodies whose size validate could not bound (a bed file, a particle list).
+      throw ConfigError(c_.width_mark, ctx.nodePath(), "width", e.what());
     } catch (const std::invalid_argument& e) {
       throw std::runtime_error(e.what());
     }
@@ -679,6 +683,7 @@ void registerSpreadModule(ModuleRegistry& registry) {
       throw ParamError("domain_x", "domain_x must be [x0, x1] with x0 < x1");
     c.x0 = dx[0], c.x1 = dx[1];
     c.width = p.real("width");
+    c.width_mark = p.markOf("width");
     c.speed = p.real("speed");
     c.start_auto = p.isAuto("start_x");
     if (!c.start_auto) c.start_x = p.real("start_x");

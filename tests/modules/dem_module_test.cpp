@@ -372,6 +372,42 @@ TEST(DemModuleCli, HangupAndUsr1StopTheRunAndKeepItsOutput) {
   }
 }
 
+// A periodic box too narrow for bodies whose size validate cannot bound (a particle
+// list) is found when the engine starts: bad input all the same, exit 2 and file:line:key,
+// with metrics.json (status failed) written, not a node failure (issue 19).
+TEST(DemModuleCli, APeriodicBoxTooNarrowForLoadedParticlesIsBadInput) {
+  powderbed::testing::TempDir tmp("narrowbox");
+  const std::string list = tmp.write("spheres.txt", "0 0 40e-6 30e-6\n70e-6 0 40e-6 30e-6\n");
+  const std::string pipeline = tmp.write("p.yaml", R"(
+nodes:
+  spheres: {module: load_particles, params: {file: ')" +
+                                                       list + R"('}}
+  settle:
+    module: dem
+    inputs: {particles: spheres.particles}
+    params:
+      duration: 0.1 ms
+      periodic_x: true
+      domain_max: [150 um, 0 um, 0 um]
+)");
+  const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
+  const std::string out = (tmp.path() / "run").string();
+  const std::string err = (tmp.path() / "err.txt").string();
+  ASSERT_EQ(std::system((bin + " validate " + pipeline + " > /dev/null").c_str()), 0);
+  const int rc = std::system(
+      (bin + " run " + pipeline + " --out " + out + " --log-level off 2> " + err).c_str());
+  ASSERT_TRUE(WIFEXITED(rc));
+  EXPECT_EQ(WEXITSTATUS(rc), 2);
+  const std::string said = powderbed::testing::readFile(err);
+  EXPECT_NE(said.find(pipeline + ":10:19: node 'settle', key 'domain_max': periodic box along x "
+                                 "(150.000000 um) is under 3 neighbour cells"),
+            std::string::npos)
+      << said;
+  const std::string metrics = powderbed::testing::readFile(out + "/metrics.json");
+  EXPECT_NE(metrics.find("\"status\": \"failed\""), std::string::npos) << metrics;
+  EXPECT_NE(metrics.find("\"spheres\""), std::string::npos) << metrics;  // what ran before
+}
+
 // A bed file from a newer format is refused with the file and the versions, not read as
 // if it were this one (issue 19).
 namespace {
