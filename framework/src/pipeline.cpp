@@ -959,12 +959,15 @@ struct Validator {
     return f.parent ? factsOf(r, *f.parent) : ProductFacts{};
   }
 
-  // Bounds over two products (iterations, feedback): a bound either one lacks is unknown.
+  // Bounds over two products (iterations, feedback): a bound either one lacks is unknown;
+  // lower bounds ("_lo") take the smaller, upper bounds the larger.
   static ProductFacts widest(const ProductFacts& a, const ProductFacts& b) {
     ProductFacts out;
     for (const auto& [k, v] : a) {
       auto it = b.find(k);
-      if (it != b.end()) out[k] = std::max(v, it->second);
+      if (it == b.end()) continue;
+      const bool lower = k.size() > 3 && k.compare(k.size() - 3, 3, "_lo") == 0;
+      out[k] = lower ? std::min(v, it->second) : std::max(v, it->second);
     }
     return out;
   }

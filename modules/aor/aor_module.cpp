@@ -395,8 +395,12 @@ void registerAorModule(ModuleRegistry& registry) {
     return std::make_unique<AorModule>(std::move(c));
   };
   m.facts = [](const Params&, const PortFacts& in) {
-    const auto it = in.find("powder");  // the pile: the same bodies, no periodic axis
-    return PortFacts{{"bed", it == in.end() ? ProductFacts{} : it->second}};
+    // The pile: the same bodies (their size carries over), moved.
+    ProductFacts bed;
+    if (const auto it = in.find("powder"); it != in.end())
+      if (const auto r = it->second.find(facts::kMaxContactRadius); r != it->second.end())
+        bed[facts::kMaxContactRadius] = r->second;
+    return PortFacts{{"bed", bed}};
   };
   m.cost = [](const Params& p) {
     CostHint h;

@@ -376,7 +376,11 @@ void registerDemModule(ModuleRegistry& registry) {
       if (p.boolean(keys[k]))
         dem::checkPeriodicLength(powder, hi[k] - lo[k], "xyz"[k],
                                  p.isAuto("skin") ? 0.0 : p.real("skin"), "domain_max");
-    return PortFacts{{"bed", powder}};
+    // Bodies move: only their size carries over.
+    ProductFacts bed;
+    if (const auto r = powder.find(facts::kMaxContactRadius); r != powder.end())
+      bed[facts::kMaxContactRadius] = r->second;
+    return PortFacts{{"bed", bed}};
   };
   m.cost = [](const Params& p) {
     CostHint h;

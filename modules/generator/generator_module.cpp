@@ -948,6 +948,17 @@ void registerPowderGeneratorModule(ModuleRegistry& registry) {
       r = b == base->second.end() ? std::nullopt : std::optional<double>(std::max(*r, b->second));
     }
     if (r) out[facts::kMaxContactRadius] = *r;
+    // The new bodies' centres lie in region_x; with a base, where the base's lie too.
+    const auto& rx = p.realList("region_x");
+    std::optional<double> lo = rx[0], hi = rx[1];
+    if (base != in.end()) {
+      const auto bl = base->second.find(facts::kXLo), bh = base->second.find(facts::kXHi);
+      lo = bl == base->second.end() ? std::nullopt
+                                    : std::optional<double>(std::min(*lo, bl->second));
+      hi = bh == base->second.end() ? std::nullopt
+                                    : std::optional<double>(std::max(*hi, bh->second));
+    }
+    if (lo && hi) out[facts::kXLo] = *lo, out[facts::kXHi] = *hi;
     return PortFacts{{"particles", out}};
   };
   m.cost = [](const Params& p) {

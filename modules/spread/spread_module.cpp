@@ -721,7 +721,23 @@ void registerSpreadModule(ModuleRegistry& registry) {
     const ProductFacts powder = it == in.end() ? ProductFacts{} : it->second;
     // Periodic along y over the width; the engine's skin is automatic here.
     dem::checkPeriodicLength(powder, p.real("width"), 'y', 0.0, "width");
-    return PortFacts{{"bed", powder}};
+    // Powder that lies wholly beside the substrate falls past it: nothing to spread.
+    const auto& dx = p.realList("domain_x");
+    const auto lo = powder.find(facts::kXLo), hi = powder.find(facts::kXHi);
+    if (lo != powder.end() && hi != powder.end() && (hi->second < dx[0] || lo->second > dx[1]))
+      throw ParamError("domain_x", "the powder it gets lies at x = " +
+                                       formatQuantity(lo->second, UnitKind::kLength) + " to " +
+                                       formatQuantity(hi->second, UnitKind::kLength) +
+                                       ", wholly beside the substrate (domain_x " +
+                                       formatQuantity(dx[0], UnitKind::kLength) + " to " +
+                                       formatQuantity(dx[1], UnitKind::kLength) +
+                                       "): it would fall past it; place it over the substrate");
+    // The layer: the bodies left on the substrate.
+    ProductFacts bed;
+    if (const auto r = powder.find(facts::kMaxContactRadius); r != powder.end())
+      bed[facts::kMaxContactRadius] = r->second;
+    bed[facts::kXLo] = dx[0], bed[facts::kXHi] = dx[1];
+    return PortFacts{{"bed", bed}};
   };
   m.cost = [](const Params& p) {
     // The settles at most, and the pass over the substrate.

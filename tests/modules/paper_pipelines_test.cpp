@@ -261,10 +261,10 @@ TEST(PaperPipelines, SweepCasesAreHandedOutLongestFirst) {
 }
 
 // A periodic axis narrower than 3 neighbour cells of the largest contact sphere the
-// incoming powder may hold is refused by `validate`, naming the consumer's key, across
-// nodes and into a repeat (it used to pass validate and stop every case 15 s into the
-// run). The bound is half the largest size the generator can draw (the shipped sphere is
-// used at every size), the lattice's radius; unknown where a source cannot say.
+// incoming powder may hold (and powder wholly beside the substrate) is refused by `validate`,
+// naming the consumer's key, across nodes and into a repeat (it used to pass validate and stop
+// every case 15 s into the run). The bound is half the largest size the generator can draw (the
+// shipped sphere is used at every size), the lattice's radius; unknown where a source cannot say.
 TEST(PaperPipelines, ValidateRefusesAPeriodicWidthTheIncomingPowderCannotFit) {
   ModuleRegistry reg;
   initialize(reg);
@@ -283,6 +283,14 @@ TEST(PaperPipelines, ValidateRefusesAPeriodicWidthTheIncomingPowderCannotFit) {
       << narrow;
   EXPECT_NE(narrow.find("contact spheres up to 95.275 um in radius"), std::string::npos) << narrow;
   EXPECT_NE(narrow.find("so at least 571.65 um"), std::string::npos) << narrow;
+  // Powder that lies wholly beside the substrate (it would fall past it) is refused too,
+  // in every layer of the stack; over it, or reaching onto it, passes.
+  const std::string beside = problems(load("../multilayer.yaml", {"first.region_x=[5 mm, 6 mm]"}));
+  EXPECT_NE(beside.find("node 'spread', key 'domain_x': the powder it gets lies at x = 5000 um to "
+                        "6000 um, wholly beside the substrate (domain_x 0 um to 2000 um)"),
+            std::string::npos)
+      << beside;
+  EXPECT_EQ(problems(load("../multilayer.yaml", {"first.region_x=[1.5 mm, 2.5 mm]"})), "");
   // The reduced studies cut the table at 105 um to fit their 325 um.
   EXPECT_EQ(problems(load("figure11_layer_thickness.yaml", {"reduced=1"})), "");
   EXPECT_NE(problems(load("figure11_layer_thickness.yaml", {"reduced=1", "cloud.size_max=200 um"}))

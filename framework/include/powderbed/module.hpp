@@ -240,8 +240,9 @@ struct CostHint {
   double simulated_time = 0.0;  // s
 };
 
-/// What validation knows of a product before anything runs: upper bounds by name (see
-/// facts::), none when nothing is known. A product whose bound is unknown has no entry.
+/// What validation knows of a product before anything runs: bounds by name (see facts::;
+/// a name ending in "_lo" is a lower bound, the others upper bounds), none when nothing
+/// is known. A product whose bound is unknown has no entry.
 using ProductFacts = std::map<std::string, double>;
 /// Facts by port name.
 using PortFacts = std::map<std::string, ProductFacts>;
@@ -250,6 +251,9 @@ namespace facts {
 /// product's bodies may have: what sets the coarsest neighbour cell, so the narrowest
 /// periodic box an engine can take.
 inline constexpr const char* kMaxContactRadius = "max_contact_radius";
+/// Where the bodies lie along x [m]: no body's centre below x_lo or above x_hi.
+inline constexpr const char* kXLo = "x_lo";
+inline constexpr const char* kXHi = "x_hi";
 }  // namespace facts
 
 struct ModuleInfo {
