@@ -44,6 +44,7 @@ struct GeneratorSpec {
   SizeBasis basis = SizeBasis::kVolume;
   double median = 0, sigma = 0, size_lo = 0, size_hi = 0, fixed_size = 0;
   std::optional<double> table_max;  // table: sizes above it cut off (size_max)
+  double table_top = 0;             // table: its largest size, as read when validated
   bool default_shapes = true;
   std::vector<ShapeEntry> shapes;
   double small_size_limit = 35e-6;
@@ -576,6 +577,7 @@ GeneratorSpec generatorSpec(const Params& p) {
     } catch (const std::exception& e) {
       throw ParamError("size_file", e.what());
     }
+    s.table_top = table->maxSize();
     if (!p.isAuto("size_max")) {
       s.table_max = p.real("size_max");
       try {
@@ -775,8 +777,7 @@ std::optional<double> largestContactRadius(const GeneratorSpec& s) {
     double d = s.fixed_size;
     if (s.distribution == "lognormal") d = s.size_hi;
     if (s.distribution == "table") {
-      d = SizeDistribution::fromCsv(s.size_file, s.basis).maxSize();
-      if (s.table_max) d = std::min(d, *s.table_max);
+      d = s.table_max ? std::min(s.table_top, *s.table_max) : s.table_top;
     }
     r = 0.5 * d;
   }
