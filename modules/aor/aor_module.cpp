@@ -395,12 +395,8 @@ void registerAorModule(ModuleRegistry& registry) {
     return std::make_unique<AorModule>(std::move(c));
   };
   m.facts = [](const Params&, const PortFacts& in) {
-    // The pile: the same bodies (their size carries over), moved.
-    ProductFacts bed;
-    if (const auto it = in.find("powder"); it != in.end())
-      if (const auto r = it->second.find(facts::kMaxContactRadius); r != it->second.end())
-        bed[facts::kMaxContactRadius] = r->second;
-    return PortFacts{{"bed", bed}};
+    // The pile: the same bodies, moved.
+    return PortFacts{{"bed", dem::movedBodies(dem::inputFacts(in, "powder"))}};
   };
   m.cost = [](const Params& p) {
     CostHint h;

@@ -368,19 +368,14 @@ void registerDemModule(ModuleRegistry& registry) {
     return std::make_unique<DemModule>(std::move(c));
   };
   m.facts = [](const Params& p, const PortFacts& in) {
-    const auto it = in.find("particles");
-    const ProductFacts powder = it == in.end() ? ProductFacts{} : it->second;
+    const ProductFacts powder = dem::inputFacts(in, "particles");
     const auto lo = p.vector3("domain_min"), hi = p.vector3("domain_max");
     const char* keys[3] = {"periodic_x", "periodic_y", "periodic_z"};
     for (int k = 0; k < 3; ++k)
       if (p.boolean(keys[k]))
         dem::checkPeriodicLength(powder, hi[k] - lo[k], "xyz"[k],
                                  p.isAuto("skin") ? 0.0 : p.real("skin"), "domain_max");
-    // Bodies move: only their size carries over.
-    ProductFacts bed;
-    if (const auto r = powder.find(facts::kMaxContactRadius); r != powder.end())
-      bed[facts::kMaxContactRadius] = r->second;
-    return PortFacts{{"bed", bed}};
+    return PortFacts{{"bed", dem::movedBodies(powder)}};
   };
   m.cost = [](const Params& p) {
     CostHint h;

@@ -296,4 +296,16 @@ void checkPeriodicLength(const ProductFacts& in, double length, char axis, doubl
                             "; widen it, or cap the sizes (the generator's size_max)");
 }
 
+ProductFacts inputFacts(const PortFacts& in, const std::string& port) {
+  const auto it = in.find(port);
+  return it == in.end() ? ProductFacts{} : it->second;
+}
+
+ProductFacts movedBodies(const ProductFacts& before) {
+  ProductFacts out;
+  if (const auto r = before.find(facts::kMaxContactRadius); r != before.end())
+    out[facts::kMaxContactRadius] = r->second;
+  return out;
+}
+
 }  // namespace powderbed::dem

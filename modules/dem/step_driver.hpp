@@ -137,5 +137,9 @@ ParamSpec checkpointIntervalParam();
 /// 0 for auto (a lower bound).
 void checkPeriodicLength(const ProductFacts& in, double length, char axis, double skin,
                          const std::string& key);
+/// The facts of input `port` (none when it is unconnected or its source knows nothing).
+ProductFacts inputFacts(const PortFacts& in, const std::string& port);
+/// What still holds of bodies a process module has moved: their size, not where they lie.
+ProductFacts movedBodies(const ProductFacts& before);
 
 }  // namespace powderbed::dem

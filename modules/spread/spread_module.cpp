@@ -717,8 +717,7 @@ void registerSpreadModule(ModuleRegistry& registry) {
     return std::make_unique<SpreadModule>(std::move(c));
   };
   m.facts = [](const Params& p, const PortFacts& in) {
-    const auto it = in.find("powder");
-    const ProductFacts powder = it == in.end() ? ProductFacts{} : it->second;
+    const ProductFacts powder = dem::inputFacts(in, "powder");
     // Periodic along y over the width; the engine's skin is automatic here.
     dem::checkPeriodicLength(powder, p.real("width"), 'y', 0.0, "width");
     // Powder that lies wholly beside the substrate falls past it: nothing to spread.
@@ -733,9 +732,7 @@ void registerSpreadModule(ModuleRegistry& registry) {
                                        formatQuantity(dx[1], UnitKind::kLength) +
                                        "): it would fall past it; place it over the substrate");
     // The layer: the bodies left on the substrate.
-    ProductFacts bed;
-    if (const auto r = powder.find(facts::kMaxContactRadius); r != powder.end())
-      bed[facts::kMaxContactRadius] = r->second;
+    ProductFacts bed = dem::movedBodies(powder);
     bed[facts::kXLo] = dx[0], bed[facts::kXHi] = dx[1];
     return PortFacts{{"bed", bed}};
   };
