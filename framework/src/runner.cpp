@@ -168,6 +168,15 @@ struct NodeFailure : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Bad input found by an iteration that ran apart, said in full by it (with the
+// --restart-unfinished hint where a checkpoint was at fault, none for a config error).
+struct BadInputApart : CheckpointError {
+  using CheckpointError::CheckpointError;
+};
+
+constexpr const char* kRestartHint =
+    "; to run the unfinished nodes from their start instead, add --restart-unfinished";
+
 struct Frame {
   const std::vector<NodeSpec>* nodes;
   const NodeSpec* repeat;
@@ -343,7 +352,7 @@ struct Executor {
         const RunResult& r = apart[static_cast<std::size_t>(it)];
         if (r.status == RunResult::Status::kInterrupted) throw Interrupted{"in a repeat"};
         if (r.status == RunResult::Status::kFailed) {
-          if (r.bad_input) throw CheckpointError(r.message);
+          if (r.bad_input) throw BadInputApart(r.message);
           throw NodeFailure(r.message);
         }
       }
@@ -496,22 +505,22 @@ RunResult runPipeline(const PipelineSpec& spec, const ModuleRegistry& registry,
   Frame top{&spec.nodes, nullptr, nullptr, {}, nullptr};
   // An input only the run could see (a ConfigError from a node: file:line:key) is bad
   // input, as a damaged checkpoint is; metrics.json keeps what ran before it.
-  bool config_error = false;
+  bool said_in_full = false;
   recordFailure(
       result,
       [&] {
         try {
           ex.runFrame(top, scope, options.run_dir, "", -1);
         } catch (const ConfigError&) {
-          config_error = true;
+          said_in_full = true;
+          throw;
+        } catch (const BadInputApart&) {
+          said_in_full = true;
           throw;
         }
       },
       /*config_errors=*/true);
-  if (result.bad_input && !config_error)
-    result.message +=
-        "; to run the unfinished nodes from their start instead, add "
-        "--restart-unfinished";
+  if (result.bad_input && !said_in_full) result.message += kRestartHint;
   result.metrics = sink.snapshot();
   try {
     writeFileAtomically(options.run_dir / "metrics.json", metricsJson(spec, result).dump() + "\n");
@@ -589,37 +598,45 @@ const NodeSpec* firstIndependentRepeat(const PipelineSpec& spec, const ModuleReg
 RunResult runRepeatIteration(const PipelineSpec& spec, const ModuleRegistry& registry,
                              const RunOptions& options, const std::string& repeat, long long k) {
   RunResult result;
+  bool config_error = false;
   recordFailure(
       result,
       [&] {
-        const NodeSpec* n = topNode(spec, repeat);
-        if (!n || !independentRepeat(*n, spec, registry))
-          throw std::runtime_error("'" + repeat + "' is not a repeat whose iterations run apart");
-        std::vector<Diagnostic> errors;
-        MaterialTable materials = buildMaterials(spec, errors);
-        const VariableScope scope = pipelineVariables(spec, errors);
-        const long long count = repeatCount(*n, scope, errors);
-        if (!errors.empty()) throw ConfigError(errors);
-        RunOptions local = options;
-        local.iteration_farm = nullptr;
-        MetricsSink sink;
-        Executor ex{spec, registry, sharedFor(spec, local, sink, materials), result, local};
-        Frame top{&spec.nodes, nullptr, nullptr, {}, nullptr};
-        // What the iteration reads outside the repeat, as the nodes' records saved it.
-        ex.restoring_inputs = true;
-        for (const std::string& name : outerNodesRead(*n)) {
-          const NodeSpec* o = topNode(spec, name);
-          if (!ex.restore(*o, *registry.find(o->module), top, o->name))
-            throw CheckpointError("node '" + name + "', which repeat '" + repeat +
-                                  "' reads, has no resume record in " + options.run_dir.string());
+        try {
+          const NodeSpec* n = topNode(spec, repeat);
+          if (!n || !independentRepeat(*n, spec, registry))
+            throw std::runtime_error("'" + repeat + "' is not a repeat whose iterations run apart");
+          std::vector<Diagnostic> errors;
+          MaterialTable materials = buildMaterials(spec, errors);
+          const VariableScope scope = pipelineVariables(spec, errors);
+          const long long count = repeatCount(*n, scope, errors);
+          if (!errors.empty()) throw ConfigError(errors);
+          RunOptions local = options;
+          local.iteration_farm = nullptr;
+          MetricsSink sink;
+          Executor ex{spec, registry, sharedFor(spec, local, sink, materials), result, local};
+          Frame top{&spec.nodes, nullptr, nullptr, {}, nullptr};
+          // What the iteration reads outside the repeat, as the nodes' records saved it.
+          ex.restoring_inputs = true;
+          for (const std::string& name : outerNodesRead(*n)) {
+            const NodeSpec* o = topNode(spec, name);
+            if (!ex.restore(*o, *registry.find(o->module), top, o->name))
+              throw CheckpointError("node '" + name + "', which repeat '" + repeat +
+                                    "' reads, has no resume record in " + options.run_dir.string());
+          }
+          ex.restoring_inputs = false;
+          PortMap inputs;
+          for (const auto& in : n->inputs)
+            inputs[in.first] = ex.lookup(in.second, top);
+          ex.runIteration(*n, top, scope, options.run_dir, inputs, k, count);
+        } catch (const ConfigError&) {
+          config_error = true;
+          throw;
         }
-        ex.restoring_inputs = false;
-        PortMap inputs;
-        for (const auto& in : n->inputs)
-          inputs[in.first] = ex.lookup(in.second, top);
-        ex.runIteration(*n, top, scope, options.run_dir, inputs, k, count);
       },
       /*config_errors=*/true);
+  // Rank 0 says this message as it is (BadInputApart): the hint goes with it here.
+  if (result.bad_input && !config_error) result.message += kRestartHint;
   result.metrics.clear();
   result.wall_times.clear();
   return result;

@@ -200,6 +200,36 @@ nodes:
     EXPECT_NE(m.node, "reps[3].g");  // ran apart, but not read back past the stop
     EXPECT_NE(m.node, "sink");
   }
+
+  // Bad input found by an iteration apart is said as the iteration said it: the
+  // --restart-unfinished hint where a record or checkpoint was at fault, none otherwise.
+  const fs::path bare_dir = tmp.path() / "bare";
+  prepareRunFolder(bare_dir, false);
+  const RunResult no_record =
+      runRepeatIteration(spec, registry, {bare_dir, 1, &logger, nullptr, {}}, "reps", 0);
+  EXPECT_TRUE(no_record.bad_input);
+  EXPECT_NE(no_record.message.find("node 'src', which repeat 'reps' reads, has no resume record"),
+            std::string::npos)
+      << no_record.message;
+  EXPECT_NE(no_record.message.find("add --restart-unfinished"), std::string::npos)
+      << no_record.message;
+  const std::string config = "r.yaml:12: reps.g: add: a count is needed";
+  const fs::path bad_dir = tmp.path() / "bad";
+  prepareRunFolder(bad_dir, false);
+  RunOptions bo{bad_dir, 1, &logger, nullptr, {}};
+  bo.iteration_farm = [&](const std::string& repeat, long long count) {
+    std::vector<RunResult> out(static_cast<std::size_t>(count));
+    out[0] = runRepeatIteration(spec, registry, bo, repeat, 0);
+    out[1].status = RunResult::Status::kFailed;
+    out[1].bad_input = true;
+    out[1].message = config;
+    return out;
+  };
+  const RunResult bad = runPipeline(spec, registry, bo);
+  EXPECT_EQ(bad.status, RunResult::Status::kFailed);
+  EXPECT_TRUE(bad.bad_input);
+  EXPECT_EQ(bad.message, config);
+  EXPECT_EQ(metric(bad, "reps[0].g", "count"), 3.0);
 }
 
 TEST_F(Runner, FailureKeepsWhatWasWrittenAndReportsTheNode) {
