@@ -168,7 +168,7 @@ Engine::Engine(BodyStore bodies, const MaterialTable& materials, EngineSettings 
     normaliseWall(ws.spec);
     if (w.material < 0 || static_cast<std::size_t>(w.material) >= m.mats.size())
       throw std::invalid_argument("wall '" + w.name + "' has an unknown material");
-    m.walls.push_back(ws);
+    m.wl.walls.push_back(ws);
   }
   const std::size_t n = m.b.size();
   for (auto* v : {&m.efx, &m.efy, &m.efz, &m.etx, &m.ety, &m.etz, &m.lx, &m.ly, &m.lz})
@@ -190,11 +190,11 @@ Engine::Engine(BodyStore bodies, const MaterialTable& materials, EngineSettings 
   for (double r : m.e_r)
     rmin = std::min(rmin, r);
   m.skin = settings.skin > 0 ? settings.skin : (std::isfinite(rmin) ? 0.2 * rmin : 1e-6);
-  m.w_ux.assign(m.e_body.size() * m.walls.size(), 0.0);
-  m.w_uy = m.w_ux, m.w_uz = m.w_ux;
-  m.w_f.assign(3 * m.e_body.size() * m.walls.size(), 0.0);
-  m.w_t = m.w_f;
-  m.w_touch.assign(m.e_body.size() * m.walls.size(), 0);
+  m.wl.w_ux.assign(m.e_body.size() * m.wl.walls.size(), 0.0);
+  m.wl.w_uy = m.wl.w_ux, m.wl.w_uz = m.wl.w_ux;
+  m.wl.w_f.assign(3 * m.e_body.size() * m.wl.walls.size(), 0.0);
+  m.wl.w_t = m.wl.w_f;
+  m.wl.w_touch.assign(m.e_body.size() * m.wl.walls.size(), 0);
   m.setupLevels();
   m.setupBonds();
   m.e_key_old_ = m.e_key;
@@ -207,7 +207,7 @@ Engine::Engine(BodyStore bodies, const MaterialTable& materials, EngineSettings 
   if (resume) m.restoreKeyed(*resume);
   m.rebuild();
   // Largest initial overlap relative to the smaller radius, for error messages.
-  for (const auto& P : m.pairs) {
+  for (const auto& P : m.pl.pairs) {
     const auto a = P.a, bb = P.b;
     const auto sh = m.shift(P);
     const double dx = m.ex[bb] + sh[0] - m.ex[a], dy = m.ey[bb] + sh[1] - m.ey[a],
@@ -243,7 +243,7 @@ void Engine::step(long long n) {
   if (adapt) m.team.restart(wallSeconds(), threadCpuSeconds());
   for (long long k = 0; k < n; ++k) {
     // Per-pair forces are kept only for the step a snapshot can see.
-    m.record_pair_forces = k + 1 == n;
+    m.pl.record_pair_forces = k + 1 == n;
     auto t = std::chrono::steady_clock::now();
     m.kickDrift();
     lap(t, m.phases.kick_drift);
@@ -252,7 +252,7 @@ void Engine::step(long long n) {
     m.computeForces();
     t = std::chrono::steady_clock::now();
     m.kick();
-    if (!m.load_watches.empty()) m.accumulateLoads();
+    if (!m.wl.load_watches.empty()) m.accumulateLoads();
     lap(t, m.phases.kick);
     m.time += m.dt;
     ++m.steps;
@@ -387,26 +387,26 @@ void Engine::setExternalTorque(std::int64_t id, std::array<double, 3> t) {
 }
 
 std::size_t Engine::wallCount() const {
-  return impl_->walls.size();
+  return impl_->wl.walls.size();
 }
 const WallSpec& Engine::wall(std::size_t i) const {
-  return impl_->walls.at(i).spec;
+  return impl_->wl.walls.at(i).spec;
 }
 void Engine::setWallMotion(std::size_t i, std::array<double, 3> v, std::array<double, 3> w) {
-  impl_->walls.at(i).spec.velocity = v;
-  impl_->walls.at(i).spec.angular_velocity = w;
-  impl_->wall_near_valid = false;  // a wall that starts to turn is near everything
+  impl_->wl.walls.at(i).spec.velocity = v;
+  impl_->wl.walls.at(i).spec.angular_velocity = w;
+  impl_->wl.wall_near_valid = false;  // a wall that starts to turn is near everything
 }
 void Engine::setWallPosition(std::size_t i, std::array<double, 3> position) {
-  impl_->walls.at(i).spec.position = position;
+  impl_->wl.walls.at(i).spec.position = position;
 }
 void Engine::Impl::accumulateLoads() {
-  for (auto& L : load_watches) {
+  for (auto& L : wl.load_watches) {
     double F[3] = {0, 0, 0};
     for (std::size_t w : L.walls)
       for (int k = 0; k < 3; ++k) {
-        F[k] += walls[w].force[k];
-        L.t[k] += walls[w].torque[k];
+        F[k] += wl.walls[w].force[k];
+        L.t[k] += wl.walls[w].torque[k];
       }
     for (int k = 0; k < 3; ++k)
       L.f[k] += F[k];
@@ -419,16 +419,16 @@ void Engine::Impl::accumulateLoads() {
 
 int Engine::watchLoads(std::vector<std::size_t> walls) {
   for (std::size_t w : walls)
-    if (w >= impl_->walls.size())
+    if (w >= impl_->wl.walls.size())
       throw std::out_of_range("watchLoads: no wall " + std::to_string(w));
   Impl::LoadWatch L;
   L.walls = std::move(walls);
-  impl_->load_watches.push_back(std::move(L));
-  return static_cast<int>(impl_->load_watches.size()) - 1;
+  impl_->wl.load_watches.push_back(std::move(L));
+  return static_cast<int>(impl_->wl.load_watches.size()) - 1;
 }
 
 Engine::Loads Engine::loads(int handle) const {
-  const auto& L = impl_->load_watches.at(static_cast<std::size_t>(handle));
+  const auto& L = impl_->wl.load_watches.at(static_cast<std::size_t>(handle));
   Loads out;
   out.steps = L.steps;
   if (L.steps == 0) return out;
@@ -442,18 +442,18 @@ Engine::Loads Engine::loads(int handle) const {
 
 std::vector<double> Engine::loadSums() const {
   std::vector<double> out;
-  for (const auto& L : impl_->load_watches)
+  for (const auto& L : impl_->wl.load_watches)
     out.insert(out.end(), {static_cast<double>(L.steps), L.f[0], L.f[1], L.f[2], L.t[0], L.t[1],
                            L.t[2], L.magnitude, L.peak});
   return out;
 }
 
 void Engine::setLoadSums(const std::vector<double>& v) {
-  if (v.size() != 9 * impl_->load_watches.size())
+  if (v.size() != 9 * impl_->wl.load_watches.size())
     throw std::invalid_argument("setLoadSums: " + std::to_string(v.size()) + " values for " +
-                                std::to_string(impl_->load_watches.size()) + " watched groups");
+                                std::to_string(impl_->wl.load_watches.size()) + " watched groups");
   std::size_t k = 0;
-  for (auto& L : impl_->load_watches) {
+  for (auto& L : impl_->wl.load_watches) {
     L.steps = static_cast<long long>(v[k++]);
     for (double& x : L.f)
       x = v[k++];
@@ -465,7 +465,7 @@ void Engine::setLoadSums(const std::vector<double>& v) {
 }
 
 void Engine::resetLoads() {
-  for (auto& L : impl_->load_watches) {
+  for (auto& L : impl_->wl.load_watches) {
     const auto walls = std::move(L.walls);
     L = Impl::LoadWatch{};
     L.walls = walls;
@@ -473,20 +473,20 @@ void Engine::resetLoads() {
 }
 
 std::array<double, 3> Engine::wallForce(std::size_t i) const {
-  return impl_->walls.at(i).force;
+  return impl_->wl.walls.at(i).force;
 }
 std::array<double, 3> Engine::wallTorque(std::size_t i) const {
-  return impl_->walls.at(i).torque;
+  return impl_->wl.walls.at(i).torque;
 }
 
 Engine::Stats Engine::stats() const {
   Stats st;
   st.rebuilds = impl_->rebuilds;
-  st.pairs = impl_->pairs.size();
+  st.pairs = impl_->pl.pairs.size();
   st.elements = impl_->e_body.size();
-  st.levels = static_cast<int>(impl_->levels.size());
+  st.levels = static_cast<int>(impl_->grid.levels.size());
   st.rebuild_seconds = impl_->rebuild_seconds;
-  st.segment_pairs = impl_->es_pairs.size() + impl_->ss_pairs.size();
+  st.segment_pairs = impl_->fib.es_pairs.size() + impl_->fib.ss_pairs.size();
   st.bonds = impl_->b.bondCount();
   st.phases = impl_->phases;
   return st;

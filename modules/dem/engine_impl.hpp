@@ -103,23 +103,28 @@ struct Engine::Impl {
     double tb[3];  // torque on b's body
     std::uint64_t touch;
   };
-  std::vector<Pair> pairs;
-  std::vector<PairForce> pforce;              // with threads: pairs with a shared body
-  std::vector<std::array<double, 3>> pair_f;  // every pair's force, for snapshots
-  bool record_pair_forces = true;             // on for the last step of each step(n) call
-  // Body -> its pair refs (2 p for side a, 2 p + 1 for side b), in pair order: every body
-  // sums its contacts in pair order, on one thread or many.
-  std::vector<std::int32_t> bp_first, bp_ref;
-  // With threads, the pair list is cut into one block per thread. A body all of whose
-  // pairs lie in one block is that block's thread's alone, and it adds its forces there
-  // directly, in pair order. A body with pairs in several blocks ("shared") gets them
-  // through pforce, summed afterwards in pair order. Either way every body sums its pairs
-  // in pair order, so one thread and many give the same bits.
-  std::vector<std::int32_t> shared_bodies;
-  // Block t is pairs [block_start[t], block_start[t + 1]). The cut balances estimated
-  // work (a touching pair costs about four times a pair that only checks its distance);
-  // where it falls never changes the results, only who computes what.
-  std::vector<std::size_t> block_start;
+  // The pair list (neighbour_list.cpp builds it, pair_contacts.cpp runs it).
+  struct PairList {
+    std::vector<Pair> pairs;
+    std::vector<PairForce> pforce;              // with threads: pairs with a shared body
+    std::vector<std::array<double, 3>> pair_f;  // every pair's force, for snapshots
+    bool record_pair_forces = true;             // on for the last step of each step(n) call
+    // Body -> its pair refs (2 p for side a, 2 p + 1 for side b), in pair order: every
+    // body sums its contacts in pair order, on one thread or many.
+    std::vector<std::int32_t> bp_first, bp_ref;
+    // With threads, the pair list is cut into one block per thread. A body all of whose
+    // pairs lie in one block is that block's thread's alone, and it adds its forces there
+    // directly, in pair order. A body with pairs in several blocks ("shared") gets them
+    // through pforce, summed afterwards in pair order. Either way every body sums its
+    // pairs in pair order, so one thread and many give the same bits.
+    std::vector<std::int32_t> shared_bodies;
+    // Block t is pairs [block_start[t], block_start[t + 1]). The cut balances estimated
+    // work (a touching pair costs about four times a pair that only checks its distance);
+    // where it falls never changes the results, only who computes what.
+    std::vector<std::size_t> block_start;
+    std::vector<std::vector<std::int32_t>> thread_pairs;  // candidates found per thread
+  };
+  PairList pl;
 
   // Walls.
   struct WallState {
@@ -127,34 +132,38 @@ struct Engine::Impl {
     std::array<double, 4> q{1, 0, 0, 0};  // orientation of the wall frame
     std::array<double, 3> force{}, torque{};
   };
-  std::vector<WallFrame> wall_frames;  // world-frame geometry, refreshed every step
   // Watched wall groups (Engine::watchLoads): sums since the last resetLoads().
   struct LoadWatch {
     std::vector<std::size_t> walls;
     long long steps = 0;
     double f[3] = {0, 0, 0}, t[3] = {0, 0, 0}, magnitude = 0, peak = 0;
   };
-  std::vector<LoadWatch> load_watches;
+  // The walls and their contacts (walls.cpp).
+  struct WallSet {
+    std::vector<WallState> walls;
+    std::vector<WallFrame> wall_frames;  // world-frame geometry, refreshed every step
+    std::vector<LoadWatch> load_watches;
+    // Which walls each element may touch (bit w for wall w): those within its radius
+    // plus the skin when last refreshed. Refreshed after every neighbour rebuild and
+    // whenever a wall has moved half a skin since; a wall that turns (other than a
+    // cylinder about its own axis), and every wall past the 64th, is near every element.
+    // Skipping the others skips only contacts that cannot exist: the same bits either way.
+    std::vector<std::uint64_t> e_wall_near;
+    // The same as a list, refreshed with it: the (element, wall) pairs within reach, in
+    // the order of body, element and wall, and the bodies that have any (wn_bodies, with
+    // their entries [wn_start[q], wn_start[q + 1])). The wall loops visit only these:
+    // every touching pair is among them, and each body sums its walls in the order it did.
+    std::vector<std::int32_t> wn_elem, wn_wall, wn_bodies, wn_start;
+    std::vector<std::array<double, 3>> wall_pos_at_near;
+    bool wall_near_valid = false;
+    std::vector<double> w_ux, w_uy, w_uz;  // per (element, wall) tangential history
+    std::vector<double> w_f, w_t;          // per (element, wall) force, torque on the wall (x3)
+    std::vector<std::uint8_t> w_touch;     // per (element, wall): touched at the last step
+  };
+  WallSet wl;
   void accumulateLoads();
-  // Which walls each element may touch (bit w for wall w): those within its radius plus
-  // the skin when last refreshed. Refreshed after every neighbour rebuild and whenever a
-  // wall has moved half a skin since; a wall that turns (other than a cylinder about its
-  // own axis), and every wall past the 64th, is near every element. Skipping the others
-  // skips only contacts that cannot exist: the same bits either way.
-  std::vector<std::uint64_t> e_wall_near;
-  // The same as a list, refreshed with it: the (element, wall) pairs within reach, in the
-  // order of body, element and wall, and the bodies that have any (wn_bodies, with their
-  // entries [wn_start[q], wn_start[q + 1])). The wall loops visit only these: every
-  // touching pair is among them, and each body sums its walls in the order it did.
-  std::vector<std::int32_t> wn_elem, wn_wall, wn_bodies, wn_start;
-  std::vector<std::array<double, 3>> wall_pos_at_near;
-  bool wall_near_valid = false;
   bool wallNearStale() const;
   void refreshWallNear();
-  std::vector<WallState> walls;
-  std::vector<double> w_ux, w_uy, w_uz;  // per (element, wall) tangential history
-  std::vector<double> w_f, w_t;          // per (element, wall) force, torque on the wall (x3)
-  std::vector<std::uint8_t> w_touch;     // per (element, wall): touched at the last step
 
   // Neighbour grid levels.
   struct Level {
@@ -163,10 +172,12 @@ struct Engine::Impl {
     std::array<int, 3> n{};
     std::vector<std::int32_t> start, items;
   };
-  std::vector<Level> levels;
-  std::vector<double> wx_, wy_, wz_;  // wrapped element positions at rebuild
-  std::vector<int> nx_, ny_, nz_;     // image counts of elements at rebuild
-  std::vector<std::vector<std::int32_t>> thread_pairs;
+  struct Grid {
+    std::vector<Level> levels;
+    std::vector<double> wx_, wy_, wz_;  // wrapped element positions at rebuild
+    std::vector<int> nx_, ny_, nz_;     // image counts of elements at rebuild
+  };
+  Grid grid;
 
   BodyStore last_good;
   long long last_good_step = 0;
@@ -186,10 +197,6 @@ struct Engine::Impl {
   // found at every neighbour rebuild on a hash grid into which elements and segments
   // enter by their bounding boxes; distances use the minimum image, so a fibre may lie
   // across a periodic boundary.
-  std::vector<BondStiffness> bond_k;
-  std::vector<BondState> bond_st;
-  std::vector<BondLoad> bond_load;
-  std::vector<std::int32_t> seg_index;  // position of the bond in its fibre
   struct SegPair {
     std::int32_t a, s;  // element-segment: element a; segment-segment: segment a
     std::uint8_t touch;
@@ -204,8 +211,6 @@ struct Engine::Impl {
     double n[3];  // unit normal from side a to side b
     std::uint8_t touch;
   };
-  std::vector<SegPair> es_pairs, ss_pairs;
-  std::vector<SegResult> es_res, ss_res;
   // What the segment contacts read of a segment, refreshed at the start of every
   // segmentForces() from the nodes (segment(): node a's position and the minimum-image
   // axis, the same arithmetic): one cache line per segment instead of six, one per node
@@ -215,9 +220,19 @@ struct Engine::Impl {
     double dx, dy, dz;
     std::int32_t mat, index;
   };
-  std::vector<SegGeom> sg;
+  // The fibres' bonds and segment contacts (fibres.cpp).
+  struct FibreSet {
+    std::vector<BondStiffness> bond_k;
+    std::vector<BondState> bond_st;
+    std::vector<BondLoad> bond_load;
+    std::vector<std::int32_t> seg_index;  // position of the bond in its fibre
+    std::vector<SegPair> es_pairs, ss_pairs;
+    std::vector<SegResult> es_res, ss_res;
+    std::vector<SegGeom> sg;
+    std::vector<std::uint64_t> seg_key_old_;
+  };
+  FibreSet fib;
   void updateSegmentGeometry();
-  std::vector<std::uint64_t> seg_key_old_;
 
   // ---- hot helpers, inline for every part's loops ------------------------------
 
@@ -225,7 +240,7 @@ struct Engine::Impl {
     return {P.ix * box_len[0], P.iy * box_len[1], P.iz * box_len[2]};
   }
   std::size_t blockStart(std::size_t, int t) const {
-    return block_start[static_cast<std::size_t>(t)];
+    return pl.block_start[static_cast<std::size_t>(t)];
   }
 
   // ---------------------------------------------------------------------------
@@ -286,7 +301,7 @@ struct Engine::Impl {
   std::uint64_t segKey(std::size_t k) const {
     const std::int64_t fid = b.fibre_id[static_cast<std::size_t>(b.bond_fibre[k])];
     return (std::uint64_t{1} << 63) | (static_cast<std::uint64_t>(fid) << 16) |
-           static_cast<std::uint64_t>(seg_index[k]);
+           static_cast<std::uint64_t>(fib.seg_index[k]);
   }
 
   // Segment k from its record (updateSegmentGeometry()): the same values as segment().
@@ -305,7 +320,7 @@ struct Engine::Impl {
     const int i = b.bond_a[k];
     G.r = b.radius[i];
     G.mat = b.material[i];
-    G.index = seg_index[k];
+    G.index = fib.seg_index[k];
     return G;
   }
   // Element e against segment G, in the frame of the segment's node a (minimum image):

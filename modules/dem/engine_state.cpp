@@ -66,21 +66,21 @@ EngineState Engine::state() const {
   st.segment_key.resize(b.bondCount());
   for (std::size_t k = 0; k < b.bondCount(); ++k)
     st.segment_key[k] = m.segKey(k);
-  for (const auto& W : m.walls) {
+  for (const auto& W : m.wl.walls) {
     st.wall_name.push_back(W.spec.name);
     for (const auto* v : {&W.spec.position, &W.spec.velocity, &W.spec.angular_velocity})
       st.wall_pose.insert(st.wall_pose.end(), v->begin(), v->end());
     st.wall_pose.insert(st.wall_pose.end(), W.q.begin(), W.q.end());
   }
-  const std::size_t slots = m.w_touch.size();
+  const std::size_t slots = m.wl.w_touch.size();
   st.wall_history.resize(3 * slots);
   for (std::size_t k = 0; k < slots; ++k) {
-    st.wall_history[3 * k] = m.w_ux[k];
-    st.wall_history[3 * k + 1] = m.w_uy[k];
-    st.wall_history[3 * k + 2] = m.w_uz[k];
+    st.wall_history[3 * k] = m.wl.w_ux[k];
+    st.wall_history[3 * k + 1] = m.wl.w_uy[k];
+    st.wall_history[3 * k + 2] = m.wl.w_uz[k];
   }
-  st.wall_touch = m.w_touch;
-  for (const auto& P : m.pairs) {
+  st.wall_touch = m.wl.w_touch;
+  for (const auto& P : m.pl.pairs) {
     st.pair_elements.insert(st.pair_elements.end(), {P.a, P.b});
     st.pair_image.insert(st.pair_image.end(), {P.ix, P.iy, P.iz});
     st.pair_touch.push_back(P.touch);
@@ -94,9 +94,9 @@ EngineState Engine::state() const {
       u.insert(u.end(), {P.ux, P.uy, P.uz});
     }
   };
-  segs(m.es_pairs, st.es_pairs, st.es_touch, st.es_history);
-  segs(m.ss_pairs, st.ss_pairs, st.ss_touch, st.ss_history);
-  for (const auto& B : m.bond_st)
+  segs(m.fib.es_pairs, st.es_pairs, st.es_touch, st.es_history);
+  segs(m.fib.ss_pairs, st.ss_pairs, st.ss_touch, st.ss_history);
+  for (const auto& B : m.fib.bond_st)
     st.bond_state.insert(st.bond_state.end(),
                          {B.fs[0], B.fs[1], B.fs[2], B.twist, B.mb[0], B.mb[1], B.mb[2]});
   return st;
@@ -109,11 +109,11 @@ bool Engine::resumedExactly() const {
 // The same bodies in the same order (so the same elements and bonds), the same walls in
 // the same order, the same step, and arrays of the sizes they imply.
 bool Engine::Impl::matchesExactly(const EngineState& st) const {
-  const std::size_t n = b.size(), ne = e_body.size(), nw = walls.size();
+  const std::size_t n = b.size(), ne = e_body.size(), nw = wl.walls.size();
   if (st.dt != dt || st.body_id != b.id || st.element_key != e_key) return false;
   if (st.wall_name.size() != nw) return false;
   for (std::size_t w = 0; w < nw; ++w)
-    if (st.wall_name[w] != walls[w].spec.name) return false;
+    if (st.wall_name[w] != wl.walls[w].spec.name) return false;
   if (st.segment_key.size() != b.bondCount()) return false;
   for (std::size_t k = 0; k < b.bondCount(); ++k)
     if (st.segment_key[k] != segKey(k)) return false;
@@ -153,9 +153,9 @@ void Engine::Impl::restoreExact(const EngineState& st) {
     const double* x = &st.body_external[6 * i];
     efx[i] = x[0], efy[i] = x[1], efz[i] = x[2], etx[i] = x[3], ety[i] = x[4], etz[i] = x[5];
   }
-  for (std::size_t w = 0; w < walls.size(); ++w) {
+  for (std::size_t w = 0; w < wl.walls.size(); ++w) {
     const double* p = &st.wall_pose[13 * w];
-    auto& W = walls[w];
+    auto& W = wl.walls[w];
     for (int k = 0; k < 3; ++k) {
       W.spec.position[k] = p[k];
       W.spec.velocity[k] = p[3 + k];
@@ -163,12 +163,12 @@ void Engine::Impl::restoreExact(const EngineState& st) {
     }
     W.q = {p[9], p[10], p[11], p[12]};
   }
-  for (std::size_t k = 0; k < w_touch.size(); ++k) {
-    w_ux[k] = st.wall_history[3 * k];
-    w_uy[k] = st.wall_history[3 * k + 1];
-    w_uz[k] = st.wall_history[3 * k + 2];
+  for (std::size_t k = 0; k < wl.w_touch.size(); ++k) {
+    wl.w_ux[k] = st.wall_history[3 * k];
+    wl.w_uy[k] = st.wall_history[3 * k + 1];
+    wl.w_uz[k] = st.wall_history[3 * k + 2];
   }
-  w_touch = st.wall_touch;
+  wl.w_touch = st.wall_touch;
   updateElementPositions();
   const std::size_t ne = e_body.size();
   for (std::size_t e = 0; e < ne; ++e) {
@@ -177,25 +177,25 @@ void Engine::Impl::restoreExact(const EngineState& st) {
     ez0[e] = st.element_reference[3 * e + 2];
   }
   const std::size_t np = st.pair_touch.size();
-  pairs = pairsOf(st);
-  for (Pair& P : pairs)
+  pl.pairs = pairsOf(st);
+  for (Pair& P : pl.pairs)
     pairConstants(P);
-  if (parallel) pforce.assign(np, PairForce{});
-  pair_f.assign(np, {0.0, 0.0, 0.0});
+  if (parallel) pl.pforce.assign(np, PairForce{});
+  pl.pair_f.assign(np, {0.0, 0.0, 0.0});
   auto segs = [](std::vector<SegPair>& v, const std::vector<std::int32_t>& ids,
                  const std::vector<std::uint8_t>& touch, const std::vector<double>& u) {
     v.assign(touch.size(), SegPair{});
     for (std::size_t k = 0; k < touch.size(); ++k)
       v[k] = {ids[2 * k], ids[2 * k + 1], touch[k], u[3 * k], u[3 * k + 1], u[3 * k + 2]};
   };
-  segs(es_pairs, st.es_pairs, st.es_touch, st.es_history);
-  segs(ss_pairs, st.ss_pairs, st.ss_touch, st.ss_history);
-  es_res.assign(es_pairs.size(), SegResult{});
-  ss_res.assign(ss_pairs.size(), SegResult{});
-  seg_key_old_ = st.segment_key;
+  segs(fib.es_pairs, st.es_pairs, st.es_touch, st.es_history);
+  segs(fib.ss_pairs, st.ss_pairs, st.ss_touch, st.ss_history);
+  fib.es_res.assign(fib.es_pairs.size(), SegResult{});
+  fib.ss_res.assign(fib.ss_pairs.size(), SegResult{});
+  fib.seg_key_old_ = st.segment_key;
   e_key_old_ = e_key;
-  for (std::size_t k = 0; k < bond_st.size(); ++k)
-    setBond(bond_st[k], &st.bond_state[7 * k]);
+  for (std::size_t k = 0; k < fib.bond_st.size(); ++k)
+    setBond(fib.bond_st[k], &st.bond_state[7 * k]);
   indexPairs();
   refreshWallFrames();
 }
@@ -206,16 +206,16 @@ void Engine::Impl::restoreExact(const EngineState& st) {
 void Engine::Impl::restoreKeyed(const EngineState& st) {
   const std::size_t np = st.pair_touch.size();
   if (st.pair_elements.size() == 2 * np && st.pair_history.size() == 3 * np) {
-    pairs = pairsOf(st);
+    pl.pairs = pairsOf(st);
     const std::size_t ne_old = st.element_key.size();
     bool ok = true;
-    for (const auto& P : pairs)
+    for (const auto& P : pl.pairs)
       ok = ok && P.a >= 0 && P.b >= 0 && static_cast<std::size_t>(P.a) < ne_old &&
            static_cast<std::size_t>(P.b) < ne_old;
     if (ok)
       e_key_old_ = st.element_key;
     else
-      pairs.clear();
+      pl.pairs.clear();
   }
   const std::size_t nseg_old = st.segment_key.size();
   auto segs = [&](std::vector<SegPair>& v, const std::vector<std::int32_t>& ids,
@@ -231,23 +231,23 @@ void Engine::Impl::restoreKeyed(const EngineState& st) {
     }
   };
   if (e_key_old_ == st.element_key) {
-    segs(es_pairs, st.es_pairs, st.es_touch, st.es_history, st.element_key.size());
+    segs(fib.es_pairs, st.es_pairs, st.es_touch, st.es_history, st.element_key.size());
   } else {
-    es_pairs.clear();
+    fib.es_pairs.clear();
   }
-  segs(ss_pairs, st.ss_pairs, st.ss_touch, st.ss_history, nseg_old);
-  seg_key_old_ = st.segment_key;
+  segs(fib.ss_pairs, st.ss_pairs, st.ss_touch, st.ss_history, nseg_old);
+  fib.seg_key_old_ = st.segment_key;
   // Bonds by segment key.
   if (st.bond_state.size() == 7 * nseg_old) {
     std::vector<std::pair<std::uint64_t, std::size_t>> old(nseg_old);
     for (std::size_t k = 0; k < nseg_old; ++k)
       old[k] = {st.segment_key[k], k};
     std::sort(old.begin(), old.end());
-    for (std::size_t k = 0; k < bond_st.size(); ++k) {
+    for (std::size_t k = 0; k < fib.bond_st.size(); ++k) {
       const auto it =
           std::lower_bound(old.begin(), old.end(), std::make_pair(segKey(k), std::size_t{0}));
       if (it == old.end() || it->first != segKey(k)) continue;
-      setBond(bond_st[k], &st.bond_state[7 * it->second]);
+      setBond(fib.bond_st[k], &st.bond_state[7 * it->second]);
     }
   }
   // Walls by name, elements by key.
@@ -257,9 +257,9 @@ void Engine::Impl::restoreKeyed(const EngineState& st) {
     for (std::size_t e = 0; e < ne_old; ++e)
       old[e] = {st.element_key[e], e};
     std::sort(old.begin(), old.end());
-    const std::size_t nw = walls.size();
+    const std::size_t nw = wl.walls.size();
     for (std::size_t w = 0; w < nw; ++w) {
-      const auto at = std::find(st.wall_name.begin(), st.wall_name.end(), walls[w].spec.name);
+      const auto at = std::find(st.wall_name.begin(), st.wall_name.end(), wl.walls[w].spec.name);
       if (at == st.wall_name.end()) continue;
       const auto wo = static_cast<std::size_t>(at - st.wall_name.begin());
       for (std::size_t e = 0; e < e_key.size(); ++e) {
@@ -268,10 +268,10 @@ void Engine::Impl::restoreKeyed(const EngineState& st) {
         if (it == old.end() || it->first != e_key[e]) continue;
         const std::size_t ko = it->second * nw_old + wo, k = e * nw + w;
         if (!st.wall_touch[ko]) continue;
-        w_touch[k] = 1;
-        w_ux[k] = st.wall_history[3 * ko];
-        w_uy[k] = st.wall_history[3 * ko + 1];
-        w_uz[k] = st.wall_history[3 * ko + 2];
+        wl.w_touch[k] = 1;
+        wl.w_ux[k] = st.wall_history[3 * ko];
+        wl.w_uy[k] = st.wall_history[3 * ko + 1];
+        wl.w_uz[k] = st.wall_history[3 * ko + 2];
       }
     }
   }

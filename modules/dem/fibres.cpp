@@ -9,34 +9,35 @@ using engine_detail::elementKey;
 
 void Engine::Impl::setupBonds() {
   const std::size_t nb = b.bondCount();
-  bond_k.resize(nb);
-  bond_st.assign(nb, BondState{});
-  bond_load.assign(nb, BondLoad{});
-  seg_index.assign(nb, 0);
+  fib.bond_k.resize(nb);
+  fib.bond_st.assign(nb, BondState{});
+  fib.bond_load.assign(nb, BondLoad{});
+  fib.seg_index.assign(nb, 0);
   for (std::size_t f = 0; f < b.fibreCount(); ++f)
     for (int k = 0; k < b.fibre_bond_count[f]; ++k)
-      seg_index[static_cast<std::size_t>(b.fibre_first_bond[f] + k)] = k;
+      fib.seg_index[static_cast<std::size_t>(b.fibre_first_bond[f] + k)] = k;
   for (std::size_t k = 0; k < nb; ++k) {
     const int i = b.bond_a[k], j = b.bond_b[k];
     const Material& mat = mats[b.material[i]];
     const double G = mat.youngs_modulus / (2.0 * (1.0 + mat.poisson_ratio));
-    bond_k[k] = bondStiffness(mat.youngs_modulus, G, b.radius[i], b.bond_rest_length[k],
-                              b.mass[i] + b.mass[j], 0.5 * (b.ix[i] + b.ix[j]), s.bond_damping);
+    fib.bond_k[k] = bondStiffness(mat.youngs_modulus, G, b.radius[i], b.bond_rest_length[k],
+                                  b.mass[i] + b.mass[j], 0.5 * (b.ix[i] + b.ix[j]), s.bond_damping);
   }
 }
 
 void Engine::Impl::rebuildSegmentPairs() {
   const std::size_t nb = b.bondCount();
   if (nb == 0) {
-    es_pairs.clear(), ss_pairs.clear();
+    fib.es_pairs.clear(), fib.ss_pairs.clear();
     return;
   }
   // Old history by keys.
   std::vector<std::pair<PairKey, std::array<double, 3>>> old;
-  for (const auto& P : es_pairs)
-    if (P.touch) old.push_back({{e_key_old_[P.a], seg_key_old_[P.s]}, {P.ux, P.uy, P.uz}});
-  for (const auto& P : ss_pairs)
-    if (P.touch) old.push_back({{seg_key_old_[P.a], seg_key_old_[P.s]}, {P.ux, P.uy, P.uz}});
+  for (const auto& P : fib.es_pairs)
+    if (P.touch) old.push_back({{e_key_old_[P.a], fib.seg_key_old_[P.s]}, {P.ux, P.uy, P.uz}});
+  for (const auto& P : fib.ss_pairs)
+    if (P.touch)
+      old.push_back({{fib.seg_key_old_[P.a], fib.seg_key_old_[P.s]}, {P.ux, P.uy, P.uz}});
   std::sort(old.begin(), old.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
 
   const std::size_t ne = e_body.size();
@@ -149,7 +150,8 @@ void Engine::Impl::rebuildSegmentPairs() {
         } else {
           const auto k2 = static_cast<std::int32_t>(iy - ne);
           if (k2 <= k) continue;
-          if (b.bond_fibre[k] == b.bond_fibre[k2] && std::abs(seg_index[k] - seg_index[k2]) <= 1)
+          if (b.bond_fibre[k] == b.bond_fibre[k2] &&
+              std::abs(fib.seg_index[k] - fib.seg_index[k2]) <= 1)
             continue;  // a fibre's own neighbouring segments share a node
           if (lowestShared(ix, iy, here)) ss_c.emplace_back(k, k2);
         }
@@ -171,7 +173,7 @@ void Engine::Impl::rebuildSegmentPairs() {
       P.touch = 1;
     }
   };
-  es_pairs.clear();
+  fib.es_pairs.clear();
   for (const auto& [e, k] : es_c) {
     double A[3], d[3], X[3];
     const double t = elementOnSegment(static_cast<std::size_t>(e),
@@ -181,9 +183,9 @@ void Engine::Impl::rebuildSegmentPairs() {
     if (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] >= reach * reach) continue;
     SegPair P{e, k, 0, 0, 0, 0};
     carry(P, e_key[e], seg_key_now[k]);
-    es_pairs.push_back(P);
+    fib.es_pairs.push_back(P);
   }
-  ss_pairs.clear();
+  fib.ss_pairs.clear();
   for (const auto& [k1, k2] : ss_c) {
     double A1[3], d1[3], off[3], d2[3];
     const SegmentClosest c =
@@ -193,11 +195,11 @@ void Engine::Impl::rebuildSegmentPairs() {
     if (c.distance_squared >= reach * reach) continue;
     SegPair P{k1, k2, 0, 0, 0, 0};
     carry(P, seg_key_now[k1], seg_key_now[k2]);
-    ss_pairs.push_back(P);
+    fib.ss_pairs.push_back(P);
   }
-  seg_key_old_ = seg_key_now;
-  es_res.assign(es_pairs.size(), SegResult{});
-  ss_res.assign(ss_pairs.size(), SegResult{});
+  fib.seg_key_old_ = seg_key_now;
+  fib.es_res.assign(fib.es_pairs.size(), SegResult{});
+  fib.ss_res.assign(fib.ss_pairs.size(), SegResult{});
 }
 
 // Whether spheres at ca and cb with radii summing to `reach` miss each other (or sit at
@@ -248,8 +250,8 @@ inline bool Engine::Impl::contactPair(const double ca[3], double ra, const doubl
 
 void Engine::Impl::updateSegmentGeometry() {
   const std::size_t nb = b.bondCount();
-  sg.resize(nb);
-  forEach(nb, [&](std::size_t k) { sg[k] = segmentGeometry(k); });
+  fib.sg.resize(nb);
+  forEach(nb, [&](std::size_t k) { fib.sg[k] = segmentGeometry(k); });
 }
 
 void Engine::Impl::segmentForces() {
@@ -258,18 +260,18 @@ void Engine::Impl::segmentForces() {
   // Both sides of a segment pair are read at random: asked for a few pairs ahead (as in
   // pairForces()).
   constexpr std::size_t kAhead = 8;
-  const std::size_t nes = es_pairs.size(), nss = ss_pairs.size();
+  const std::size_t nes = fib.es_pairs.size(), nss = fib.ss_pairs.size();
   forEach(nes, [&](std::size_t p) {
     if (p + kAhead < nes) {
-      const SegPair& Q = es_pairs[p + kAhead];
+      const SegPair& Q = fib.es_pairs[p + kAhead];
       __builtin_prefetch(&es[Q.a]);
-      __builtin_prefetch(&sg[Q.s]);
+      __builtin_prefetch(&fib.sg[Q.s]);
     }
-    SegPair& P = es_pairs[p];
-    SegResult& R = es_res[p];
+    SegPair& P = fib.es_pairs[p];
+    SegResult& R = fib.es_res[p];
     R.touch = 0;
     const std::size_t k = static_cast<std::size_t>(P.s);
-    const SegGeom& G = sg[k];
+    const SegGeom& G = fib.sg[k];
     double A[3], d[3], X[3];
     const double xi = elementOnSegment(static_cast<std::size_t>(P.a), G, A, d, X);
     bool touch = false;
@@ -303,15 +305,15 @@ void Engine::Impl::segmentForces() {
   });
   forEach(nss, [&](std::size_t p) {
     if (p + kAhead < nss) {
-      const SegPair& Q = ss_pairs[p + kAhead];
-      __builtin_prefetch(&sg[Q.a]);
-      __builtin_prefetch(&sg[Q.s]);
+      const SegPair& Q = fib.ss_pairs[p + kAhead];
+      __builtin_prefetch(&fib.sg[Q.a]);
+      __builtin_prefetch(&fib.sg[Q.s]);
     }
-    SegPair& P = ss_pairs[p];
-    SegResult& R = ss_res[p];
+    SegPair& P = fib.ss_pairs[p];
+    SegResult& R = fib.ss_res[p];
     R.touch = 0;
     const std::size_t k1 = static_cast<std::size_t>(P.a), k2 = static_cast<std::size_t>(P.s);
-    const SegGeom &G1 = sg[k1], &G2 = sg[k2];
+    const SegGeom &G1 = fib.sg[k1], &G2 = fib.sg[k2];
     double A1[3], d1[3], off[3], d2[3];
     const SegmentClosest c = segmentsClosest(G1, G2, A1, d1, off, d2);
     bool touch = false;
@@ -353,19 +355,19 @@ void Engine::Impl::segmentForces() {
   auto gather = [&] {
     // The touch flag is read from the pair (40 bytes; the loops above set it as they set
     // the result's), not from the 152-byte result.
-    for (std::size_t p = 0; p < es_pairs.size(); ++p) {
-      if (!es_pairs[p].touch) continue;
-      const SegResult& R = es_res[p];
-      const std::int32_t ia = e_body[es_pairs[p].a];
+    for (std::size_t p = 0; p < fib.es_pairs.size(); ++p) {
+      if (!fib.es_pairs[p].touch) continue;
+      const SegResult& R = fib.es_res[p];
+      const std::int32_t ia = e_body[fib.es_pairs[p].a];
       acc[ia].fx += R.f[0], acc[ia].fy += R.f[1], acc[ia].fz += R.f[2];
       acc[ia].tx += R.ta[0], acc[ia].ty += R.ta[1], acc[ia].tz += R.ta[2];
-      toNodes(static_cast<std::size_t>(es_pairs[p].s), R.xb, -1.0, R.f, R.tb);
+      toNodes(static_cast<std::size_t>(fib.es_pairs[p].s), R.xb, -1.0, R.f, R.tb);
     }
-    for (std::size_t p = 0; p < ss_pairs.size(); ++p) {
-      if (!ss_pairs[p].touch) continue;
-      const SegResult& R = ss_res[p];
-      toNodes(static_cast<std::size_t>(ss_pairs[p].a), R.xa, 1.0, R.f, R.ta);
-      toNodes(static_cast<std::size_t>(ss_pairs[p].s), R.xb, -1.0, R.f, R.tb);
+    for (std::size_t p = 0; p < fib.ss_pairs.size(); ++p) {
+      if (!fib.ss_pairs[p].touch) continue;
+      const SegResult& R = fib.ss_res[p];
+      toNodes(static_cast<std::size_t>(fib.ss_pairs[p].a), R.xa, 1.0, R.f, R.ta);
+      toNodes(static_cast<std::size_t>(fib.ss_pairs[p].s), R.xb, -1.0, R.f, R.tb);
     }
   };
   // The bond loads read only the nodes' motion and the segment records, and write only
@@ -375,10 +377,11 @@ void Engine::Impl::segmentForces() {
   auto load = [&](std::size_t k) {
     const int i = b.bond_a[k], j = b.bond_b[k];
     double A[3], d[3];
-    segmentOf(sg[k], A, d);
+    segmentOf(fib.sg[k], A, d);
     const double va[3] = {b.vx[i], b.vy[i], b.vz[i]}, vb[3] = {b.vx[j], b.vy[j], b.vz[j]};
     const double wa[3] = {b.wx[i], b.wy[i], b.wz[i]}, wb[3] = {b.wx[j], b.wy[j], b.wz[j]};
-    bond_load[k] = bondForce(d, b.bond_rest_length[k], va, vb, wa, wb, bond_k[k], dt, bond_st[k]);
+    fib.bond_load[k] =
+        bondForce(d, b.bond_rest_length[k], va, vb, wa, wb, fib.bond_k[k], dt, fib.bond_st[k]);
   };
   if (parallel && threads > 1) {
 #pragma omp parallel num_threads(threads)
@@ -403,7 +406,7 @@ void Engine::Impl::bondForces() {
   const std::size_t nb = b.bondCount();
   for (std::size_t k = 0; k < nb; ++k) {
     const int i = b.bond_a[k], j = b.bond_b[k];
-    const BondLoad& L = bond_load[k];
+    const BondLoad& L = fib.bond_load[k];
     acc[i].fx += L.f[0], acc[i].fy += L.f[1], acc[i].fz += L.f[2];
     acc[j].fx -= L.f[0], acc[j].fy -= L.f[1], acc[j].fz -= L.f[2];
     acc[i].tx += L.ta[0], acc[i].ty += L.ta[1], acc[i].tz += L.ta[2];

@@ -98,7 +98,8 @@ void Engine::Impl::sortBodies() {
   // The coarsest level's cell as a rebuild makes it on an open axis: from the radii and
   // the skin only. (The grid the last rebuild made is not part of a checkpoint, so a sort
   // that read it sorted a resumed run another way; before the first rebuild it was 0.)
-  const double cell = levels.empty() ? 1e-3 : std::max(2.0 * levels.back().rmax + skin, 1e-12);
+  const double cell =
+      grid.levels.empty() ? 1e-3 : std::max(2.0 * grid.levels.back().rmax + skin, 1e-12);
   // Row-major cell keys (z, then y, then x). Measured against a Morton order on the
   // benchmark bed, this was 15 % faster on one thread and 2.5x on two.
   std::vector<std::uint64_t> key(n);
@@ -118,12 +119,12 @@ void Engine::Impl::sortBodies() {
     identity = order[i] == static_cast<std::int32_t>(i);
   if (identity) return;
   // Element-keyed wall history, to be restored after the elements are rebuilt.
-  const std::size_t nw = walls.size();
+  const std::size_t nw = wl.walls.size();
   std::vector<std::pair<std::uint64_t, std::size_t>> old_keys(e_key.size());
   for (std::size_t e = 0; e < e_key.size(); ++e)
     old_keys[e] = {e_key[e], e};
   std::sort(old_keys.begin(), old_keys.end());
-  const auto ux = w_ux, uy = w_uy, uz = w_uz;
+  const auto ux = wl.w_ux, uy = wl.w_uy, uz = wl.w_uz;
   b.permute(order);
   auto apply = [&](std::vector<double>& v) {
     const auto tmp = v;
@@ -139,19 +140,19 @@ void Engine::Impl::sortBodies() {
   }
   buildElements();
   setupLevels();
-  w_ux.assign(e_body.size() * nw, 0.0), w_uy.assign(e_body.size() * nw, 0.0),
-      w_uz.assign(e_body.size() * nw, 0.0);
+  wl.w_ux.assign(e_body.size() * nw, 0.0), wl.w_uy.assign(e_body.size() * nw, 0.0),
+      wl.w_uz.assign(e_body.size() * nw, 0.0);
   // Wall loads are recomputed next step; mark every slot for a reset check.
-  w_f.assign(3 * e_body.size() * nw, 0.0), w_t.assign(3 * e_body.size() * nw, 0.0);
-  w_touch.assign(e_body.size() * nw, 1);
+  wl.w_f.assign(3 * e_body.size() * nw, 0.0), wl.w_t.assign(3 * e_body.size() * nw, 0.0);
+  wl.w_touch.assign(e_body.size() * nw, 1);
   for (std::size_t e = 0; e < e_key.size(); ++e) {
     auto it = std::lower_bound(old_keys.begin(), old_keys.end(),
                                std::make_pair(e_key[e], std::size_t{0}));
     if (it == old_keys.end() || it->first != e_key[e]) continue;
     for (std::size_t w = 0; w < nw; ++w) {
-      w_ux[e * nw + w] = ux[it->second * nw + w];
-      w_uy[e * nw + w] = uy[it->second * nw + w];
-      w_uz[e * nw + w] = uz[it->second * nw + w];
+      wl.w_ux[e * nw + w] = ux[it->second * nw + w];
+      wl.w_uy[e * nw + w] = uy[it->second * nw + w];
+      wl.w_uz[e * nw + w] = uz[it->second * nw + w];
     }
   }
 }
@@ -167,16 +168,16 @@ void Engine::Impl::setupLevels() {
   int nlev = 1;
   while (rmin * std::pow(2.0, nlev) < rmax && nlev < std::max(1, s.max_grid_levels))
     ++nlev;
-  levels.assign(nlev, Level{});
+  grid.levels.assign(nlev, Level{});
   for (std::size_t e = 0; e < ne; ++e) {
     int l = 0;
     while (l + 1 < nlev && e_r[e] > rmin * std::pow(2.0, l + 1))
       ++l;
     e_level[e] = l;
-    levels[l].rmax = std::max(levels[l].rmax, e_r[e]);
+    grid.levels[l].rmax = std::max(grid.levels[l].rmax, e_r[e]);
   }
   for (int l = 0; l < nlev; ++l)
-    if (levels[l].rmax == 0.0) levels[l].rmax = rmin * std::pow(2.0, l + 1);
+    if (grid.levels[l].rmax == 0.0) grid.levels[l].rmax = rmin * std::pow(2.0, l + 1);
 }
 
 void Engine::Impl::rebuild() {
@@ -200,11 +201,12 @@ void Engine::Impl::rebuildLists() {
   }
   updateElementPositions();
   const std::size_t ne = e_body.size();
-  wx_.resize(ne), wy_.resize(ne), wz_.resize(ne), nx_.resize(ne), ny_.resize(ne), nz_.resize(ne);
+  grid.wx_.resize(ne), grid.wy_.resize(ne), grid.wz_.resize(ne), grid.nx_.resize(ne),
+      grid.ny_.resize(ne), grid.nz_.resize(ne);
   double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
   for (std::size_t e = 0; e < ne; ++e) {
-    double* w[3] = {&wx_[e], &wy_[e], &wz_[e]};
-    int* im[3] = {&nx_[e], &ny_[e], &nz_[e]};
+    double* w[3] = {&grid.wx_[e], &grid.wy_[e], &grid.wz_[e]};
+    int* im[3] = {&grid.nx_[e], &grid.ny_[e], &grid.nz_[e]};
     const double p[3] = {ex[e], ey[e], ez[e]};
     for (int k = 0; k < 3; ++k) {
       if (s.periodic[k]) {
@@ -218,7 +220,7 @@ void Engine::Impl::rebuildLists() {
     }
   }
   // Grids.
-  for (Level& L : levels) {
+  for (Level& L : grid.levels) {
     const double want = 2.0 * L.rmax + skin;
     for (int k = 0; k < 3; ++k) {
       if (s.periodic[k]) {
@@ -251,32 +253,32 @@ void Engine::Impl::rebuildLists() {
   }
   std::vector<std::int64_t> e_cell(ne);
   for (std::size_t e = 0; e < ne; ++e) {
-    Level& L = levels[e_level[e]];
-    const double w[3] = {wx_[e], wy_[e], wz_[e]};
+    Level& L = grid.levels[e_level[e]];
+    const double w[3] = {grid.wx_[e], grid.wy_[e], grid.wz_[e]};
     int c[3];
     for (int k = 0; k < 3; ++k)
       c[k] = std::clamp(static_cast<int>((w[k] - L.lo[k]) / L.cell[k]), 0, L.n[k] - 1);
     e_cell[e] = (static_cast<std::int64_t>(c[2]) * L.n[1] + c[1]) * L.n[0] + c[0];
     ++L.start[e_cell[e] + 1];
   }
-  for (Level& L : levels) {
+  for (Level& L : grid.levels) {
     for (std::size_t c = 1; c < L.start.size(); ++c)
       L.start[c] += L.start[c - 1];
     L.items.assign(L.start.back(), 0);
   }
   {
-    std::vector<std::vector<std::int32_t>> fill(levels.size());
-    for (std::size_t l = 0; l < levels.size(); ++l)
-      fill[l].assign(levels[l].start.begin(), levels[l].start.end() - 1);
+    std::vector<std::vector<std::int32_t>> fill(grid.levels.size());
+    for (std::size_t l = 0; l < grid.levels.size(); ++l)
+      fill[l].assign(grid.levels[l].start.begin(), grid.levels[l].start.end() - 1);
     for (std::size_t e = 0; e < ne; ++e) {
       const int l = e_level[e];
-      levels[l].items[fill[l][e_cell[e]]++] = static_cast<std::int32_t>(e);
+      grid.levels[l].items[fill[l][e_cell[e]]++] = static_cast<std::int32_t>(e);
     }
   }
 
   // Old history, keyed by element keys.
   std::vector<std::pair<PairKey, std::array<double, 3>>> old;
-  for (const Pair& P : pairs) {
+  for (const Pair& P : pl.pairs) {
     if (!P.touch) continue;
     const std::uint64_t ka = e_key_old_[P.a], kb = e_key_old_[P.b];
     if (ka < kb)
@@ -289,38 +291,39 @@ void Engine::Impl::rebuildLists() {
   // Candidate pairs, per element in element order (static schedule: thread t gets a
   // contiguous block, so concatenating the thread buffers keeps element order).
   const int nthreads = parallel ? threads : 1;
-  thread_pairs.resize(nthreads);
+  pl.thread_pairs.resize(nthreads);
   if (parallel) {
 #pragma omp parallel num_threads(nthreads)
     {
-      auto& out = thread_pairs[omp_get_thread_num()];
+      auto& out = pl.thread_pairs[omp_get_thread_num()];
       out.clear();
 #pragma omp for schedule(static)
       for (std::size_t a = 0; a < ne; ++a)
         findPartners(static_cast<std::int32_t>(a), out);
     }
   } else {
-    thread_pairs[0].clear();
+    pl.thread_pairs[0].clear();
     for (std::size_t a = 0; a < ne; ++a)
-      findPartners(static_cast<std::int32_t>(a), thread_pairs[0]);
+      findPartners(static_cast<std::int32_t>(a), pl.thread_pairs[0]);
   }
   std::size_t total = 0;
-  for (auto& v : thread_pairs)
+  for (auto& v : pl.thread_pairs)
     total += v.size() / 5;
   const std::size_t np = total;
-  pairs.assign(np, Pair{});
-  if (parallel) pforce.assign(np, PairForce{});
-  pair_f.assign(np, {0.0, 0.0, 0.0});
+  pl.pairs.assign(np, Pair{});
+  if (parallel) pl.pforce.assign(np, PairForce{});
+  pl.pair_f.assign(np, {0.0, 0.0, 0.0});
   std::size_t p = 0;
-  for (auto& v : thread_pairs) {
+  for (auto& v : pl.thread_pairs) {
     for (std::size_t k = 0; k < v.size(); k += 5, ++p) {
       const std::int32_t a = v[k], bb = v[k + 1];
-      Pair& P = pairs[p];
+      Pair& P = pl.pairs[p];
       P.a = a;
       P.b = bb;
       P.touch = 0;
-      const int ix = v[k + 2] - nx_[bb] + nx_[a], iy = v[k + 3] - ny_[bb] + ny_[a],
-                iz = v[k + 4] - nz_[bb] + nz_[a];
+      const int ix = v[k + 2] - grid.nx_[bb] + grid.nx_[a],
+                iy = v[k + 3] - grid.ny_[bb] + grid.ny_[a],
+                iz = v[k + 4] - grid.nz_[bb] + grid.nz_[a];
       if (std::abs(ix) > 127 || std::abs(iy) > 127 || std::abs(iz) > 127)
         throw std::runtime_error("a clump spans more than 127 periodic boxes");
       P.ix = static_cast<std::int8_t>(ix);
@@ -333,7 +336,7 @@ void Engine::Impl::rebuildLists() {
   // Carry the history over.
   if (!old.empty()) {
     for (std::size_t q = 0; q < np; ++q) {
-      Pair& P = pairs[q];
+      Pair& P = pl.pairs[q];
       const std::uint64_t ka = e_key[P.a], kb = e_key[P.b];
       const bool swap = kb < ka;
       const PairKey key = swap ? PairKey{kb, ka} : PairKey{ka, kb};
@@ -351,7 +354,7 @@ void Engine::Impl::rebuildLists() {
   e_key_old_ = e_key;
   indexPairs();
   ex0 = ex, ey0 = ey, ez0 = ez;
-  wall_near_valid = false;  // elements moved (and may be re-sorted)
+  wl.wall_near_valid = false;  // elements moved (and may be re-sorted)
 }
 
 // Constant for a pair's life: effective radius and mass (Eq. 4 and m*), and its
@@ -367,35 +370,35 @@ void Engine::Impl::pairConstants(Pair& P) const {
 // What follows from the pair list: each body's pair references in pair order, and with
 // threads the blocks and shared bodies.
 void Engine::Impl::indexPairs() {
-  const std::size_t n = b.size(), np = pairs.size();
+  const std::size_t n = b.size(), np = pl.pairs.size();
   // Element -> pair references, in pair order.
-  bp_first.assign(n + 1, 0);
-  for (const Pair& P : pairs)
-    ++bp_first[e_body[P.a] + 1], ++bp_first[e_body[P.b] + 1];
+  pl.bp_first.assign(n + 1, 0);
+  for (const Pair& P : pl.pairs)
+    ++pl.bp_first[e_body[P.a] + 1], ++pl.bp_first[e_body[P.b] + 1];
   for (std::size_t i = 0; i < n; ++i)
-    bp_first[i + 1] += bp_first[i];
-  bp_ref.assign(bp_first[n], 0);
+    pl.bp_first[i + 1] += pl.bp_first[i];
+  pl.bp_ref.assign(pl.bp_first[n], 0);
   {
-    std::vector<std::int32_t> fill(bp_first.begin(), bp_first.end() - 1);
+    std::vector<std::int32_t> fill(pl.bp_first.begin(), pl.bp_first.end() - 1);
     for (std::size_t q = 0; q < np; ++q) {
-      bp_ref[fill[e_body[pairs[q].a]]++] = static_cast<std::int32_t>(2 * q);
-      bp_ref[fill[e_body[pairs[q].b]]++] = static_cast<std::int32_t>(2 * q + 1);
+      pl.bp_ref[fill[e_body[pl.pairs[q].a]]++] = static_cast<std::int32_t>(2 * q);
+      pl.bp_ref[fill[e_body[pl.pairs[q].b]]++] = static_cast<std::int32_t>(2 * q + 1);
     }
   }
-  shared_bodies.clear();
+  pl.shared_bodies.clear();
   if (parallel) cutBlocks();
 }
 
 // Cuts the pair list into one block per thread (see block_start) and marks the shared
 // bodies. Where the cut falls changes only who computes what, never the result.
 void Engine::Impl::cutBlocks() {
-  const std::size_t np = pairs.size();
-  block_start.assign(static_cast<std::size_t>(threads) + 1, np);
-  block_start[0] = 0;
+  const std::size_t np = pl.pairs.size();
+  pl.block_start.assign(static_cast<std::size_t>(threads) + 1, np);
+  pl.block_start[0] = 0;
   std::vector<float> cost(np);
   double work = 0.0;
   for (std::size_t q = 0; q < np; ++q) {
-    const Pair& P = pairs[q];
+    const Pair& P = pl.pairs[q];
     const ElementState &A = es[P.a], &B = es[P.b];
     const double dx = B.x + P.ix * box_len[0] - A.x, dy = B.y + P.iy * box_len[1] - A.y,
                  dz = B.z + P.iz * box_len[2] - A.z;
@@ -406,11 +409,11 @@ void Engine::Impl::cutBlocks() {
   int cut = 1;
   for (std::size_t q = 0; q < np && cut < threads; ++q) {
     while (cut < threads && so_far >= work * cut / threads)
-      block_start[cut++] = q;
+      pl.block_start[cut++] = q;
     so_far += cost[q];
   }
   while (cut < threads)
-    block_start[cut++] = np;
+    pl.block_start[cut++] = np;
   classifyShared();
 }
 
@@ -420,12 +423,12 @@ void Engine::Impl::cutBlocks() {
 void Engine::Impl::setTeam(int t) {
   threads = std::max(1, t);
   parallel = threads > 1 && b.size() >= s.parallel_min_bodies;
-  shared_bodies.clear();
-  for (Pair& P : pairs)
+  pl.shared_bodies.clear();
+  for (Pair& P : pl.pairs)
     P.shared_a = P.shared_b = 0;
   if (parallel) {
     // Scratch for the shared sides, written by every touching shared pair each step.
-    pforce.assign(pairs.size(), PairForce{});
+    pl.pforce.assign(pl.pairs.size(), PairForce{});
     cutBlocks();
   }
 }
@@ -433,24 +436,24 @@ void Engine::Impl::setTeam(int t) {
 // Marks the bodies whose pairs fall in more than one thread block (see block_start).
 void Engine::Impl::classifyShared() {
   const std::size_t n = b.size();
-  shared_bodies.clear();
+  pl.shared_bodies.clear();
   auto blockOf = [&](std::size_t q) {
     int t = 0;
-    while (t + 1 < threads && q >= block_start[static_cast<std::size_t>(t) + 1])
+    while (t + 1 < threads && q >= pl.block_start[static_cast<std::size_t>(t) + 1])
       ++t;
     return t;
   };
   std::vector<std::uint8_t> shared(n, 0);
   for (std::size_t i = 0; i < n; ++i) {
-    if (bp_first[i] == bp_first[i + 1]) continue;
-    const std::size_t first = static_cast<std::size_t>(bp_ref[bp_first[i]] >> 1);
-    const std::size_t last = static_cast<std::size_t>(bp_ref[bp_first[i + 1] - 1] >> 1);
+    if (pl.bp_first[i] == pl.bp_first[i + 1]) continue;
+    const std::size_t first = static_cast<std::size_t>(pl.bp_ref[pl.bp_first[i]] >> 1);
+    const std::size_t last = static_cast<std::size_t>(pl.bp_ref[pl.bp_first[i + 1] - 1] >> 1);
     if (blockOf(first) != blockOf(last)) {
       shared[i] = 1;
-      shared_bodies.push_back(static_cast<std::int32_t>(i));
+      pl.shared_bodies.push_back(static_cast<std::int32_t>(i));
     }
   }
-  for (Pair& P : pairs) {
+  for (Pair& P : pl.pairs) {
     P.shared_a = shared[e_body[P.a]];
     P.shared_b = shared[e_body[P.b]];
   }
@@ -461,12 +464,12 @@ void Engine::Impl::classifyShared() {
 // largest reach into it.
 void Engine::Impl::findPartners(std::int32_t a, std::vector<std::int32_t>& out) const {
   const int la = e_level[a];
-  const double wa[3] = {wx_[a], wy_[a], wz_[a]};
+  const double wa[3] = {grid.wx_[a], grid.wy_[a], grid.wz_[a]};
   const double ra = e_r[a];
   const std::int32_t body_a = e_body[a];
   if (e_skip[a] || (b.flags[body_a] & kBodyRemoved)) return;
-  for (int l = la; l < static_cast<int>(levels.size()); ++l) {
-    const Level& L = levels[l];
+  for (int l = la; l < static_cast<int>(grid.levels.size()); ++l) {
+    const Level& L = grid.levels[l];
     int c[3];
     for (int k = 0; k < 3; ++k)
       c[k] = std::clamp(static_cast<int>(std::floor((wa[k] - L.lo[k]) / L.cell[k])), -1, L.n[k]);
@@ -485,9 +488,9 @@ void Engine::Impl::findPartners(std::int32_t a, std::vector<std::int32_t>& out) 
             if (l == la && bb <= a) continue;
             if (e_body[bb] == body_a || e_skip[bb] || (b.flags[e_body[bb]] & kBodyRemoved))
               continue;
-            const double ddx = wx_[bb] + ix * box_len[0] - wa[0];
-            const double ddy = wy_[bb] + iy * box_len[1] - wa[1];
-            const double ddz = wz_[bb] + iz * box_len[2] - wa[2];
+            const double ddx = grid.wx_[bb] + ix * box_len[0] - wa[0];
+            const double ddy = grid.wy_[bb] + iy * box_len[1] - wa[1];
+            const double ddz = grid.wz_[bb] + iz * box_len[2] - wa[2];
             const double reach = ra + e_r[bb] + skin;
             if (ddx * ddx + ddy * ddy + ddz * ddz >= reach * reach) continue;
             out.insert(out.end(), {a, bb, ix, iy, iz});

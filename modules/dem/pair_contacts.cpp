@@ -7,13 +7,13 @@ namespace powderbed::dem {
 using engine_detail::elementKey;
 
 void Engine::Impl::pairForces() {
-  const std::size_t np = pairs.size();
+  const std::size_t np = pl.pairs.size();
   const bool cohesion = s.cohesion;
   const double h = dt;
   const ElementState* E = es.data();
   const double Lx = box_len[0], Ly = box_len[1], Lz = box_len[2];
   auto one = [&](std::size_t p) {
-    Pair& P = pairs[p];
+    Pair& P = pl.pairs[p];
     const ElementState& A = E[P.a];
     const ElementState& B = E[P.b];
     const double dx = B.x + P.ix * Lx - A.x;
@@ -26,7 +26,7 @@ void Engine::Impl::pairForces() {
       if (P.touch) {
         P.touch = 0;
         P.ux = P.uy = P.uz = 0.0;
-        if (parallel && (P.shared_a || P.shared_b)) pforce[p].touch = 0;
+        if (parallel && (P.shared_a || P.shared_b)) pl.pforce[p].touch = 0;
       }
       return;
     }
@@ -57,10 +57,10 @@ void Engine::Impl::pairForces() {
     if (P.mp->rolling_friction > 0.0) {
       addRollingTorque(P.mp->rolling_friction, P.r_eff, f.elastic, n, wa, wb, F.ta, F.tb);
     }
-    if (record_pair_forces) pair_f[p] = {F.f[0], F.f[1], F.f[2]};
+    if (pl.record_pair_forces) pl.pair_f[p] = {F.f[0], F.f[1], F.f[2]};
     if (P.shared_a || P.shared_b) {
       F.touch = 1;
-      pforce[p] = F;  // summed for the shared side by gatherShared()
+      pl.pforce[p] = F;  // summed for the shared side by gatherShared()
     }
     // The sides this thread owns: add in pair order straight away.
     const std::int32_t ia = e_body[P.a], ib = e_body[P.b];
@@ -80,7 +80,7 @@ void Engine::Impl::pairForces() {
     constexpr std::size_t kAhead = 8;
     for (std::size_t p = lo; p < hi; ++p) {
       if (p + kAhead < hi) {
-        const std::int32_t nb = pairs[p + kAhead].b;
+        const std::int32_t nb = pl.pairs[p + kAhead].b;
         const char* q = reinterpret_cast<const char*>(&E[nb]);
         __builtin_prefetch(q);
         __builtin_prefetch(q + 64);
@@ -112,12 +112,12 @@ void Engine::Impl::initForces() {
 
 // Shared bodies add their touching pairs' forces, in pair order.
 void Engine::Impl::gatherShared() {
-  forEach(shared_bodies.size(), [&](std::size_t k) {
-    const std::size_t i = static_cast<std::size_t>(shared_bodies[k]);
+  forEach(pl.shared_bodies.size(), [&](std::size_t k) {
+    const std::size_t i = static_cast<std::size_t>(pl.shared_bodies[k]);
     double F[3] = {acc[i].fx, acc[i].fy, acc[i].fz}, T[3] = {acc[i].tx, acc[i].ty, acc[i].tz};
-    for (std::int32_t r = bp_first[i]; r < bp_first[i + 1]; ++r) {
-      const std::int32_t ref = bp_ref[r];
-      const PairForce& pf = pforce[static_cast<std::size_t>(ref >> 1)];
+    for (std::int32_t r = pl.bp_first[i]; r < pl.bp_first[i + 1]; ++r) {
+      const std::int32_t ref = pl.bp_ref[r];
+      const PairForce& pf = pl.pforce[static_cast<std::size_t>(ref >> 1)];
       if (!pf.touch) continue;
       if ((ref & 1) == 0) {
         F[0] += pf.f[0], F[1] += pf.f[1], F[2] += pf.f[2];

@@ -33,11 +33,11 @@ double Engine::translationalKineticEnergy() const {
 
 std::size_t Engine::contactCount() const {
   std::size_t c = 0;
-  for (const auto& P : impl_->pairs)
+  for (const auto& P : impl_->pl.pairs)
     c += P.touch;
-  for (const auto& R : impl_->es_res)
+  for (const auto& R : impl_->fib.es_res)
     c += R.touch;
-  for (const auto& R : impl_->ss_res)
+  for (const auto& R : impl_->fib.ss_res)
     c += R.touch;
   return c;
 }
@@ -97,8 +97,8 @@ BedProduct Engine::snapshot() const {
     bed.domain_min[k] = m.s.periodic[k] ? m.s.periodic_lo[k] : 0.0;
     bed.domain_max[k] = m.s.periodic[k] ? m.s.periodic_hi[k] : 0.0;
   }
-  for (std::size_t p = 0; p < m.pairs.size(); ++p) {
-    const auto& P = m.pairs[p];
+  for (std::size_t p = 0; p < m.pl.pairs.size(); ++p) {
+    const auto& P = m.pl.pairs[p];
     if (!P.touch) continue;
     const auto a = P.a, bb = P.b;
     const auto sh = m.shift(P);
@@ -111,7 +111,7 @@ BedProduct Engine::snapshot() const {
     bed.contacts.body_b.push_back(m.e_body[bb]);
     bed.contacts.point.push_back({m.ex[a] + n[0] * ca, m.ey[a] + n[1] * ca, m.ez[a] + n[2] * ca});
     // The tangential part is orthogonal to n, so the normal part is (F.n) n.
-    const double* f = m.pair_f[p].data();
+    const double* f = m.pl.pair_f[p].data();
     const double fn = f[0] * n[0] + f[1] * n[1] + f[2] * n[2];
     const std::array<double, 3> fnv{fn * n[0], fn * n[1], fn * n[2]};
     bed.contacts.normal_force.push_back(fnv);
@@ -129,17 +129,17 @@ BedProduct Engine::snapshot() const {
     bed.contacts.normal_force.push_back(fnv);
     bed.contacts.tangential_force.push_back({f[0] - fnv[0], f[1] - fnv[1], f[2] - fnv[2]});
   };
-  for (std::size_t p = 0; p < m.es_pairs.size(); ++p)
-    if (m.es_res[p].touch)
-      addSeg(m.e_body[m.es_pairs[p].a], static_cast<std::size_t>(m.es_pairs[p].s), m.es_res[p].xb,
-             m.es_res[p]);
-  for (std::size_t p = 0; p < m.ss_pairs.size(); ++p)
-    if (m.ss_res[p].touch) {
-      const std::size_t k1 = static_cast<std::size_t>(m.ss_pairs[p].a);
-      addSeg(m.ss_res[p].xa < 0.5 ? m.b.bond_a[k1] : m.b.bond_b[k1],
-             static_cast<std::size_t>(m.ss_pairs[p].s), m.ss_res[p].xb, m.ss_res[p]);
+  for (std::size_t p = 0; p < m.fib.es_pairs.size(); ++p)
+    if (m.fib.es_res[p].touch)
+      addSeg(m.e_body[m.fib.es_pairs[p].a], static_cast<std::size_t>(m.fib.es_pairs[p].s),
+             m.fib.es_res[p].xb, m.fib.es_res[p]);
+  for (std::size_t p = 0; p < m.fib.ss_pairs.size(); ++p)
+    if (m.fib.ss_res[p].touch) {
+      const std::size_t k1 = static_cast<std::size_t>(m.fib.ss_pairs[p].a);
+      addSeg(m.fib.ss_res[p].xa < 0.5 ? m.b.bond_a[k1] : m.b.bond_b[k1],
+             static_cast<std::size_t>(m.fib.ss_pairs[p].s), m.fib.ss_res[p].xb, m.fib.ss_res[p]);
     }
-  for (const auto& w : m.walls) {
+  for (const auto& w : m.wl.walls) {
     WallState ws;
     ws.name = w.spec.name;
     ws.shape = w.spec.shape == WallSpec::Shape::kPlane ? "plane"

@@ -49,7 +49,7 @@ void Engine::Impl::checkState() {
     msg << "its speed " << v << " m/s exceeds max_speed " << s.max_speed << " m/s";
   else
     msg << "at " << v << " m/s it moves " << v * dt << " m in one step, more than its radius "
-        << b.radius[i] << " m, and would pass through walls and other particles unseen";
+        << b.radius[i] << " m, and would pass through wl.walls and other particles unseen";
   const double g = std::hypot(s.gravity[0], s.gravity[1], s.gravity[2]);
   if (!(g * dt <= s.max_speed)) {
     // Not the step's fault: gravity alone takes a body past max_speed in one step.

@@ -7,28 +7,28 @@ namespace powderbed::dem {
 using engine_detail::elementKey;
 
 void Engine::Impl::clearWallContact(std::size_t k) {
-  if (!w_touch[k]) return;
-  w_touch[k] = 0;
-  w_ux[k] = w_uy[k] = w_uz[k] = 0.0;
+  if (!wl.w_touch[k]) return;
+  wl.w_touch[k] = 0;
+  wl.w_ux[k] = wl.w_uy[k] = wl.w_uz[k] = 0.0;
   for (int d = 0; d < 3; ++d)
-    w_f[3 * k + d] = w_t[3 * k + d] = 0.0;
+    wl.w_f[3 * k + d] = wl.w_t[3 * k + d] = 0.0;
 }
 
 // The force of wall w on element e, within its reach (on its body: force sf, torque st),
 // and the wall's share in w_f / w_t for the wall totals.
 inline void Engine::Impl::elementWallForce(std::size_t e, std::size_t w, double sf[3],
                                            double st[3]) {
-  const std::size_t nw = walls.size();
+  const std::size_t nw = wl.walls.size();
   const std::int32_t i = e_body[e];
   const double p[3] = {ex[e], ey[e], ez[e]};
   const std::size_t k = e * nw + w;
-  const WallState& W = walls[w];
+  const WallState& W = wl.walls[w];
   WallContact c;
-  if (!wallContact(wall_frames[w], p, e_r[e], c)) {
+  if (!wallContact(wl.wall_frames[w], p, e_r[e], c)) {
     clearWallContact(k);
     return;
   }
-  w_touch[k] = 1;
+  wl.w_touch[k] = 1;
   // The wall is body b: n points from the element (a) to the wall.
   const double ca = e_r[e] - c.overlap;
   const double cp[3] = {p[0] + c.normal[0] * ca, p[1] + c.normal[1] * ca, p[2] + c.normal[2] * ca};
@@ -41,11 +41,11 @@ inline void Engine::Impl::elementWallForce(std::size_t e, std::size_t w, double 
   const auto& om = W.spec.angular_velocity;
   pointVelocity(W.spec.velocity.data(), om.data(), rw, vw);
   const double vrel[3] = {vw[0] - va[0], vw[1] - va[1], vw[2] - va[2]};
-  double u[3] = {w_ux[k], w_uy[k], w_uz[k]};
+  double u[3] = {wl.w_ux[k], wl.w_uy[k], wl.w_uz[k]};
   const ContactForce f =
       hertzMindlinForce(c.normal, c.overlap, vrel, e_r[e], b.mass[i],
                         mats.pair(b.material[i], W.spec.material), dt, s.cohesion, u);
-  w_ux[k] = u[0], w_uy[k] = u[1], w_uz[k] = u[2];
+  wl.w_ux[k] = u[0], wl.w_uy[k] = u[1], wl.w_uz[k] = u[2];
   for (int d = 0; d < 3; ++d)
     sf[d] += f.f[d];
   double t[3];
@@ -53,23 +53,23 @@ inline void Engine::Impl::elementWallForce(std::size_t e, std::size_t w, double 
   for (int d = 0; d < 3; ++d)
     st[d] += t[d];
   // On the wall: the opposite force, torque about the wall's position.
-  w_f[3 * k] = -f.f[0], w_f[3 * k + 1] = -f.f[1], w_f[3 * k + 2] = -f.f[2];
-  reactionMomentOf(rw, f.f, &w_t[3 * k]);
+  wl.w_f[3 * k] = -f.f[0], wl.w_f[3 * k + 1] = -f.f[1], wl.w_f[3 * k + 2] = -f.f[2];
+  reactionMomentOf(rw, f.f, &wl.w_t[3 * k]);
   const MaterialPair& mp = mats.pair(b.material[i], W.spec.material);
   if (mp.rolling_friction > 0.0) {
     double ta[3] = {0, 0, 0}, tw[3] = {0, 0, 0};
     addRollingTorque(mp.rolling_friction, e_r[e], f.elastic, c.normal, w_body, om.data(), ta, tw);
     for (int d = 0; d < 3; ++d)
-      st[d] += ta[d], w_t[3 * k + d] += tw[d];
+      st[d] += ta[d], wl.w_t[3 * k + d] += tw[d];
   }
 }
 
 bool Engine::Impl::wallNearStale() const {
-  if (!wall_near_valid || wall_pos_at_near.size() != walls.size()) return true;
+  if (!wl.wall_near_valid || wl.wall_pos_at_near.size() != wl.walls.size()) return true;
   const double limit = 0.25 * skin * skin;  // half the skin, squared
-  for (std::size_t w = 0; w < walls.size(); ++w) {
-    const auto& p = walls[w].spec.position;
-    const auto& q = wall_pos_at_near[w];
+  for (std::size_t w = 0; w < wl.walls.size(); ++w) {
+    const auto& p = wl.walls[w].spec.position;
+    const auto& q = wl.wall_pos_at_near[w];
     const double dx = p[0] - q[0], dy = p[1] - q[1], dz = p[2] - q[2];
     if (dx * dx + dy * dy + dz * dz > limit) return true;
   }
@@ -77,106 +77,106 @@ bool Engine::Impl::wallNearStale() const {
 }
 
 void Engine::Impl::refreshWallNear() {
-  const std::size_t ne = e_body.size(), nw = walls.size();
+  const std::size_t ne = e_body.size(), nw = wl.walls.size();
   std::uint64_t always = 0;
   for (std::size_t w = 0; w < nw && w < 64; ++w) {
-    const auto& om = walls[w].spec.angular_velocity;
+    const auto& om = wl.walls[w].spec.angular_velocity;
     const double wn = std::sqrt(om[0] * om[0] + om[1] * om[1] + om[2] * om[2]);
     if (wn == 0.0) continue;
     bool own_axis = false;
-    if (walls[w].spec.shape == WallSpec::Shape::kCylinder) {
-      const auto& a = wall_frames[w].direction;
+    if (wl.walls[w].spec.shape == WallSpec::Shape::kCylinder) {
+      const auto& a = wl.wall_frames[w].direction;
       const double along = (om[0] * a[0] + om[1] * a[1] + om[2] * a[2]) / wn;
       own_axis = std::abs(std::abs(along) - 1.0) < 1e-12;
     }
     if (!own_axis) always |= std::uint64_t{1} << w;
   }
-  e_wall_near.assign(ne, 0);
+  wl.e_wall_near.assign(ne, 0);
   forEach(ne, [&](std::size_t e) {
     const double p[3] = {ex[e], ey[e], ez[e]};
     std::uint64_t bits = always;
     WallContact c;
     for (std::size_t w = 0; w < nw && w < 64; ++w)
-      if (wallContact(wall_frames[w], p, e_r[e] + skin, c)) bits |= std::uint64_t{1} << w;
-    e_wall_near[e] = bits;
+      if (wallContact(wl.wall_frames[w], p, e_r[e] + skin, c)) bits |= std::uint64_t{1} << w;
+    wl.e_wall_near[e] = bits;
   });
-  wn_elem.clear(), wn_wall.clear(), wn_bodies.clear(), wn_start.clear();
+  wl.wn_elem.clear(), wl.wn_wall.clear(), wl.wn_bodies.clear(), wl.wn_start.clear();
   for (std::size_t i = 0; i < b.size(); ++i) {
-    const std::size_t before = wn_elem.size();
+    const std::size_t before = wl.wn_elem.size();
     const std::int32_t e0 = body_e_first[i], e1 = e0 + body_e_count[i];
     for (std::int32_t e = e0; e < e1; ++e)
       for (std::size_t w = 0; w < nw; ++w)
-        if (w >= 64 || ((e_wall_near[static_cast<std::size_t>(e)] >> w) & 1u)) {
-          wn_elem.push_back(e);
-          wn_wall.push_back(static_cast<std::int32_t>(w));
+        if (w >= 64 || ((wl.e_wall_near[static_cast<std::size_t>(e)] >> w) & 1u)) {
+          wl.wn_elem.push_back(e);
+          wl.wn_wall.push_back(static_cast<std::int32_t>(w));
         }
-    if (wn_elem.size() > before) {
-      wn_bodies.push_back(static_cast<std::int32_t>(i));
-      wn_start.push_back(static_cast<std::int32_t>(before));
+    if (wl.wn_elem.size() > before) {
+      wl.wn_bodies.push_back(static_cast<std::int32_t>(i));
+      wl.wn_start.push_back(static_cast<std::int32_t>(before));
     }
   }
-  wn_start.push_back(static_cast<std::int32_t>(wn_elem.size()));
+  wl.wn_start.push_back(static_cast<std::int32_t>(wl.wn_elem.size()));
   // A touching pair out of reach now (a wall that jumped, or a rebuild that moved the
   // elements: reach covers every contact a step can make) ends its contact, as a pair
   // that misses does.
   for (std::size_t e = 0; e < ne; ++e)
     for (std::size_t w = 0; w < nw && w < 64; ++w)
-      if (!((e_wall_near[e] >> w) & 1u)) clearWallContact(e * nw + w);
-  wall_pos_at_near.resize(nw);
+      if (!((wl.e_wall_near[e] >> w) & 1u)) clearWallContact(e * nw + w);
+  wl.wall_pos_at_near.resize(nw);
   for (std::size_t w = 0; w < nw; ++w)
-    wall_pos_at_near[w] = walls[w].spec.position;
-  wall_near_valid = true;
+    wl.wall_pos_at_near[w] = wl.walls[w].spec.position;
+  wl.wall_near_valid = true;
 }
 
 // Wall totals, summed in element order (the same for any thread count).
 // Wall totals, summed in element order (the same for any thread count): the pairs within
 // reach are in that order, and only they can touch.
 void Engine::Impl::sumWallLoads() {
-  const std::size_t nw = walls.size();
-  for (auto& W : walls)
+  const std::size_t nw = wl.walls.size();
+  for (auto& W : wl.walls)
     W.force = {0, 0, 0}, W.torque = {0, 0, 0};
-  for (std::size_t r = 0; r < wn_elem.size(); ++r) {
-    const std::size_t w = static_cast<std::size_t>(wn_wall[r]);
-    const std::size_t k = static_cast<std::size_t>(wn_elem[r]) * nw + w;
-    if (!w_touch[k]) continue;  // holds zeros
-    auto& F = walls[w].force;
-    auto& T = walls[w].torque;
+  for (std::size_t r = 0; r < wl.wn_elem.size(); ++r) {
+    const std::size_t w = static_cast<std::size_t>(wl.wn_wall[r]);
+    const std::size_t k = static_cast<std::size_t>(wl.wn_elem[r]) * nw + w;
+    if (!wl.w_touch[k]) continue;  // holds zeros
+    auto& F = wl.walls[w].force;
+    auto& T = wl.walls[w].torque;
     for (int d = 0; d < 3; ++d)
-      F[d] += w_f[3 * k + d], T[d] += w_t[3 * k + d];
+      F[d] += wl.w_f[3 * k + d], T[d] += wl.w_t[3 * k + d];
   }
 }
 
 void Engine::Impl::refreshWallFrames() {
-  wall_frames.resize(walls.size());
-  for (std::size_t w = 0; w < walls.size(); ++w)
-    wall_frames[w] = wallFrame(walls[w].spec, walls[w].q);
+  wl.wall_frames.resize(wl.walls.size());
+  for (std::size_t w = 0; w < wl.walls.size(); ++w)
+    wl.wall_frames[w] = wallFrame(wl.walls[w].spec, wl.walls[w].q);
 }
 
 // Wall forces, per body over its elements and walls in order, for the bodies within
 // reach of a wall. A removed body's contacts end.
 void Engine::Impl::addWallForces() {
-  if (walls.empty()) return;
-  const std::size_t nw = walls.size();
-  forEach(wn_bodies.size(), [&](std::size_t q) {
-    const std::size_t i = static_cast<std::size_t>(wn_bodies[q]);
-    const std::int32_t r0 = wn_start[q], r1 = wn_start[q + 1];
+  if (wl.walls.empty()) return;
+  const std::size_t nw = wl.walls.size();
+  forEach(wl.wn_bodies.size(), [&](std::size_t q) {
+    const std::size_t i = static_cast<std::size_t>(wl.wn_bodies[q]);
+    const std::int32_t r0 = wl.wn_start[q], r1 = wl.wn_start[q + 1];
     if (b.flags[i] & kBodyRemoved) {
       for (std::int32_t r = r0; r < r1; ++r)
-        clearWallContact(static_cast<std::size_t>(wn_elem[r]) * nw +
-                         static_cast<std::size_t>(wn_wall[r]));
+        clearWallContact(static_cast<std::size_t>(wl.wn_elem[r]) * nw +
+                         static_cast<std::size_t>(wl.wn_wall[r]));
       return;
     }
     double F[3] = {acc[i].fx, acc[i].fy, acc[i].fz}, T[3] = {acc[i].tx, acc[i].ty, acc[i].tz};
     for (std::int32_t r = r0; r < r1; ++r)
-      elementWallForce(static_cast<std::size_t>(wn_elem[r]), static_cast<std::size_t>(wn_wall[r]),
-                       F, T);
+      elementWallForce(static_cast<std::size_t>(wl.wn_elem[r]),
+                       static_cast<std::size_t>(wl.wn_wall[r]), F, T);
     acc[i].fx = F[0], acc[i].fy = F[1], acc[i].fz = F[2];
     acc[i].tx = T[0], acc[i].ty = T[1], acc[i].tz = T[2];
   });
 }
 
 void Engine::Impl::moveWalls() {
-  for (auto& W : walls) {
+  for (auto& W : wl.walls) {
     for (int k = 0; k < 3; ++k)
       W.spec.position[k] += dt * W.spec.velocity[k];
     const auto& w = W.spec.angular_velocity;
