@@ -62,7 +62,7 @@ powderbed_add_test(dem_tests
 target_link_libraries(dem_tests PRIVATE powderbed::dem_engine powderbed::particle_io)
 
 if(TARGET powderbed::spread)
-  powderbed_add_test(spread_tests modules/spread_test.cpp)
+  powderbed_add_test(spread_tests modules/spread_test.cpp modules/roller_liggghts_test.cpp)
   target_link_libraries(spread_tests PRIVATE powderbed::modules powderbed::generator powderbed::bed_io)
   add_dependencies(spread_tests powderbed)
 endif()
