@@ -187,17 +187,17 @@ Engine::Engine(BodyStore bodies, const MaterialTable& materials, EngineSettings 
   }
   m.buildElements();
   double rmin = std::numeric_limits<double>::infinity();
-  for (double r : m.e_r)
+  for (double r : m.el.e_r)
     rmin = std::min(rmin, r);
   m.skin = settings.skin > 0 ? settings.skin : (std::isfinite(rmin) ? 0.2 * rmin : 1e-6);
-  m.wl.w_ux.assign(m.e_body.size() * m.wl.walls.size(), 0.0);
+  m.wl.w_ux.assign(m.el.e_body.size() * m.wl.walls.size(), 0.0);
   m.wl.w_uy = m.wl.w_ux, m.wl.w_uz = m.wl.w_ux;
-  m.wl.w_f.assign(3 * m.e_body.size() * m.wl.walls.size(), 0.0);
+  m.wl.w_f.assign(3 * m.el.e_body.size() * m.wl.walls.size(), 0.0);
   m.wl.w_t = m.wl.w_f;
-  m.wl.w_touch.assign(m.e_body.size() * m.wl.walls.size(), 0);
+  m.wl.w_touch.assign(m.el.e_body.size() * m.wl.walls.size(), 0);
   m.setupLevels();
   m.setupBonds();
-  m.e_key_old_ = m.e_key;
+  m.el.e_key_old_ = m.el.e_key;
   if (resume && m.matchesExactly(*resume)) {
     m.restoreExact(*resume);
     m.last_good = m.b;
@@ -210,11 +210,12 @@ Engine::Engine(BodyStore bodies, const MaterialTable& materials, EngineSettings 
   for (const auto& P : m.pl.pairs) {
     const auto a = P.a, bb = P.b;
     const auto sh = m.shift(P);
-    const double dx = m.ex[bb] + sh[0] - m.ex[a], dy = m.ey[bb] + sh[1] - m.ey[a],
-                 dz = m.ez[bb] + sh[2] - m.ez[a];
-    const double ov = m.e_r[a] + m.e_r[bb] - std::sqrt(dx * dx + dy * dy + dz * dz);
+    const double dx = m.el.ex[bb] + sh[0] - m.el.ex[a], dy = m.el.ey[bb] + sh[1] - m.el.ey[a],
+                 dz = m.el.ez[bb] + sh[2] - m.el.ez[a];
+    const double ov = m.el.e_r[a] + m.el.e_r[bb] - std::sqrt(dx * dx + dy * dy + dz * dz);
     if (ov > 0)
-      m.max_initial_overlap = std::max(m.max_initial_overlap, ov / std::min(m.e_r[a], m.e_r[bb]));
+      m.max_initial_overlap =
+          std::max(m.max_initial_overlap, ov / std::min(m.el.e_r[a], m.el.e_r[bb]));
   }
   m.contactForces();  // the elements are placed by rebuild()
   m.last_good = m.b;
@@ -483,7 +484,7 @@ Engine::Stats Engine::stats() const {
   Stats st;
   st.rebuilds = impl_->rebuilds;
   st.pairs = impl_->pl.pairs.size();
-  st.elements = impl_->e_body.size();
+  st.elements = impl_->el.e_body.size();
   st.levels = static_cast<int>(impl_->grid.levels.size());
   st.rebuild_seconds = impl_->rebuild_seconds;
   st.segment_pairs = impl_->fib.es_pairs.size() + impl_->fib.ss_pairs.size();

@@ -67,11 +67,6 @@ struct Engine::Impl {
   std::vector<double> etx, ety, etz;  // external torques
   std::vector<double> lx, ly, lz;     // clumps: world angular momentum
 
-  // Elements (contact spheres), contiguous per body.
-  std::vector<std::int32_t> e_body, e_member, e_level;
-  std::vector<double> e_ox, e_oy, e_oz, e_r;  // body-frame offset, radius
-  std::vector<double> ex, ey, ez;             // world position
-  std::vector<double> ex0, ey0, ez0;          // at the last rebuild
   // What the pair loop reads of both elements, in one 128-byte record each: position,
   // radius, the body's velocity and spin, and the element's offset from the body's centre
   // of mass. Two cache lines per element instead of one per field.
@@ -81,9 +76,19 @@ struct Engine::Impl {
     double wx, wy, wz, pad1;
     double ox, oy, oz, pad2;
   };
-  std::vector<ElementState> es;
-  std::vector<std::uint64_t> e_key;
-  std::vector<std::int32_t> body_e_first, body_e_count;
+  // Elements (contact spheres), contiguous per body (neighbour_list.cpp builds them).
+  struct Elements {
+    std::vector<std::int32_t> e_body, e_member, e_level;
+    std::vector<double> e_ox, e_oy, e_oz, e_r;  // body-frame offset, radius
+    std::vector<double> ex, ey, ez;             // world position
+    std::vector<double> ex0, ey0, ez0;          // at the last rebuild
+    std::vector<ElementState> es;
+    std::vector<std::uint64_t> e_key;
+    std::vector<std::uint64_t> e_key_old_;  // at the last rebuild (history by keys)
+    std::vector<std::int32_t> body_e_first, body_e_count;
+    std::vector<std::uint8_t> e_skip;
+  };
+  Elements el;
 
   // Verlet pairs. One record per pair (what the pair loop reads and its history) and one
   // per pair for its result (what the gather reads, at random): each fits one or two
@@ -182,11 +187,9 @@ struct Engine::Impl {
   BodyStore last_good;
   long long last_good_step = 0;
   double max_initial_overlap = 0.0;
-  std::vector<std::uint8_t> e_skip;
 
   double rebuild_seconds = 0.0;
   Engine::Stats::Phases phases;  // wall time per part of the steps (Engine::Stats)
-  std::vector<std::uint64_t> e_key_old_;
 
   bool force_rebuild = false;
 
@@ -329,7 +332,7 @@ struct Engine::Impl {
                                  double X[3]) const {
     segmentOf(G, A, d);
     // es[e] holds ex, ey, ez too, in the cache line that has the radius.
-    const ElementState& E = es[e];
+    const ElementState& E = el.es[e];
     X[0] = E.x - A[0], X[1] = E.y - A[1], X[2] = E.z - A[2];
     minImage(X);
     return closestParameterOnSegment({0, 0, 0}, {d[0], d[1], d[2]}, {X[0], X[1], X[2]});

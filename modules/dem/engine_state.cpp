@@ -55,13 +55,13 @@ EngineState Engine::state() const {
     std::copy(f, f + 6, st.body_load.begin() + static_cast<std::ptrdiff_t>(6 * i));
     std::copy(x, x + 6, st.body_external.begin() + static_cast<std::ptrdiff_t>(6 * i));
   }
-  const std::size_t ne = m.e_body.size();
-  st.element_key = m.e_key;
+  const std::size_t ne = m.el.e_body.size();
+  st.element_key = m.el.e_key;
   st.element_reference.resize(3 * ne);
   for (std::size_t e = 0; e < ne; ++e) {
-    st.element_reference[3 * e] = m.ex0[e];
-    st.element_reference[3 * e + 1] = m.ey0[e];
-    st.element_reference[3 * e + 2] = m.ez0[e];
+    st.element_reference[3 * e] = m.el.ex0[e];
+    st.element_reference[3 * e + 1] = m.el.ey0[e];
+    st.element_reference[3 * e + 2] = m.el.ez0[e];
   }
   st.segment_key.resize(b.bondCount());
   for (std::size_t k = 0; k < b.bondCount(); ++k)
@@ -109,8 +109,8 @@ bool Engine::resumedExactly() const {
 // The same bodies in the same order (so the same elements and bonds), the same walls in
 // the same order, the same step, and arrays of the sizes they imply.
 bool Engine::Impl::matchesExactly(const EngineState& st) const {
-  const std::size_t n = b.size(), ne = e_body.size(), nw = wl.walls.size();
-  if (st.dt != dt || st.body_id != b.id || st.element_key != e_key) return false;
+  const std::size_t n = b.size(), ne = el.e_body.size(), nw = wl.walls.size();
+  if (st.dt != dt || st.body_id != b.id || st.element_key != el.e_key) return false;
   if (st.wall_name.size() != nw) return false;
   for (std::size_t w = 0; w < nw; ++w)
     if (st.wall_name[w] != wl.walls[w].spec.name) return false;
@@ -170,11 +170,11 @@ void Engine::Impl::restoreExact(const EngineState& st) {
   }
   wl.w_touch = st.wall_touch;
   updateElementPositions();
-  const std::size_t ne = e_body.size();
+  const std::size_t ne = el.e_body.size();
   for (std::size_t e = 0; e < ne; ++e) {
-    ex0[e] = st.element_reference[3 * e];
-    ey0[e] = st.element_reference[3 * e + 1];
-    ez0[e] = st.element_reference[3 * e + 2];
+    el.ex0[e] = st.element_reference[3 * e];
+    el.ey0[e] = st.element_reference[3 * e + 1];
+    el.ez0[e] = st.element_reference[3 * e + 2];
   }
   const std::size_t np = st.pair_touch.size();
   pl.pairs = pairsOf(st);
@@ -193,7 +193,7 @@ void Engine::Impl::restoreExact(const EngineState& st) {
   fib.es_res.assign(fib.es_pairs.size(), SegResult{});
   fib.ss_res.assign(fib.ss_pairs.size(), SegResult{});
   fib.seg_key_old_ = st.segment_key;
-  e_key_old_ = e_key;
+  el.e_key_old_ = el.e_key;
   for (std::size_t k = 0; k < fib.bond_st.size(); ++k)
     setBond(fib.bond_st[k], &st.bond_state[7 * k]);
   indexPairs();
@@ -213,7 +213,7 @@ void Engine::Impl::restoreKeyed(const EngineState& st) {
       ok = ok && P.a >= 0 && P.b >= 0 && static_cast<std::size_t>(P.a) < ne_old &&
            static_cast<std::size_t>(P.b) < ne_old;
     if (ok)
-      e_key_old_ = st.element_key;
+      el.e_key_old_ = st.element_key;
     else
       pl.pairs.clear();
   }
@@ -230,7 +230,7 @@ void Engine::Impl::restoreKeyed(const EngineState& st) {
       v.push_back({ids[2 * k], ids[2 * k + 1], touch[k], u[3 * k], u[3 * k + 1], u[3 * k + 2]});
     }
   };
-  if (e_key_old_ == st.element_key) {
+  if (el.e_key_old_ == st.element_key) {
     segs(fib.es_pairs, st.es_pairs, st.es_touch, st.es_history, st.element_key.size());
   } else {
     fib.es_pairs.clear();
@@ -262,10 +262,10 @@ void Engine::Impl::restoreKeyed(const EngineState& st) {
       const auto at = std::find(st.wall_name.begin(), st.wall_name.end(), wl.walls[w].spec.name);
       if (at == st.wall_name.end()) continue;
       const auto wo = static_cast<std::size_t>(at - st.wall_name.begin());
-      for (std::size_t e = 0; e < e_key.size(); ++e) {
+      for (std::size_t e = 0; e < el.e_key.size(); ++e) {
         const auto it =
-            std::lower_bound(old.begin(), old.end(), std::make_pair(e_key[e], std::size_t{0}));
-        if (it == old.end() || it->first != e_key[e]) continue;
+            std::lower_bound(old.begin(), old.end(), std::make_pair(el.e_key[e], std::size_t{0}));
+        if (it == old.end() || it->first != el.e_key[e]) continue;
         const std::size_t ko = it->second * nw_old + wo, k = e * nw + w;
         if (!st.wall_touch[ko]) continue;
         wl.w_touch[k] = 1;

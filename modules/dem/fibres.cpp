@@ -34,19 +34,19 @@ void Engine::Impl::rebuildSegmentPairs() {
   // Old history by keys.
   std::vector<std::pair<PairKey, std::array<double, 3>>> old;
   for (const auto& P : fib.es_pairs)
-    if (P.touch) old.push_back({{e_key_old_[P.a], fib.seg_key_old_[P.s]}, {P.ux, P.uy, P.uz}});
+    if (P.touch) old.push_back({{el.e_key_old_[P.a], fib.seg_key_old_[P.s]}, {P.ux, P.uy, P.uz}});
   for (const auto& P : fib.ss_pairs)
     if (P.touch)
       old.push_back({{fib.seg_key_old_[P.a], fib.seg_key_old_[P.s]}, {P.ux, P.uy, P.uz}});
   std::sort(old.begin(), old.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
 
-  const std::size_t ne = e_body.size();
+  const std::size_t ne = el.e_body.size();
   // Cells of the typical contact size: big elements and long segments enter several
   // cells each (by their boxes), and no cell holds a crowd.
   double rsum = 0.0, rseg = 0.0;
   std::size_t nr = 0;
   for (std::size_t e = 0; e < ne; ++e)
-    if (!e_skip[e]) rsum += e_r[e], ++nr;
+    if (!el.e_skip[e]) rsum += el.e_r[e], ++nr;
   for (std::size_t k = 0; k < nb; ++k)
     rseg = std::max(rseg, b.radius[b.bond_a[k]]);
   const double rmean = nr ? rsum / static_cast<double>(nr) : rseg;
@@ -97,10 +97,10 @@ void Engine::Impl::rebuildSegmentPairs() {
   };
   const double half_skin = 0.5 * skin;
   for (std::size_t e = 0; e < ne; ++e) {
-    if (e_skip[e] || (b.flags[e_body[e]] & kBodyRemoved)) continue;
-    const double r = e_r[e] + half_skin;
-    const double lo[3] = {ex[e] - r, ey[e] - r, ez[e] - r},
-                 hi[3] = {ex[e] + r, ey[e] + r, ez[e] + r};
+    if (el.e_skip[e] || (b.flags[el.e_body[e]] & kBodyRemoved)) continue;
+    const double r = el.e_r[e] + half_skin;
+    const double lo[3] = {el.ex[e] - r, el.ey[e] - r, el.ez[e] - r},
+                 hi[3] = {el.ex[e] + r, el.ey[e] + r, el.ez[e] + r};
     insertBox(lo, hi, static_cast<std::int32_t>(e));
   }
   for (std::size_t k = 0; k < nb; ++k) {
@@ -179,10 +179,10 @@ void Engine::Impl::rebuildSegmentPairs() {
     const double t = elementOnSegment(static_cast<std::size_t>(e),
                                       segmentGeometry(static_cast<std::size_t>(k)), A, d, X);
     const double q[3] = {X[0] - t * d[0], X[1] - t * d[1], X[2] - t * d[2]};
-    const double reach = e_r[e] + b.radius[b.bond_a[k]] + skin;
+    const double reach = el.e_r[e] + b.radius[b.bond_a[k]] + skin;
     if (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] >= reach * reach) continue;
     SegPair P{e, k, 0, 0, 0, 0};
-    carry(P, e_key[e], seg_key_now[k]);
+    carry(P, el.e_key[e], seg_key_now[k]);
     fib.es_pairs.push_back(P);
   }
   fib.ss_pairs.clear();
@@ -264,7 +264,7 @@ void Engine::Impl::segmentForces() {
   forEach(nes, [&](std::size_t p) {
     if (p + kAhead < nes) {
       const SegPair& Q = fib.es_pairs[p + kAhead];
-      __builtin_prefetch(&es[Q.a]);
+      __builtin_prefetch(&el.es[Q.a]);
       __builtin_prefetch(&fib.sg[Q.s]);
     }
     SegPair& P = fib.es_pairs[p];
@@ -277,13 +277,13 @@ void Engine::Impl::segmentForces() {
     bool touch = false;
     // A node shared by two segments of a fibre is the first one's end: the second
     // does not take contacts there again.
-    const ElementState& E = es[P.a];
+    const ElementState& E = el.es[P.a];
     const double ca[3] = {A[0] + X[0], A[1] + X[1], A[2] + X[2]};
     const double cb[3] = {A[0] + xi * d[0], A[1] + xi * d[1], A[2] + xi * d[2]};
     // Most pairs of the list are apart: they stop here, before the virtual sphere's
     // motion and mass (contactPair's own test, the same arithmetic).
     if (!(G.index > 0 && xi <= 0.0) && !apart(ca, cb, E.r + G.r)) {
-      const std::int32_t ia = e_body[P.a];
+      const std::int32_t ia = el.e_body[P.a];
       const double va[3] = {E.vx, E.vy, E.vz}, wa[3] = {E.wx, E.wy, E.wz},
                    oa[3] = {E.ox, E.oy, E.oz};
       double vb[3], wb[3];
@@ -358,7 +358,7 @@ void Engine::Impl::segmentForces() {
     for (std::size_t p = 0; p < fib.es_pairs.size(); ++p) {
       if (!fib.es_pairs[p].touch) continue;
       const SegResult& R = fib.es_res[p];
-      const std::int32_t ia = e_body[fib.es_pairs[p].a];
+      const std::int32_t ia = el.e_body[fib.es_pairs[p].a];
       acc[ia].fx += R.f[0], acc[ia].fy += R.f[1], acc[ia].fz += R.f[2];
       acc[ia].tx += R.ta[0], acc[ia].ty += R.ta[1], acc[ia].tz += R.ta[2];
       toNodes(static_cast<std::size_t>(fib.es_pairs[p].s), R.xb, -1.0, R.f, R.tb);

@@ -8,68 +8,69 @@ namespace powderbed::dem {
 using engine_detail::elementKey;
 
 void Engine::Impl::buildElements() {
-  e_body.clear(), e_member.clear(), e_ox.clear(), e_oy.clear(), e_oz.clear(), e_r.clear();
-  e_key.clear();
-  body_e_first.assign(b.size(), 0);
-  body_e_count.assign(b.size(), 0);
+  el.e_body.clear(), el.e_member.clear(), el.e_ox.clear(), el.e_oy.clear(), el.e_oz.clear(),
+      el.e_r.clear();
+  el.e_key.clear();
+  el.body_e_first.assign(b.size(), 0);
+  el.body_e_count.assign(b.size(), 0);
   for (std::size_t i = 0; i < b.size(); ++i) {
-    body_e_first[i] = static_cast<std::int32_t>(e_body.size());
+    el.body_e_first[i] = static_cast<std::int32_t>(el.e_body.size());
     if (b.kind[i] == BodyKind::kClump) {
       for (int k = 0; k < b.member_count[i]; ++k) {
         const int m = b.member_first[i] + k;
-        e_body.push_back(static_cast<std::int32_t>(i));
-        e_member.push_back(k);
-        e_ox.push_back(b.member_ox[m]);
-        e_oy.push_back(b.member_oy[m]);
-        e_oz.push_back(b.member_oz[m]);
-        e_r.push_back(b.member_r[m]);
-        e_key.push_back(elementKey(b.id[i], k));
+        el.e_body.push_back(static_cast<std::int32_t>(i));
+        el.e_member.push_back(k);
+        el.e_ox.push_back(b.member_ox[m]);
+        el.e_oy.push_back(b.member_oy[m]);
+        el.e_oz.push_back(b.member_oz[m]);
+        el.e_r.push_back(b.member_r[m]);
+        el.e_key.push_back(elementKey(b.id[i], k));
       }
     } else {
-      e_body.push_back(static_cast<std::int32_t>(i));
-      e_member.push_back(0);
-      e_ox.push_back(0), e_oy.push_back(0), e_oz.push_back(0);
-      e_r.push_back(b.radius[i]);
-      e_key.push_back(elementKey(b.id[i], 0));
+      el.e_body.push_back(static_cast<std::int32_t>(i));
+      el.e_member.push_back(0);
+      el.e_ox.push_back(0), el.e_oy.push_back(0), el.e_oz.push_back(0);
+      el.e_r.push_back(b.radius[i]);
+      el.e_key.push_back(elementKey(b.id[i], 0));
     }
-    body_e_count[i] = static_cast<std::int32_t>(e_body.size()) - body_e_first[i];
+    el.body_e_count[i] = static_cast<std::int32_t>(el.e_body.size()) - el.body_e_first[i];
   }
-  const std::size_t ne = e_body.size();
-  for (auto* v : {&ex, &ey, &ez, &ex0, &ey0, &ez0})
+  const std::size_t ne = el.e_body.size();
+  for (auto* v : {&el.ex, &el.ey, &el.ez, &el.ex0, &el.ey0, &el.ez0})
     v->assign(ne, 0.0);
-  e_level.assign(ne, 0);
+  el.e_level.assign(ne, 0);
   // A fibre node with bonds meets particles through its segments (Eqs. 10-11); it
   // stays an element for the walls only.
-  e_skip.assign(ne, 0);
+  el.e_skip.assign(ne, 0);
   for (std::size_t e = 0; e < ne; ++e) {
-    const std::int32_t i = e_body[e];
+    const std::int32_t i = el.e_body[e];
     if (b.kind[i] == BodyKind::kFibreNode && b.fibre[i] >= 0 && b.fibre_bond_count[b.fibre[i]] > 0)
-      e_skip[e] = 1;
+      el.e_skip[e] = 1;
   }
 }
 
 bool Engine::Impl::updateElementPositions() {
-  const std::size_t ne = e_body.size();
+  const std::size_t ne = el.e_body.size();
   const double *px = b.px.data(), *py = b.py.data(), *pz = b.pz.data();
-  es.resize(ne);
+  el.es.resize(ne);
   // Whether an element has moved more than half the skin since the last rebuild (ex0 is
   // sized with the elements; before the first rebuild it is zero and rebuild() follows).
   const double limit = 0.25 * skin * skin;
   auto one = [&](std::size_t e) {
-    const std::int32_t i = e_body[e];
+    const std::int32_t i = el.e_body[e];
     double w[3] = {0, 0, 0};
     if (b.kind[i] == BodyKind::kClump) {
       const double q[4] = {b.qw[i], b.qx[i], b.qy[i], b.qz[i]};
-      const double o[3] = {e_ox[e], e_oy[e], e_oz[e]};
+      const double o[3] = {el.e_ox[e], el.e_oy[e], el.e_oz[e]};
       toWorld(q, o, w);
     }
-    ex[e] = px[i] + w[0], ey[e] = py[i] + w[1], ez[e] = pz[i] + w[2];
-    ElementState& st = es[e];
-    st.x = ex[e], st.y = ey[e], st.z = ez[e], st.r = e_r[e];
+    el.ex[e] = px[i] + w[0], el.ey[e] = py[i] + w[1], el.ez[e] = pz[i] + w[2];
+    ElementState& st = el.es[e];
+    st.x = el.ex[e], st.y = el.ey[e], st.z = el.ez[e], st.r = el.e_r[e];
     st.vx = b.vx[i], st.vy = b.vy[i], st.vz = b.vz[i];
     st.wx = b.wx[i], st.wy = b.wy[i], st.wz = b.wz[i];
     st.ox = w[0], st.oy = w[1], st.oz = w[2];
-    const double dx = st.x - ex0[e], dy = st.y - ey0[e], dz = st.z - ez0[e];
+    const double dx = st.x - el.ex0[e], dy = st.y - el.ey0[e], dz = st.z - el.ez0[e];
     return dx * dx + dy * dy + dz * dz > limit;
   };
   int over = 0;
@@ -120,9 +121,9 @@ void Engine::Impl::sortBodies() {
   if (identity) return;
   // Element-keyed wall history, to be restored after the elements are rebuilt.
   const std::size_t nw = wl.walls.size();
-  std::vector<std::pair<std::uint64_t, std::size_t>> old_keys(e_key.size());
-  for (std::size_t e = 0; e < e_key.size(); ++e)
-    old_keys[e] = {e_key[e], e};
+  std::vector<std::pair<std::uint64_t, std::size_t>> old_keys(el.e_key.size());
+  for (std::size_t e = 0; e < el.e_key.size(); ++e)
+    old_keys[e] = {el.e_key[e], e};
   std::sort(old_keys.begin(), old_keys.end());
   const auto ux = wl.w_ux, uy = wl.w_uy, uz = wl.w_uz;
   b.permute(order);
@@ -140,15 +141,15 @@ void Engine::Impl::sortBodies() {
   }
   buildElements();
   setupLevels();
-  wl.w_ux.assign(e_body.size() * nw, 0.0), wl.w_uy.assign(e_body.size() * nw, 0.0),
-      wl.w_uz.assign(e_body.size() * nw, 0.0);
+  wl.w_ux.assign(el.e_body.size() * nw, 0.0), wl.w_uy.assign(el.e_body.size() * nw, 0.0),
+      wl.w_uz.assign(el.e_body.size() * nw, 0.0);
   // Wall loads are recomputed next step; mark every slot for a reset check.
-  wl.w_f.assign(3 * e_body.size() * nw, 0.0), wl.w_t.assign(3 * e_body.size() * nw, 0.0);
-  wl.w_touch.assign(e_body.size() * nw, 1);
-  for (std::size_t e = 0; e < e_key.size(); ++e) {
+  wl.w_f.assign(3 * el.e_body.size() * nw, 0.0), wl.w_t.assign(3 * el.e_body.size() * nw, 0.0);
+  wl.w_touch.assign(el.e_body.size() * nw, 1);
+  for (std::size_t e = 0; e < el.e_key.size(); ++e) {
     auto it = std::lower_bound(old_keys.begin(), old_keys.end(),
-                               std::make_pair(e_key[e], std::size_t{0}));
-    if (it == old_keys.end() || it->first != e_key[e]) continue;
+                               std::make_pair(el.e_key[e], std::size_t{0}));
+    if (it == old_keys.end() || it->first != el.e_key[e]) continue;
     for (std::size_t w = 0; w < nw; ++w) {
       wl.w_ux[e * nw + w] = ux[it->second * nw + w];
       wl.w_uy[e * nw + w] = uy[it->second * nw + w];
@@ -160,9 +161,9 @@ void Engine::Impl::sortBodies() {
 void Engine::Impl::setupLevels() {
   // Levels by radius, a factor 2 apart, so 8 um fibre nodes and 100 um clump members
   // each search a grid matched to their size.
-  const std::size_t ne = e_body.size();
+  const std::size_t ne = el.e_body.size();
   double rmin = 1e300, rmax = 0.0;
-  for (double r : e_r)
+  for (double r : el.e_r)
     rmin = std::min(rmin, r), rmax = std::max(rmax, r);
   if (ne == 0) rmin = rmax = 1.0;
   int nlev = 1;
@@ -171,10 +172,10 @@ void Engine::Impl::setupLevels() {
   grid.levels.assign(nlev, Level{});
   for (std::size_t e = 0; e < ne; ++e) {
     int l = 0;
-    while (l + 1 < nlev && e_r[e] > rmin * std::pow(2.0, l + 1))
+    while (l + 1 < nlev && el.e_r[e] > rmin * std::pow(2.0, l + 1))
       ++l;
-    e_level[e] = l;
-    grid.levels[l].rmax = std::max(grid.levels[l].rmax, e_r[e]);
+    el.e_level[e] = l;
+    grid.levels[l].rmax = std::max(grid.levels[l].rmax, el.e_r[e]);
   }
   for (int l = 0; l < nlev; ++l)
     if (grid.levels[l].rmax == 0.0) grid.levels[l].rmax = rmin * std::pow(2.0, l + 1);
@@ -200,14 +201,14 @@ void Engine::Impl::rebuildLists() {
     }
   }
   updateElementPositions();
-  const std::size_t ne = e_body.size();
+  const std::size_t ne = el.e_body.size();
   grid.wx_.resize(ne), grid.wy_.resize(ne), grid.wz_.resize(ne), grid.nx_.resize(ne),
       grid.ny_.resize(ne), grid.nz_.resize(ne);
   double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
   for (std::size_t e = 0; e < ne; ++e) {
     double* w[3] = {&grid.wx_[e], &grid.wy_[e], &grid.wz_[e]};
     int* im[3] = {&grid.nx_[e], &grid.ny_[e], &grid.nz_[e]};
-    const double p[3] = {ex[e], ey[e], ez[e]};
+    const double p[3] = {el.ex[e], el.ey[e], el.ez[e]};
     for (int k = 0; k < 3; ++k) {
       if (s.periodic[k]) {
         *w[k] = wrap(p[k], k, *im[k]);
@@ -253,7 +254,7 @@ void Engine::Impl::rebuildLists() {
   }
   std::vector<std::int64_t> e_cell(ne);
   for (std::size_t e = 0; e < ne; ++e) {
-    Level& L = grid.levels[e_level[e]];
+    Level& L = grid.levels[el.e_level[e]];
     const double w[3] = {grid.wx_[e], grid.wy_[e], grid.wz_[e]};
     int c[3];
     for (int k = 0; k < 3; ++k)
@@ -271,7 +272,7 @@ void Engine::Impl::rebuildLists() {
     for (std::size_t l = 0; l < grid.levels.size(); ++l)
       fill[l].assign(grid.levels[l].start.begin(), grid.levels[l].start.end() - 1);
     for (std::size_t e = 0; e < ne; ++e) {
-      const int l = e_level[e];
+      const int l = el.e_level[e];
       grid.levels[l].items[fill[l][e_cell[e]]++] = static_cast<std::int32_t>(e);
     }
   }
@@ -280,7 +281,7 @@ void Engine::Impl::rebuildLists() {
   std::vector<std::pair<PairKey, std::array<double, 3>>> old;
   for (const Pair& P : pl.pairs) {
     if (!P.touch) continue;
-    const std::uint64_t ka = e_key_old_[P.a], kb = e_key_old_[P.b];
+    const std::uint64_t ka = el.e_key_old_[P.a], kb = el.e_key_old_[P.b];
     if (ka < kb)
       old.push_back({{ka, kb}, {P.ux, P.uy, P.uz}});
     else
@@ -337,7 +338,7 @@ void Engine::Impl::rebuildLists() {
   if (!old.empty()) {
     for (std::size_t q = 0; q < np; ++q) {
       Pair& P = pl.pairs[q];
-      const std::uint64_t ka = e_key[P.a], kb = e_key[P.b];
+      const std::uint64_t ka = el.e_key[P.a], kb = el.e_key[P.b];
       const bool swap = kb < ka;
       const PairKey key = swap ? PairKey{kb, ka} : PairKey{ka, kb};
       auto it = std::lower_bound(old.begin(), old.end(), key,
@@ -351,9 +352,9 @@ void Engine::Impl::rebuildLists() {
     }
   }
   rebuildSegmentPairs();  // before the old keys are dropped
-  e_key_old_ = e_key;
+  el.e_key_old_ = el.e_key;
   indexPairs();
-  ex0 = ex, ey0 = ey, ez0 = ez;
+  el.ex0 = el.ex, el.ey0 = el.ey, el.ez0 = el.ez;
   wl.wall_near_valid = false;  // elements moved (and may be re-sorted)
 }
 
@@ -361,10 +362,10 @@ void Engine::Impl::rebuildLists() {
 // material pair coefficients.
 void Engine::Impl::pairConstants(Pair& P) const {
   const std::int32_t a = P.a, bb = P.b;
-  P.r_eff = e_r[a] * e_r[bb] / (e_r[a] + e_r[bb]);
-  const double ma = b.mass[e_body[a]], mb = b.mass[e_body[bb]];
+  P.r_eff = el.e_r[a] * el.e_r[bb] / (el.e_r[a] + el.e_r[bb]);
+  const double ma = b.mass[el.e_body[a]], mb = b.mass[el.e_body[bb]];
   P.m_eff = ma * mb / (ma + mb);
-  P.mp = &mats.pair(b.material[e_body[a]], b.material[e_body[bb]]);
+  P.mp = &mats.pair(b.material[el.e_body[a]], b.material[el.e_body[bb]]);
 }
 
 // What follows from the pair list: each body's pair references in pair order, and with
@@ -374,15 +375,15 @@ void Engine::Impl::indexPairs() {
   // Element -> pair references, in pair order.
   pl.bp_first.assign(n + 1, 0);
   for (const Pair& P : pl.pairs)
-    ++pl.bp_first[e_body[P.a] + 1], ++pl.bp_first[e_body[P.b] + 1];
+    ++pl.bp_first[el.e_body[P.a] + 1], ++pl.bp_first[el.e_body[P.b] + 1];
   for (std::size_t i = 0; i < n; ++i)
     pl.bp_first[i + 1] += pl.bp_first[i];
   pl.bp_ref.assign(pl.bp_first[n], 0);
   {
     std::vector<std::int32_t> fill(pl.bp_first.begin(), pl.bp_first.end() - 1);
     for (std::size_t q = 0; q < np; ++q) {
-      pl.bp_ref[fill[e_body[pl.pairs[q].a]]++] = static_cast<std::int32_t>(2 * q);
-      pl.bp_ref[fill[e_body[pl.pairs[q].b]]++] = static_cast<std::int32_t>(2 * q + 1);
+      pl.bp_ref[fill[el.e_body[pl.pairs[q].a]]++] = static_cast<std::int32_t>(2 * q);
+      pl.bp_ref[fill[el.e_body[pl.pairs[q].b]]++] = static_cast<std::int32_t>(2 * q + 1);
     }
   }
   pl.shared_bodies.clear();
@@ -399,7 +400,7 @@ void Engine::Impl::cutBlocks() {
   double work = 0.0;
   for (std::size_t q = 0; q < np; ++q) {
     const Pair& P = pl.pairs[q];
-    const ElementState &A = es[P.a], &B = es[P.b];
+    const ElementState &A = el.es[P.a], &B = el.es[P.b];
     const double dx = B.x + P.ix * box_len[0] - A.x, dy = B.y + P.iy * box_len[1] - A.y,
                  dz = B.z + P.iz * box_len[2] - A.z;
     cost[q] = dx * dx + dy * dy + dz * dz < (A.r + B.r) * (A.r + B.r) ? 4.0f : 1.0f;
@@ -454,8 +455,8 @@ void Engine::Impl::classifyShared() {
     }
   }
   for (Pair& P : pl.pairs) {
-    P.shared_a = shared[e_body[P.a]];
-    P.shared_b = shared[e_body[P.b]];
+    P.shared_a = shared[el.e_body[P.a]];
+    P.shared_b = shared[el.e_body[P.b]];
   }
 }
 
@@ -463,11 +464,11 @@ void Engine::Impl::classifyShared() {
 // and every coarser level. 27 cells suffice: a level's cells are at least the
 // largest reach into it.
 void Engine::Impl::findPartners(std::int32_t a, std::vector<std::int32_t>& out) const {
-  const int la = e_level[a];
+  const int la = el.e_level[a];
   const double wa[3] = {grid.wx_[a], grid.wy_[a], grid.wz_[a]};
-  const double ra = e_r[a];
-  const std::int32_t body_a = e_body[a];
-  if (e_skip[a] || (b.flags[body_a] & kBodyRemoved)) return;
+  const double ra = el.e_r[a];
+  const std::int32_t body_a = el.e_body[a];
+  if (el.e_skip[a] || (b.flags[body_a] & kBodyRemoved)) return;
   for (int l = la; l < static_cast<int>(grid.levels.size()); ++l) {
     const Level& L = grid.levels[l];
     int c[3];
@@ -486,12 +487,12 @@ void Engine::Impl::findPartners(std::int32_t a, std::vector<std::int32_t>& out) 
           for (std::int32_t k = L.start[cell]; k < L.start[cell + 1]; ++k) {
             const std::int32_t bb = L.items[k];
             if (l == la && bb <= a) continue;
-            if (e_body[bb] == body_a || e_skip[bb] || (b.flags[e_body[bb]] & kBodyRemoved))
+            if (el.e_body[bb] == body_a || el.e_skip[bb] || (b.flags[el.e_body[bb]] & kBodyRemoved))
               continue;
             const double ddx = grid.wx_[bb] + ix * box_len[0] - wa[0];
             const double ddy = grid.wy_[bb] + iy * box_len[1] - wa[1];
             const double ddz = grid.wz_[bb] + iz * box_len[2] - wa[2];
-            const double reach = ra + e_r[bb] + skin;
+            const double reach = ra + el.e_r[bb] + skin;
             if (ddx * ddx + ddy * ddy + ddz * ddz >= reach * reach) continue;
             out.insert(out.end(), {a, bb, ix, iy, iz});
           }

@@ -10,7 +10,7 @@ void Engine::Impl::pairForces() {
   const std::size_t np = pl.pairs.size();
   const bool cohesion = s.cohesion;
   const double h = dt;
-  const ElementState* E = es.data();
+  const ElementState* E = el.es.data();
   const double Lx = box_len[0], Ly = box_len[1], Lz = box_len[2];
   auto one = [&](std::size_t p) {
     Pair& P = pl.pairs[p];
@@ -63,7 +63,7 @@ void Engine::Impl::pairForces() {
       pl.pforce[p] = F;  // summed for the shared side by gatherShared()
     }
     // The sides this thread owns: add in pair order straight away.
-    const std::int32_t ia = e_body[P.a], ib = e_body[P.b];
+    const std::int32_t ia = el.e_body[P.a], ib = el.e_body[P.b];
     if (!P.shared_a) {
       acc[ia].fx += F.f[0], acc[ia].fy += F.f[1], acc[ia].fz += F.f[2];
       acc[ia].tx += F.ta[0], acc[ia].ty += F.ta[1], acc[ia].tz += F.ta[2];
@@ -84,7 +84,7 @@ void Engine::Impl::pairForces() {
         const char* q = reinterpret_cast<const char*>(&E[nb]);
         __builtin_prefetch(q);
         __builtin_prefetch(q + 64);
-        __builtin_prefetch(&acc[e_body[nb]], 1);
+        __builtin_prefetch(&acc[el.e_body[nb]], 1);
       }
       one(p);
     }

@@ -102,14 +102,15 @@ BedProduct Engine::snapshot() const {
     if (!P.touch) continue;
     const auto a = P.a, bb = P.b;
     const auto sh = m.shift(P);
-    const double dx = m.ex[bb] + sh[0] - m.ex[a], dy = m.ey[bb] + sh[1] - m.ey[a],
-                 dz = m.ez[bb] + sh[2] - m.ez[a];
+    const double dx = m.el.ex[bb] + sh[0] - m.el.ex[a], dy = m.el.ey[bb] + sh[1] - m.el.ey[a],
+                 dz = m.el.ez[bb] + sh[2] - m.el.ez[a];
     const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
     const double n[3] = {dx / d, dy / d, dz / d};
-    const double ca = m.e_r[a] - 0.5 * (m.e_r[a] + m.e_r[bb] - d);
-    bed.contacts.body_a.push_back(m.e_body[a]);
-    bed.contacts.body_b.push_back(m.e_body[bb]);
-    bed.contacts.point.push_back({m.ex[a] + n[0] * ca, m.ey[a] + n[1] * ca, m.ez[a] + n[2] * ca});
+    const double ca = m.el.e_r[a] - 0.5 * (m.el.e_r[a] + m.el.e_r[bb] - d);
+    bed.contacts.body_a.push_back(m.el.e_body[a]);
+    bed.contacts.body_b.push_back(m.el.e_body[bb]);
+    bed.contacts.point.push_back(
+        {m.el.ex[a] + n[0] * ca, m.el.ey[a] + n[1] * ca, m.el.ez[a] + n[2] * ca});
     // The tangential part is orthogonal to n, so the normal part is (F.n) n.
     const double* f = m.pl.pair_f[p].data();
     const double fn = f[0] * n[0] + f[1] * n[1] + f[2] * n[2];
@@ -131,7 +132,7 @@ BedProduct Engine::snapshot() const {
   };
   for (std::size_t p = 0; p < m.fib.es_pairs.size(); ++p)
     if (m.fib.es_res[p].touch)
-      addSeg(m.e_body[m.fib.es_pairs[p].a], static_cast<std::size_t>(m.fib.es_pairs[p].s),
+      addSeg(m.el.e_body[m.fib.es_pairs[p].a], static_cast<std::size_t>(m.fib.es_pairs[p].s),
              m.fib.es_res[p].xb, m.fib.es_res[p]);
   for (std::size_t p = 0; p < m.fib.ss_pairs.size(); ++p)
     if (m.fib.ss_res[p].touch) {

@@ -19,18 +19,18 @@ void Engine::Impl::clearWallContact(std::size_t k) {
 inline void Engine::Impl::elementWallForce(std::size_t e, std::size_t w, double sf[3],
                                            double st[3]) {
   const std::size_t nw = wl.walls.size();
-  const std::int32_t i = e_body[e];
-  const double p[3] = {ex[e], ey[e], ez[e]};
+  const std::int32_t i = el.e_body[e];
+  const double p[3] = {el.ex[e], el.ey[e], el.ez[e]};
   const std::size_t k = e * nw + w;
   const WallState& W = wl.walls[w];
   WallContact c;
-  if (!wallContact(wl.wall_frames[w], p, e_r[e], c)) {
+  if (!wallContact(wl.wall_frames[w], p, el.e_r[e], c)) {
     clearWallContact(k);
     return;
   }
   wl.w_touch[k] = 1;
   // The wall is body b: n points from the element (a) to the wall.
-  const double ca = e_r[e] - c.overlap;
+  const double ca = el.e_r[e] - c.overlap;
   const double cp[3] = {p[0] + c.normal[0] * ca, p[1] + c.normal[1] * ca, p[2] + c.normal[2] * ca};
   const double arm[3] = {cp[0] - b.px[i], cp[1] - b.py[i], cp[2] - b.pz[i]};
   const double v[3] = {b.vx[i], b.vy[i], b.vz[i]}, w_body[3] = {b.wx[i], b.wy[i], b.wz[i]};
@@ -43,7 +43,7 @@ inline void Engine::Impl::elementWallForce(std::size_t e, std::size_t w, double 
   const double vrel[3] = {vw[0] - va[0], vw[1] - va[1], vw[2] - va[2]};
   double u[3] = {wl.w_ux[k], wl.w_uy[k], wl.w_uz[k]};
   const ContactForce f =
-      hertzMindlinForce(c.normal, c.overlap, vrel, e_r[e], b.mass[i],
+      hertzMindlinForce(c.normal, c.overlap, vrel, el.e_r[e], b.mass[i],
                         mats.pair(b.material[i], W.spec.material), dt, s.cohesion, u);
   wl.w_ux[k] = u[0], wl.w_uy[k] = u[1], wl.w_uz[k] = u[2];
   for (int d = 0; d < 3; ++d)
@@ -58,7 +58,8 @@ inline void Engine::Impl::elementWallForce(std::size_t e, std::size_t w, double 
   const MaterialPair& mp = mats.pair(b.material[i], W.spec.material);
   if (mp.rolling_friction > 0.0) {
     double ta[3] = {0, 0, 0}, tw[3] = {0, 0, 0};
-    addRollingTorque(mp.rolling_friction, e_r[e], f.elastic, c.normal, w_body, om.data(), ta, tw);
+    addRollingTorque(mp.rolling_friction, el.e_r[e], f.elastic, c.normal, w_body, om.data(), ta,
+                     tw);
     for (int d = 0; d < 3; ++d)
       st[d] += ta[d], wl.w_t[3 * k + d] += tw[d];
   }
@@ -77,7 +78,7 @@ bool Engine::Impl::wallNearStale() const {
 }
 
 void Engine::Impl::refreshWallNear() {
-  const std::size_t ne = e_body.size(), nw = wl.walls.size();
+  const std::size_t ne = el.e_body.size(), nw = wl.walls.size();
   std::uint64_t always = 0;
   for (std::size_t w = 0; w < nw && w < 64; ++w) {
     const auto& om = wl.walls[w].spec.angular_velocity;
@@ -93,17 +94,17 @@ void Engine::Impl::refreshWallNear() {
   }
   wl.e_wall_near.assign(ne, 0);
   forEach(ne, [&](std::size_t e) {
-    const double p[3] = {ex[e], ey[e], ez[e]};
+    const double p[3] = {el.ex[e], el.ey[e], el.ez[e]};
     std::uint64_t bits = always;
     WallContact c;
     for (std::size_t w = 0; w < nw && w < 64; ++w)
-      if (wallContact(wl.wall_frames[w], p, e_r[e] + skin, c)) bits |= std::uint64_t{1} << w;
+      if (wallContact(wl.wall_frames[w], p, el.e_r[e] + skin, c)) bits |= std::uint64_t{1} << w;
     wl.e_wall_near[e] = bits;
   });
   wl.wn_elem.clear(), wl.wn_wall.clear(), wl.wn_bodies.clear(), wl.wn_start.clear();
   for (std::size_t i = 0; i < b.size(); ++i) {
     const std::size_t before = wl.wn_elem.size();
-    const std::int32_t e0 = body_e_first[i], e1 = e0 + body_e_count[i];
+    const std::int32_t e0 = el.body_e_first[i], e1 = e0 + el.body_e_count[i];
     for (std::int32_t e = e0; e < e1; ++e)
       for (std::size_t w = 0; w < nw; ++w)
         if (w >= 64 || ((wl.e_wall_near[static_cast<std::size_t>(e)] >> w) & 1u)) {
