@@ -146,6 +146,7 @@ std::optional<NodeRecord> readNodeRecord(const fs::path& run_dir, const std::str
 void writeRunRecord(const fs::path& run_dir, const RunResult& r) {
   fs::create_directories(run_dir / "resume");
   std::string t = "# powderbed run record\nstatus\tok\n";
+  if (!r.commit.empty()) t += "commit\t" + r.commit + "\n";
   for (const auto& m : r.metrics)
     t += "metric\t" + metricLine(m) + "\n";
   for (const auto& [node, s] : r.wall_times)
@@ -161,7 +162,9 @@ std::optional<RunResult> readRunRecord(const fs::path& run_dir) {
   for (const auto& l : *lines) {
     const auto f = splitTabs(l);
     if (f[0] == "status" && f.size() == 2 && f[1] == "ok") continue;
-    if (f[0] == "metric") {
+    if (f[0] == "commit" && f.size() == 2) {
+      r.commit = f[1];
+    } else if (f[0] == "metric") {
       r.metrics.push_back(parseMetric(f, 1, p));
     } else if (f[0] == "wall" && f.size() == 3) {
       r.wall_times.emplace_back(f[1], parse(f[2], p));
@@ -181,6 +184,7 @@ std::string encodeResult(const RunResult& r) {
   for (char& c : msg)
     if (c == '\n' || c == '\t') c = ' ';
   t += "message\t" + msg + "\n";
+  if (!r.commit.empty()) t += "commit\t" + r.commit + "\n";
   for (const auto& m : r.metrics)
     t += "metric\t" + metricLine(m) + "\n";
   for (const auto& [node, s] : r.wall_times)
@@ -204,6 +208,8 @@ RunResult decodeResult(const std::string& text) {
       r.bad_input = f[2] == "1";
     } else if (f[0] == "message" && f.size() == 2) {
       r.message = f[1];
+    } else if (f[0] == "commit" && f.size() == 2) {
+      r.commit = f[1];
     } else if (f[0] == "metric") {
       r.metrics.push_back(parseMetric(f, 1, p));
     } else if (f[0] == "wall" && f.size() == 3) {

@@ -477,6 +477,7 @@ void runFinishers(const ModuleRegistry& registry, const RunOptions& options, boo
 RunResult runPipeline(const PipelineSpec& spec, const ModuleRegistry& registry,
                       const RunOptions& options) {
   RunResult result;
+  result.commit = commitString();
   if (options.resume) {
     // A run that finished in an earlier try is done; its files are as they were.
     try {
@@ -686,13 +687,14 @@ void writeSummary(const fs::path& run_dir, const std::vector<SweepCase>& cases,
           csv += buf;
         }
     }
-    // The case's wall time (its nodes', as each last ran) and the build that made it.
+    // The case's wall time (its nodes', as each last ran) and the build that finished it
+    // (a case finished in an earlier try keeps its own; empty where its record has none).
     double wall = 0.0;
     for (const auto& [node, s] : results[c]->wall_times)
       wall += s;
     char buf[32];
     std::snprintf(buf, sizeof buf, ",%.1f,", wall);
-    csv += buf + csvField(commitString()) + "\n";
+    csv += buf + csvField(results[c]->commit) + "\n";
   }
   writeFileAtomically(run_dir / "summary.csv", csv);
 }

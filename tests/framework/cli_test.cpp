@@ -272,10 +272,21 @@ TEST_F(Cli, ResumedSweepKeepsFinishedCasesAndEndsWithEveryCase) {
             kExitRunFailed);
   // Each try finishes one case and stops in the next one's t_stop.
   int tries = 1;
+  bool edited = false;
   for (; tries < 8; ++tries) {
     clearStopRequest();
     if (cli({"run", "--resume", dir.string(), "-j", "1", "--log-level", "off"}) == kExitOk) break;
+    // The first case's record names the build that finished it: as if another one had.
+    const fs::path record = dir / "case_000" / "resume" / "result.txt";
+    if (edited || !fs::exists(record)) continue;
+    std::string text = slurp(record);
+    const std::string mine = std::string("commit\t") + commitString() + "\n";
+    ASSERT_NE(text.find(mine), std::string::npos) << text;
+    text.replace(text.find(mine), mine.size(), "commit\tfeedc0de\n");
+    std::ofstream(record) << text;
+    edited = true;
   }
+  EXPECT_TRUE(edited);
   EXPECT_EQ(tries, 3);
   // Over all the tries every node of every case ran exactly once.
   std::map<std::string, int> runs;
@@ -285,6 +296,15 @@ TEST_F(Cli, ResumedSweepKeepsFinishedCasesAndEndsWithEveryCase) {
   const std::string summary = slurp(dir / "summary.csv");
   for (const char* row : {"\ncase_000,ok,2,1,2,", "\ncase_001,ok,3,1,3,", "\ncase_002,ok,4,1,4,"})
     EXPECT_NE(summary.find(row), std::string::npos) << summary;
+  // Each row names the build that finished its case, not the one that wrote the table.
+  const auto row = [&](const std::string& c) {
+    const auto at = summary.find("\n" + c + ",");
+    return summary.substr(at + 1, summary.find('\n', at + 1) - at - 1);
+  };
+  const std::string tail = std::string(",") + commitString();
+  EXPECT_EQ(row("case_000").substr(row("case_000").size() - 9), ",feedc0de") << summary;
+  for (const char* c : {"case_001", "case_002"})
+    EXPECT_EQ(row(c).substr(row(c).size() - tail.size()), tail) << summary;
 }
 
 // A folder a run is using (its lock held) is neither resumed nor cleared by --force.

@@ -57,6 +57,9 @@ struct RunResult {
   std::vector<std::pair<std::string, double>> wall_times;  // node path, seconds
   /// A failure that is the input's fault (a damaged checkpoint): exit code 2, not 1.
   bool bad_input = false;
+  /// The build that made it (commitString()); a run finished in an earlier try keeps its
+  /// own. Empty: not recorded (records written before it was).
+  std::string commit;
 };
 
 struct RunOptions {
