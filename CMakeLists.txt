@@ -79,6 +79,7 @@ endif()
 add_subdirectory(framework)
 add_subdirectory(modules)
 add_subdirectory(viewers)
+add_subdirectory(app)
 add_subdirectory(bench)
 
 option(POWDERBED_FUZZ "Build the libFuzzer targets (clang; fuzz/run.sh)" OFF)

@@ -22,30 +22,3 @@ if(POWDERBED_WITH_OPENVDB)
     message(STATUS "powderbed: export is off: it needs VTK and HDF5")
   endif()
 endif()
-
-# The application: registers every built-in module, then hands over to the framework CLI.
-add_library(powderbed_modules builtin_modules.cpp)
-add_library(powderbed::modules ALIAS powderbed_modules)
-target_include_directories(powderbed_modules PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(powderbed_modules
-  PUBLIC powderbed::framework
-  PRIVATE powderbed::generator powderbed::lattice powderbed::packing_density powderbed::particle_io
-          powderbed_warnings)
-if(TARGET powderbed::dem)
-  target_link_libraries(powderbed_modules PRIVATE powderbed::dem powderbed::bed_io powderbed::spread powderbed::aor)
-  target_compile_definitions(powderbed_modules PRIVATE POWDERBED_HAVE_DEM=1)
-endif()
-if(TARGET powderbed::vdb_analyser)
-  target_link_libraries(powderbed_modules PRIVATE powderbed::vdb_analyser)
-  target_compile_definitions(powderbed_modules PRIVATE POWDERBED_HAVE_OPENVDB=1)
-endif()
-if(TARGET powderbed::export)
-  # powderbed_viewer (viewers/, added after this folder) comes with the renderer.
-  target_link_libraries(powderbed_modules PRIVATE powderbed::export powderbed::render powderbed_viewer)
-  target_include_directories(powderbed_modules PRIVATE ${PROJECT_SOURCE_DIR}/viewers)
-  target_compile_definitions(powderbed_modules PRIVATE POWDERBED_HAVE_EXPORT=1)
-endif()
-
-add_executable(powderbed powderbed_main.cpp)
-target_link_libraries(powderbed PRIVATE powderbed::modules powderbed_warnings)
-set_target_properties(powderbed PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
