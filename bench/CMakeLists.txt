@@ -1,6 +1,7 @@
 # Benchmarks print figures; they are not tests and ctest does not run them.
 add_executable(dem_bench dem_bench.cpp)
 target_link_libraries(dem_bench PRIVATE powderbed::dem_engine powderbed::modules powderbed::particle_io
+  powderbed::bed_io
   powderbed_warnings)
 target_compile_definitions(dem_bench PRIVATE POWDERBED_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(dem_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -10,6 +10,9 @@ target_link_libraries(powderbed_test_support PUBLIC powderbed::framework GTest::
 function(powderbed_add_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE powderbed_test_support GTest::gtest_main powderbed_warnings)
+  # Tests see a module's private headers too (modules/<name>/*.hpp); everything else sees
+  # only its public ones (modules/<name>/include/<name>/).
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/modules)
   target_compile_definitions(${name} PRIVATE
     POWDERBED_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     POWDERBED_BINARY_DIR="${PROJECT_BINARY_DIR}")

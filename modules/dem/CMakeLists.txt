@@ -13,7 +13,7 @@ add_library(powderbed_dem_engine
   time_step_params.cpp
   walls.cpp)
 add_library(powderbed::dem_engine ALIAS powderbed_dem_engine)
-target_include_directories(powderbed_dem_engine PUBLIC ${PROJECT_SOURCE_DIR}/modules)
+target_include_directories(powderbed_dem_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(powderbed_dem_engine PUBLIC powderbed::framework PRIVATE OpenMP::OpenMP_CXX powderbed_warnings)
 # -fno-math-errno: sqrt without the errno branch (results are unchanged: no input is negative).
 target_compile_options(powderbed_dem_engine PRIVATE -O3 -fno-math-errno)

@@ -15,7 +15,7 @@
 #include <limits>
 #include <sstream>
 
-#include "dem/engine_impl.hpp"
+#include "engine_impl.hpp"
 
 namespace powderbed::dem {
 

@@ -16,14 +16,14 @@
 #include <sstream>
 #include <vector>
 
-#include "dem/contact_frame.hpp"
+#include "contact_frame.hpp"
 #include "dem/engine.hpp"
-#include "dem/fibre_bond.hpp"
-#include "dem/hertz_mindlin.hpp"
-#include "dem/rigid_rotation.hpp"
-#include "dem/thread_team.hpp"
-#include "dem/wall_geometry.hpp"
+#include "fibre_bond.hpp"
+#include "hertz_mindlin.hpp"
 #include "powderbed/geometry.hpp"
+#include "rigid_rotation.hpp"
+#include "thread_team.hpp"
+#include "wall_geometry.hpp"
 
 namespace powderbed::dem {
 

@@ -3,7 +3,7 @@
 // time step, or else carried over as contact history by keys.
 #include <algorithm>
 
-#include "dem/engine_impl.hpp"
+#include "engine_impl.hpp"
 
 namespace powderbed::dem {
 

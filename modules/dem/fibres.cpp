@@ -1,7 +1,7 @@
 // Flexible fibres (docs/dem-engine.md "Flexible fibres"): bonds between nodes (Eqs. 9, 12;
 // fibre_bond.hpp) and segment contacts through virtual spheres (Eqs. 10-11), found on a
 // hash grid at every neighbour rebuild.
-#include "dem/engine_impl.hpp"
+#include "engine_impl.hpp"
 
 namespace powderbed::dem {
 

@@ -1,6 +1,6 @@
 // The integrator: velocity Verlet (half kick, drift, forces, half kick); clumps carry
 // world angular momentum and turn by the free-rotation update (rigid_rotation.hpp).
-#include "dem/engine_impl.hpp"
+#include "engine_impl.hpp"
 
 namespace powderbed::dem {
 

@@ -1,7 +1,7 @@
 // Neighbour search (docs/dem-engine.md): contact spheres ("elements") per body, the
 // spatial re-sort, a multi-level cell grid into a Verlet list with a skin, the contact
 // history carried across rebuilds, and the cut of the pair list into thread blocks.
-#include "dem/engine_impl.hpp"
+#include "engine_impl.hpp"
 
 namespace powderbed::dem {
 

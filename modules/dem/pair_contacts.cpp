@@ -1,6 +1,6 @@
 // Pair contacts: Hertz-Mindlin-DMT forces per Verlet pair (hertz_mindlin.hpp) and the
 // per-body gather in pair order that makes every thread count give the same bits.
-#include "dem/engine_impl.hpp"
+#include "engine_impl.hpp"
 
 namespace powderbed::dem {
 

@@ -1,6 +1,6 @@
 // What the engine reports of its state: kinetic energy, contacts, the coordination
 // number (Eq. 19) and the bed snapshot (bodies, contacts, walls) as a framework product.
-#include "dem/engine_impl.hpp"
+#include "engine_impl.hpp"
 
 namespace powderbed::dem {
 

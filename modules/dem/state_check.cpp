@@ -1,6 +1,6 @@
 // The state check after every step: NaN or a runaway speed stops the run with the body,
 // the step and the likely cause; the last good state is kept every 1,000 steps.
-#include "dem/engine_impl.hpp"
+#include "engine_impl.hpp"
 
 namespace powderbed::dem {
 

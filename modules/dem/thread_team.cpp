@@ -1,4 +1,4 @@
-#include "dem/thread_team.hpp"
+#include "thread_team.hpp"
 
 #include <algorithm>
 

@@ -6,7 +6,7 @@
 #include <stdexcept>
 
 #include "dem/engine.hpp"
-#include "dem/rigid_rotation.hpp"
+#include "rigid_rotation.hpp"
 
 namespace powderbed::dem {
 

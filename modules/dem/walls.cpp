@@ -1,6 +1,6 @@
 // Walls: planes, boxes and cylinders with prescribed motion (wall_geometry.hpp), their
 // contact history per (element, wall), and the loads on them.
-#include "dem/engine_impl.hpp"
+#include "engine_impl.hpp"
 
 namespace powderbed::dem {
 

@@ -9,12 +9,12 @@
 #include <sstream>
 
 #include "generator/generator.hpp"
-#include "generator/placement.hpp"
-#include "generator/shape_library.hpp"
-#include "generator/size_distribution.hpp"
+#include "placement.hpp"
 #include "powderbed/interrupt.hpp"
 #include "powderbed/mass_properties.hpp"
 #include "powderbed/output_file.hpp"
+#include "shape_library.hpp"
+#include "size_distribution.hpp"
 
 namespace powderbed {
 

@@ -1,4 +1,4 @@
-#include "generator/placement.hpp"
+#include "placement.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "generator/shape_library.hpp"
+#include "shape_library.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>

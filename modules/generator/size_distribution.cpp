@@ -1,4 +1,4 @@
-#include "generator/size_distribution.hpp"
+#include "size_distribution.hpp"
 
 #include <cstdio>
 #include <fstream>

@@ -1,4 +1,4 @@
 add_library(powderbed_packing_density packing_density.cpp)
 add_library(powderbed::packing_density ALIAS powderbed_packing_density)
-target_include_directories(powderbed_packing_density PUBLIC ${PROJECT_SOURCE_DIR}/modules)
+target_include_directories(powderbed_packing_density PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(powderbed_packing_density PUBLIC powderbed::framework PRIVATE powderbed_warnings)

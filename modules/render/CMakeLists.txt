@@ -2,7 +2,7 @@
 add_library(powderbed_render display.cpp bed_view.cpp charts.cpp report.cpp report_html.cpp
   calibration_report.cpp web_view.cpp animation.cpp render_module.cpp)
 add_library(powderbed::render ALIAS powderbed_render)
-target_include_directories(powderbed_render PUBLIC ${PROJECT_SOURCE_DIR}/modules)
+target_include_directories(powderbed_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(powderbed_render
   PUBLIC powderbed::framework VTK::ChartsCore VTK::CommonCore
   PRIVATE powderbed::vdb_analyser powderbed::bed_io yaml-cpp

@@ -45,7 +45,7 @@
 #include <vtkTubeFilter.h>
 #include <vtkWindowToImageFilter.h>
 
-#include "render/charts.hpp"
+#include "charts.hpp"
 #include "render/display.hpp"
 #include "vdb_analyser/bed_grids.hpp"
 

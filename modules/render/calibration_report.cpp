@@ -8,9 +8,9 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "render/charts.hpp"
+#include "charts.hpp"
 #include "render/report.hpp"
-#include "render/report_html.hpp"
+#include "report_html.hpp"
 
 #include "powderbed/output_file.hpp"
 

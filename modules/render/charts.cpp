@@ -1,4 +1,4 @@
-#include "render/charts.hpp"
+#include "charts.hpp"
 
 #include <stdexcept>
 

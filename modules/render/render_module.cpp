@@ -11,12 +11,12 @@
 #include <sstream>
 
 #include "bed_io/bed_io.hpp"
+#include "charts.hpp"
 #include "render/animation.hpp"
 #include "render/bed_view.hpp"
-#include "render/charts.hpp"
 #include "render/report.hpp"
-#include "render/web_view.hpp"
 #include "vdb_analyser/bed_grids.hpp"
+#include "web_view.hpp"
 
 namespace powderbed {
 

@@ -13,9 +13,9 @@
 #include <vtkVersion.h>
 #include <yaml-cpp/yaml.h>
 
-#include "render/charts.hpp"
-#include "render/report_html.hpp"
-#include "render/web_view.hpp"
+#include "charts.hpp"
+#include "report_html.hpp"
+#include "web_view.hpp"
 
 #include "powderbed/module.hpp"
 #include "powderbed/output_file.hpp"

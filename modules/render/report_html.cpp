@@ -1,4 +1,4 @@
-#include "render/report_html.hpp"
+#include "report_html.hpp"
 
 #include <algorithm>
 #include <cstdlib>

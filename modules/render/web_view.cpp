@@ -1,4 +1,4 @@
-#include "render/web_view.hpp"
+#include "web_view.hpp"
 
 #include <cmath>
 #include <cstring>
@@ -7,7 +7,7 @@
 #include "vdb_analyser/voxel_bed.hpp"
 
 #include "powderbed/output_file.hpp"
-#include "render/report_html.hpp"
+#include "report_html.hpp"
 
 namespace powderbed::render {
 

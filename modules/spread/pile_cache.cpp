@@ -1,4 +1,4 @@
-#include "spread/pile_cache.hpp"
+#include "pile_cache.hpp"
 
 #include "powderbed/output_file.hpp"
 

@@ -9,8 +9,8 @@
 #include "dem/settle_rule.hpp"
 #include "dem/step_driver.hpp"
 #include "dem/time_step_params.hpp"
+#include "pile_cache.hpp"
 #include "powderbed/interrupt.hpp"
-#include "spread/pile_cache.hpp"
 #include "spread/spread.hpp"
 
 namespace powderbed {
