@@ -11,7 +11,7 @@
 #include "spread/spread.hpp"
 #endif
 #ifdef POWDERBED_HAVE_OPENVDB
-#include "vdb_analyser/analyser.hpp"
+#include "bed_analyser/bed_analyser.hpp"
 #endif
 #ifdef POWDERBED_HAVE_EXPORT
 #include "bed_viewer.hpp"

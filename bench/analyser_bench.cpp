@@ -10,9 +10,9 @@
 #include <cstdio>
 #include <random>
 
+#include "bed_analyser/bed_analysis.hpp"
+#include "bed_analyser/voxel_bed.hpp"
 #include "powderbed/mass_properties.hpp"
-#include "vdb_analyser/bed_analysis.hpp"
-#include "vdb_analyser/voxel_bed.hpp"
 
 int main() {
   using namespace powderbed;

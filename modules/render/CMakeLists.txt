@@ -5,7 +5,7 @@ add_library(powderbed::render ALIAS powderbed_render)
 target_include_directories(powderbed_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(powderbed_render
   PUBLIC powderbed::framework VTK::ChartsCore VTK::CommonCore
-  PRIVATE powderbed::vdb_analyser powderbed::bed_io yaml-cpp
+  PRIVATE powderbed::bed_analyser powderbed::bed_io yaml-cpp
     VTK::CommonDataModel VTK::CommonColor VTK::IOCore VTK::IOImage VTK::FiltersSources VTK::FiltersCore
     VTK::FiltersGeneral VTK::RenderingCore VTK::RenderingOpenGL2 VTK::RenderingFreeType
     VTK::RenderingAnnotation VTK::InteractionStyle VTK::ViewsContext2D

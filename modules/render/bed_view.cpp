@@ -45,9 +45,9 @@
 #include <vtkTubeFilter.h>
 #include <vtkWindowToImageFilter.h>
 
+#include "bed_analyser/bed_grids.hpp"
 #include "charts.hpp"
 #include "render/display.hpp"
-#include "vdb_analyser/bed_grids.hpp"
 
 namespace powderbed::render {
 

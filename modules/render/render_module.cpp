@@ -10,12 +10,12 @@
 #include <iostream>
 #include <sstream>
 
+#include "bed_analyser/bed_grids.hpp"
 #include "bed_io/bed_io.hpp"
 #include "charts.hpp"
 #include "render/animation.hpp"
 #include "render/bed_view.hpp"
 #include "render/report.hpp"
-#include "vdb_analyser/bed_grids.hpp"
 #include "web_view.hpp"
 
 namespace powderbed {

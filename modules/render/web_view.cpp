@@ -4,7 +4,7 @@
 #include <cstring>
 #include <vector>
 
-#include "vdb_analyser/voxel_bed.hpp"
+#include "bed_analyser/voxel_bed.hpp"
 
 #include "powderbed/output_file.hpp"
 #include "report_html.hpp"

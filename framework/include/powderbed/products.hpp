@@ -101,7 +101,7 @@ struct ImagesProduct final : Product {
 
 /// A voxel grid written by an analyser. The grids are OpenVDB grids, which framework
 /// headers must not include: declared here, defined by the analyser
-/// (vdb_analyser/bed_grids.hpp), which the modules that read them include.
+/// (bed_analyser/bed_grids.hpp), which the modules that read them include.
 struct VoxelGridProduct final : Product {
   std::string file;
   double voxel_size = 0.0;  // m

@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "bed_analyser/bed_grids.hpp"
 #include "powderbed/module.hpp"
-#include "vdb_analyser/bed_grids.hpp"
 
 namespace powderbed {
 

@@ -1,4 +1,4 @@
-#include "vdb_analyser/voxel_bed.hpp"
+#include "bed_analyser/voxel_bed.hpp"
 
 #include "powderbed/mass_properties.hpp"
 
@@ -32,7 +32,6 @@ double signedDistance(const SolidPrimitive& s, const std::array<double, 3>& p) {
 namespace {
 
 constexpr double kUm = 1e6;
-
 
 }  // namespace
 

@@ -5,8 +5,8 @@
 
 #include <vector>
 
-#include "vdb_analyser/bed_analysis.hpp"
-#include "vdb_analyser/voxel_bed.hpp"
+#include "bed_analyser/bed_analysis.hpp"
+#include "bed_analyser/voxel_bed.hpp"
 
 namespace powderbed::vdb {
 

@@ -7,11 +7,11 @@
 #include <cstdio>
 #include <fstream>
 
+#include "bed_analyser/bed_analyser.hpp"
+#include "bed_analyser/bed_analysis.hpp"
+#include "bed_analyser/bed_grids.hpp"
 #include "powderbed/module.hpp"
 #include "powderbed/output_file.hpp"
-#include "vdb_analyser/analyser.hpp"
-#include "vdb_analyser/bed_analysis.hpp"
-#include "vdb_analyser/bed_grids.hpp"
 
 namespace powderbed {
 

@@ -1,4 +1,4 @@
-#include "vdb_analyser/bed_analysis.hpp"
+#include "bed_analyser/bed_analysis.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-// The `bed_analyser` module. The grids it hands on are in vdb_analyser/bed_grids.hpp.
+// The `bed_analyser` module. The grids it hands on are in bed_analyser/bed_grids.hpp.
 #pragma once
 
 #include "powderbed/module.hpp"

@@ -9,9 +9,9 @@
 
 #include <tbb/task_arena.h>
 
+#include "bed_analyser/bed_analysis.hpp"
+#include "bed_analyser/voxel_bed.hpp"
 #include "lattice/lattice.hpp"
-#include "vdb_analyser/bed_analysis.hpp"
-#include "vdb_analyser/voxel_bed.hpp"
 
 namespace powderbed::vdb {
 namespace {

@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
+#include "bed_analyser/voxel_bed.hpp"
 #include "powderbed/materials.hpp"
 #include "powderbed/products.hpp"
-#include "vdb_analyser/voxel_bed.hpp"
 
 namespace powderbed::vdb {
 
