@@ -402,22 +402,26 @@ RunContext::Shared sharedFor(const PipelineSpec& spec, const RunOptions& options
   return shared;
 }
 
-// Runs `body`, turning what it throws into `result`'s status and message: a stop,
-// a damaged checkpoint or record (bad input), a failure. A ConfigError is bad input
-// where `config_errors`, and goes on to the caller otherwise.
+// Runs `body`, recording in `result` how it ended: interrupted; bad input, which is a
+// ConfigError only the run could see (file:line:key), a damaged checkpoint or record
+// (with the hint to run the unfinished nodes from their start instead) or an iteration
+// apart's bad input, said in full by it; or a failure.
 template <class F>
-void recordFailure(RunResult& result, F&& body, bool config_errors = false) {
+void recordFailure(RunResult& result, F&& body) {
   try {
     body();
   } catch (const Interrupted& i) {
     result.status = RunResult::Status::kInterrupted;
     result.message = std::string("interrupted ") + (i.where ? i.where : "");
-  } catch (const CheckpointError& e) {
+  } catch (const BadInputApart& e) {
     result.status = RunResult::Status::kFailed;
     result.bad_input = true;
     result.message = e.what();
+  } catch (const CheckpointError& e) {
+    result.status = RunResult::Status::kFailed;
+    result.bad_input = true;
+    result.message = std::string(e.what()) + kRestartHint;
   } catch (const ConfigError& e) {
-    if (!config_errors) throw;
     result.status = RunResult::Status::kFailed;
     result.bad_input = true;
     result.message = e.what();
@@ -504,24 +508,9 @@ RunResult runPipeline(const PipelineSpec& spec, const ModuleRegistry& registry,
   MetricsSink sink;
   Executor ex{spec, registry, sharedFor(spec, options, sink, materials), result, options};
   Frame top{&spec.nodes, nullptr, nullptr, {}, nullptr};
-  // An input only the run could see (a ConfigError from a node: file:line:key) is bad
-  // input, as a damaged checkpoint is; metrics.json keeps what ran before it.
-  bool said_in_full = false;
-  recordFailure(
-      result,
-      [&] {
-        try {
-          ex.runFrame(top, scope, options.run_dir, "", -1);
-        } catch (const ConfigError&) {
-          said_in_full = true;
-          throw;
-        } catch (const BadInputApart&) {
-          said_in_full = true;
-          throw;
-        }
-      },
-      /*config_errors=*/true);
-  if (result.bad_input && !said_in_full) result.message += kRestartHint;
+  // Bad input only the run could see is said as recordFailure() says it; metrics.json
+  // keeps what ran before it.
+  recordFailure(result, [&] { ex.runFrame(top, scope, options.run_dir, "", -1); });
   result.metrics = sink.snapshot();
   try {
     writeFileAtomically(options.run_dir / "metrics.json", metricsJson(spec, result).dump() + "\n");
@@ -599,45 +588,35 @@ const NodeSpec* firstIndependentRepeat(const PipelineSpec& spec, const ModuleReg
 RunResult runRepeatIteration(const PipelineSpec& spec, const ModuleRegistry& registry,
                              const RunOptions& options, const std::string& repeat, long long k) {
   RunResult result;
-  bool config_error = false;
-  recordFailure(
-      result,
-      [&] {
-        try {
-          const NodeSpec* n = topNode(spec, repeat);
-          if (!n || !independentRepeat(*n, spec, registry))
-            throw std::runtime_error("'" + repeat + "' is not a repeat whose iterations run apart");
-          std::vector<Diagnostic> errors;
-          MaterialTable materials = buildMaterials(spec, errors);
-          const VariableScope scope = pipelineVariables(spec, errors);
-          const long long count = repeatCount(*n, scope, errors);
-          if (!errors.empty()) throw ConfigError(errors);
-          RunOptions local = options;
-          local.iteration_farm = nullptr;
-          MetricsSink sink;
-          Executor ex{spec, registry, sharedFor(spec, local, sink, materials), result, local};
-          Frame top{&spec.nodes, nullptr, nullptr, {}, nullptr};
-          // What the iteration reads outside the repeat, as the nodes' records saved it.
-          ex.restoring_inputs = true;
-          for (const std::string& name : outerNodesRead(*n)) {
-            const NodeSpec* o = topNode(spec, name);
-            if (!ex.restore(*o, *registry.find(o->module), top, o->name))
-              throw CheckpointError("node '" + name + "', which repeat '" + repeat +
-                                    "' reads, has no resume record in " + options.run_dir.string());
-          }
-          ex.restoring_inputs = false;
-          PortMap inputs;
-          for (const auto& in : n->inputs)
-            inputs[in.first] = ex.lookup(in.second, top);
-          ex.runIteration(*n, top, scope, options.run_dir, inputs, k, count);
-        } catch (const ConfigError&) {
-          config_error = true;
-          throw;
-        }
-      },
-      /*config_errors=*/true);
-  // Rank 0 says this message as it is (BadInputApart): the hint goes with it here.
-  if (result.bad_input && !config_error) result.message += kRestartHint;
+  recordFailure(result, [&] {
+    const NodeSpec* n = topNode(spec, repeat);
+    if (!n || !independentRepeat(*n, spec, registry))
+      throw std::runtime_error("'" + repeat + "' is not a repeat whose iterations run apart");
+    std::vector<Diagnostic> errors;
+    MaterialTable materials = buildMaterials(spec, errors);
+    const VariableScope scope = pipelineVariables(spec, errors);
+    const long long count = repeatCount(*n, scope, errors);
+    if (!errors.empty()) throw ConfigError(errors);
+    RunOptions local = options;
+    local.iteration_farm = nullptr;
+    MetricsSink sink;
+    Executor ex{spec, registry, sharedFor(spec, local, sink, materials), result, local};
+    Frame top{&spec.nodes, nullptr, nullptr, {}, nullptr};
+    // What the iteration reads outside the repeat, as the nodes' records saved it.
+    ex.restoring_inputs = true;
+    for (const std::string& name : outerNodesRead(*n)) {
+      const NodeSpec* o = topNode(spec, name);
+      if (!ex.restore(*o, *registry.find(o->module), top, o->name))
+        throw CheckpointError("node '" + name + "', which repeat '" + repeat +
+                              "' reads, has no resume record in " + options.run_dir.string());
+    }
+    ex.restoring_inputs = false;
+    PortMap inputs;
+    for (const auto& in : n->inputs)
+      inputs[in.first] = ex.lookup(in.second, top);
+    ex.runIteration(*n, top, scope, options.run_dir, inputs, k, count);
+  });
+  // Rank 0 says this message as it is (BadInputApart), the hint included where it belongs.
   result.metrics.clear();
   result.wall_times.clear();
   return result;

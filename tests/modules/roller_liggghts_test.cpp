@@ -25,7 +25,8 @@ namespace {
 const std::string kCase = std::string(POWDERBED_SOURCE_DIR) + "/validation/liggghts/roller_spheres";
 const std::string kBinary = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
 
-YAML::Node runPipeline(const std::string& file, const std::string& out) {
+// Runs a pipeline file through the binary; its metrics.
+YAML::Node runBinary(const std::string& file, const std::string& out) {
   const int rc =
       std::system((kBinary + " run " + file + " --out " + out + " --log-level warn").c_str());
   EXPECT_EQ(WEXITSTATUS(rc), 0) << file;
@@ -151,8 +152,7 @@ std::map<std::string, double> seedScatter() {
 // LIGGGHTS value within 1.4 standard deviations of this code's mean over the seeds.
 TEST(Spread, RollerPassMatchesLiggghts) {
   powderbed::testing::TempDir tmp("roller_liggghts");
-  const YAML::Node ours =
-      runPipeline(kCase + "/roller_spheres.yaml", (tmp.path() / "ours").string());
+  const YAML::Node ours = runBinary(kCase + "/roller_spheres.yaml", (tmp.path() / "ours").string());
 
   MaterialTable mats;
   const BedProduct our_bed =
@@ -171,7 +171,7 @@ TEST(Spread, RollerPassMatchesLiggghts) {
   measure["nodes"]["analyse"]["inputs"]["bed"] = "liggghts.bed";
   std::ofstream((tmp.path() / "measure.yaml").string()) << measure;
   const YAML::Node lig =
-      runPipeline((tmp.path() / "measure.yaml").string(), (tmp.path() / "lig").string());
+      runBinary((tmp.path() / "measure.yaml").string(), (tmp.path() / "lig").string());
   const auto ref = referenceMetrics();
   const auto sd = seedScatter();
 
