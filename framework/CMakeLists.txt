@@ -18,6 +18,7 @@ add_library(powderbed_framework
   src/module.cpp
   src/mpi_sweep.cpp
   src/params.cpp
+  src/param_table.cpp
   src/pipeline.cpp
   src/output_file.cpp
   src/product_codecs.cpp

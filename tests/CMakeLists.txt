@@ -24,6 +24,7 @@ powderbed_add_test(framework_tests
   framework/expression_test.cpp
   framework/config_test.cpp
   framework/params_test.cpp
+  framework/param_table_test.cpp
   framework/bodies_test.cpp
   framework/materials_test.cpp
   framework/geometry_test.cpp

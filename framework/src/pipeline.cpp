@@ -1,5 +1,7 @@
 #include "powderbed/pipeline.hpp"
 
+#include "powderbed/param_table.hpp"
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -505,6 +507,84 @@ std::vector<SweepCase> expandSweep(const PipelineSpec& spec) {
   return cases;
 }
 
+namespace {
+
+// One entry of `materials:` as its config gives it: a preset's values, or none, overridden
+// by the values given; the properties neither gives are `missing`.
+struct MaterialInput {
+  Material mat;
+  bool has_preset = false;
+  std::vector<std::string> missing;
+  bool surface_energy_given = false, hamaker_given = false;
+};
+
+ParamTable<MaterialInput> materialTable() {
+  using M = MaterialInput;
+  // A property every material needs: from the preset unless given.
+  auto needed = [](double Material::*field) {
+    return [field](M& m, const Params& p, const std::string& name) {
+      if (p.isSet(name))
+        m.mat.*field = p.real(name);
+      else if (!m.has_preset)
+        m.missing.push_back(name);
+    };
+  };
+  auto extra = [](double Material::*field, bool M::*given) {
+    return [field, given](M& m, const Params& p, const std::string& name) {
+      m.*given = p.isSet(name);
+      if (m.*given) m.mat.*field = p.real(name);
+    };
+  };
+  ParamTable<M> t;
+  t.addWith(
+      param::choice("preset", materialPresetNames(), "start from this Table 1 material").optional(),
+      [](M& m, const Params& p, const std::string& name) {
+        m.has_preset = p.isSet(name);
+        if (m.has_preset) m.mat = *materialPreset(p.string(name));
+      });
+  t.addWith(param::real("density", UnitKind::kDensity, "density rho").positive().optional(),
+            needed(&Material::density));
+  t.addWith(
+      param::real("youngs_modulus", UnitKind::kPressure, "Young's modulus E").positive().optional(),
+      needed(&Material::youngs_modulus));
+  t.addWith(param::real("poisson_ratio", UnitKind::kDimensionless, "Poisson ratio nu")
+                .min(-1.0, true)
+                .max(0.5, true)
+                .optional(),
+            needed(&Material::poisson_ratio));
+  t.addWith(param::real("restitution", UnitKind::kDimensionless, "coefficient of restitution")
+                .min(0.0, true)
+                .max(1.0)
+                .optional(),
+            needed(&Material::restitution));
+  t.addWith(param::real("friction", UnitKind::kDimensionless, "coefficient of friction")
+                .nonNegative()
+                .optional(),
+            needed(&Material::friction));
+  t.addWith(param::real("surface_energy", UnitKind::kSurfaceEnergy, "surface energy density gamma")
+                .nonNegative()
+                .optional(),
+            extra(&Material::surface_energy, &M::surface_energy_given));
+  t.addWith(
+      param::real("hamaker_constant", UnitKind::kEnergy, "Hamaker constant A (gamma from Eq. 13)")
+          .positive()
+          .optional(),
+      [](M& m, const Params& p, const std::string& name) {
+        m.hamaker_given = p.isSet(name);
+        if (m.hamaker_given) m.mat.hamaker = p.real(name);
+      });
+  t.addWith(param::real("rolling_friction", UnitKind::kDimensionless,
+                        "rolling resistance mu_r (constant directional torque; not in the spec: 0)")
+                .nonNegative()
+                .optional(),
+            [](M& m, const Params& p, const std::string& name) {
+              if (p.isSet(name)) m.mat.rolling_friction = p.real(name);
+            });
+  return t;
+}
+
+}  // namespace
+
 MaterialTable buildMaterials(const PipelineSpec& spec, std::vector<Diagnostic>& errors) {
   MaterialTable table;
   for (const auto& name : materialPresetNames())
@@ -519,42 +599,15 @@ MaterialTable buildMaterials(const PipelineSpec& spec, std::vector<Diagnostic>& 
   // variables' own problems are reported where they are evaluated, not here again.
   std::vector<Diagnostic> variable_errors;
   const VariableScope scope = pipelineVariables(spec, variable_errors);
-  std::vector<std::string> presets = materialPresetNames();
-  const std::vector<ParamSpec> specs = {
-      param::choice("preset", presets, "start from this Table 1 material").optional(),
-      param::real("density", UnitKind::kDensity, "density rho").positive().optional(),
-      param::real("youngs_modulus", UnitKind::kPressure, "Young's modulus E").positive().optional(),
-      param::real("poisson_ratio", UnitKind::kDimensionless, "Poisson ratio nu")
-          .min(-1.0, true)
-          .max(0.5, true)
-          .optional(),
-      param::real("restitution", UnitKind::kDimensionless, "coefficient of restitution")
-          .min(0.0, true)
-          .max(1.0)
-          .optional(),
-      param::real("friction", UnitKind::kDimensionless, "coefficient of friction")
-          .nonNegative()
-          .optional(),
-      param::real("surface_energy", UnitKind::kSurfaceEnergy, "surface energy density gamma")
-          .nonNegative()
-          .optional(),
-      param::real("hamaker_constant", UnitKind::kEnergy, "Hamaker constant A (gamma from Eq. 13)")
-          .positive()
-          .optional(),
-      param::real("rolling_friction", UnitKind::kDimensionless,
-                  "rolling resistance mu_r (constant directional torque; not in the spec: 0)")
-          .nonNegative()
-          .optional(),
-  };
+  const ParamTable<MaterialInput> fields = materialTable();
   for (const auto& e : m.entries()) {
     const std::string where = "materials." + e.key;
     const std::size_t before = errors.size();
-    Params p = resolveParams(specs, &e.value, scope, where, e.key_mark, errors);
+    Params p = resolveParams(fields.specs(), &e.value, scope, where, e.key_mark, errors);
     if (errors.size() != before) continue;
-    Material mat;
-    const bool has_preset = p.isSet("preset");
+    const MaterialInput in = fields.read(p);
     const bool redefines_preset = materialPreset(e.key).has_value();
-    if (redefines_preset && !has_preset) {
+    if (redefines_preset && !in.has_preset) {
       errors.push_back({e.key_mark, where, "",
                         "'" + e.key +
                             "' is a Table 1 preset; to change it, add "
@@ -562,31 +615,13 @@ MaterialTable buildMaterials(const PipelineSpec& spec, std::vector<Diagnostic>& 
                             e.key + "' or pick a new name"});
       continue;
     }
-    if (has_preset) {
-      mat = *materialPreset(p.string("preset"));
-    }
+    Material mat = in.mat;
     mat.name = e.key;
-    auto take = [&](const char* key, double& field) {
-      if (p.isSet(key)) {
-        field = p.real(key);
-      } else if (!has_preset) {
-        errors.push_back({e.value.mark(), where, key, "missing (give it, or a 'preset')"});
-      }
-    };
-    take("density", mat.density);
-    take("youngs_modulus", mat.youngs_modulus);
-    take("poisson_ratio", mat.poisson_ratio);
-    take("restitution", mat.restitution);
-    take("friction", mat.friction);
-    if (p.isSet("surface_energy")) mat.surface_energy = p.real("surface_energy");
-    if (p.isSet("rolling_friction")) mat.rolling_friction = p.real("rolling_friction");
-    if (p.isSet("hamaker_constant")) {
-      if (p.isSet("surface_energy")) {
-        errors.push_back({p.markOf("hamaker_constant"), where, "hamaker_constant",
-                          "give surface_energy or hamaker_constant, not both"});
-      }
-      mat.hamaker = p.real("hamaker_constant");
-    }
+    for (const std::string& key : in.missing)
+      errors.push_back({e.value.mark(), where, key, "missing (give it, or a 'preset')"});
+    if (in.hamaker_given && in.surface_energy_given)
+      errors.push_back({p.markOf("hamaker_constant"), where, "hamaker_constant",
+                        "give surface_energy or hamaker_constant, not both"});
     if (errors.size() != before) continue;
     try {
       if (redefines_preset) {

@@ -12,6 +12,7 @@
 #include "powderbed/body_primitives.hpp"
 #include "powderbed/interrupt.hpp"
 #include "powderbed/output_file.hpp"
+#include "powderbed/param_table.hpp"
 
 namespace powderbed {
 
@@ -350,57 +351,56 @@ void registerAorModule(ModuleRegistry& registry) {
                true,
                "the powder, inside the tube (axis: the z axis, from z = 0 up)"}};
   m.outputs = {{"bed", {product::kBed}, true, "the pile"}};
-  const auto settle = dem::settleParams("50 ms"), step = dem::timeStepParams();
-  m.params = {
-      dem::checkpointIntervalParam(),
-      param::real("tube_radius", UnitKind::kLength, "inner radius of the tube").positive(),
-      param::real("plate_radius", UnitKind::kLength, "radius of the circular plate").positive(),
-      param::real("lift_speed", UnitKind::kVelocity, "speed the tube is lifted at")
-          .def("10 mm/s")
-          .positive(),
-      param::real("output_interval", UnitKind::kTime, "time between series rows")
-          .def("0.5 ms")
-          .positive(),
-      param::integer("sectors", "angular sectors fitted separately").def("8").min(1).max(64),
-      param::real("fit_from", UnitKind::kFraction, "fit range start, of the pile radius")
-          .def("25 %")
-          .min(0)
-          .max(1),
-      param::real("fit_to", UnitKind::kFraction, "fit range end, of the pile radius")
-          .def("80 %")
-          .min(0)
-          .max(1),
-      param::string("material", "tube and plate material").def("steel_316L").material(),
-      param::boolean("cohesion", "DMT cohesion (Eq. 6)").def("true"),
-  };
-  for (auto* group : {&settle, &step})
-    m.params.insert(m.params.end(), group->begin(), group->end());
-  m.make = [](const Params& p) -> std::unique_ptr<Module> {
-    AorConfig c;
-    c.tube_radius = p.real("tube_radius");
-    c.plate_radius = p.real("plate_radius");
+  ParamTable<AorConfig> t;
+  t.add(dem::checkpointIntervalParam(), &AorConfig::checkpoint_interval);
+  t.add(param::real("tube_radius", UnitKind::kLength, "inner radius of the tube").positive(),
+        &AorConfig::tube_radius);
+  t.add(param::real("plate_radius", UnitKind::kLength, "radius of the circular plate").positive(),
+        &AorConfig::plate_radius);
+  t.check([](const AorConfig& c) {
     if (c.plate_radius <= c.tube_radius)
       throw ParamError("plate_radius", "the plate must be wider than the tube");
-    c.lift_speed = p.real("lift_speed");
-    c.settle = dem::readSettleRule(p);
-    dem::readTimeStep(p, c.engine);
-    c.output_interval = p.real("output_interval");
-    c.sectors = static_cast<int>(p.integer("sectors"));
-    c.fit_lo = p.real("fit_from");
-    c.fit_hi = p.real("fit_to");
+  });
+  t.add(param::real("lift_speed", UnitKind::kVelocity, "speed the tube is lifted at")
+            .def("10 mm/s")
+            .positive(),
+        &AorConfig::lift_speed);
+  t.add(param::real("output_interval", UnitKind::kTime, "time between series rows")
+            .def("0.5 ms")
+            .positive(),
+        &AorConfig::output_interval);
+  t.add(param::integer("sectors", "angular sectors fitted separately").def("8").min(1).max(64),
+        &AorConfig::sectors);
+  t.add(param::real("fit_from", UnitKind::kFraction, "fit range start, of the pile radius")
+            .def("25 %")
+            .min(0)
+            .max(1),
+        &AorConfig::fit_lo);
+  t.add(param::real("fit_to", UnitKind::kFraction, "fit range end, of the pile radius")
+            .def("80 %")
+            .min(0)
+            .max(1),
+        &AorConfig::fit_hi);
+  t.check([](const AorConfig& c) {
     if (!(c.fit_hi > c.fit_lo)) throw ParamError("fit_to", "fit_to must exceed fit_from");
-    c.material = p.string("material");
-    c.checkpoint_interval = p.real("checkpoint_interval");
-    c.engine.cohesion = p.boolean("cohesion");
-    return std::make_unique<AorModule>(std::move(c));
+  });
+  t.add(param::string("material", "tube and plate material").def("steel_316L").material(),
+        &AorConfig::material);
+  t.add(param::boolean("cohesion", "DMT cohesion (Eq. 6)").def("true"),
+        [](AorConfig& c) -> bool& { return c.engine.cohesion; });
+  t.include(dem::settleTable("50 ms"), &AorConfig::settle);
+  t.include(dem::timeStepTable(), &AorConfig::engine);
+  m.params = t.specs();
+  m.make = [t](const Params& p) -> std::unique_ptr<Module> {
+    return std::make_unique<AorModule>(t.read(p));
   };
   m.facts = [](const Params&, const PortFacts& in) {
     // The pile: the same bodies, moved.
     return PortFacts{{"bed", dem::movedBodies(dem::inputFacts(in, "powder"))}};
   };
-  m.cost = [](const Params& p) {
+  m.cost = [t](const Params& p) {
     CostHint h;
-    h.simulated_time = 2.0 * p.real("settle_max");
+    h.simulated_time = 2.0 * t.read(p).settle.max_time;
     return h;
   };
   registry.add(std::move(m));

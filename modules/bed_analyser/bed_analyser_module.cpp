@@ -12,6 +12,7 @@
 #include "bed_analyser/bed_grids.hpp"
 #include "powderbed/module.hpp"
 #include "powderbed/output_file.hpp"
+#include "powderbed/param_table.hpp"
 
 namespace powderbed {
 
@@ -324,11 +325,16 @@ class BedAnalyserModule final : public Module {
   AnalyserConfig c_;
 };
 
-std::array<double, 2> pairOf(const Params& p, const std::string& key) {
-  const auto& v = p.realList(key);
-  if (v.size() != 2 || !(v[1] > v[0]))
-    throw ParamError(key, key + " must be [lo, hi] with lo < hi");
-  return {v[0], v[1]};
+// An optional [lo, hi] range: `set` false when it is left unset.
+auto rangeKey(bool AnalyserConfig::*is_auto, std::array<double, 2> AnalyserConfig::*range) {
+  return [is_auto, range](AnalyserConfig& c, const Params& p, const std::string& key) {
+    c.*is_auto = !p.isSet(key);
+    if (c.*is_auto) return;
+    const auto& v = p.realList(key);
+    if (v.size() != 2 || !(v[1] > v[0]))
+      throw ParamError(key, key + " must be [lo, hi] with lo < hi");
+    c.*range = {v[0], v[1]};
+  };
 }
 
 }  // namespace
@@ -350,82 +356,93 @@ void registerBedAnalyserModule(ModuleRegistry& registry) {
        true,
        "level set, solid fraction and porosity grids (for `export`)"},
       {"profile", {product::kTimeSeries}, true, "the Eq. (18) height profile: x [um], z [um]"}};
-  m.params = {
-      param::real("voxel_size", UnitKind::kLength, "voxel edge of the solid grids")
-          .def("1.5 um")
-          .positive(),
-      param::integer("supersample", "voxels cut by the surface are sampled at n^3 points")
-          .def("4")
-          .min(1)
-          .max(16),
-      param::realList("x_range", UnitKind::kLength,
-                      "[x0, x1] of the analysis box; unset: the extent of the bodies")
-          .optional(),
-      param::realList("y_range", UnitKind::kLength,
-                      "[y0, y1]; unset: the periodic width, or the extent of the bodies")
-          .optional(),
-      param::real("z_bottom", UnitKind::kLength, "bottom of the box (the substrate top)")
-          .def("0 um"),
-      param::real("layer_thickness", UnitKind::kLength,
-                  "H: the box top is z_bottom + (layer + 1) H, layer from the bed")
-          .optional()
-          .positive(),
+  using C = AnalyserConfig;
+  ParamTable<C> t;
+  t.addWith(param::real("voxel_size", UnitKind::kLength, "voxel edge of the solid grids")
+                .def("1.5 um")
+                .positive(),
+            [](C& c, const Params& p, const std::string& name) {
+              c.voxel.voxel_um = p.real(name) * kUm;  // the grids are in micrometres
+            });
+  t.add(param::integer("supersample", "voxels cut by the surface are sampled at n^3 points")
+            .def("4")
+            .min(1)
+            .max(16),
+        [](C& c) -> int& { return c.voxel.supersample; });
+  t.addWith(param::realList("x_range", UnitKind::kLength,
+                            "[x0, x1] of the analysis box; unset: the extent of the bodies")
+                .optional(),
+            rangeKey(&C::x_auto, &C::x));
+  t.addWith(param::realList("y_range", UnitKind::kLength,
+                            "[y0, y1]; unset: the periodic width, or the extent of the bodies")
+                .optional(),
+            rangeKey(&C::y_auto, &C::y));
+  t.add(param::real("z_bottom", UnitKind::kLength, "bottom of the box (the substrate top)")
+            .def("0 um"),
+        &C::z_bottom);
+  t.addAuto(param::real("layer_thickness", UnitKind::kLength,
+                        "H: the box top is z_bottom + (layer + 1) H, layer from the bed")
+                .optional()
+                .positive(),
+            &C::layer_thickness, 0.0);
+  t.addWith(
       param::real("top", UnitKind::kLength, "the box top, instead of layer_thickness").optional(),
-      param::realList("profile_y", UnitKind::kLength,
-                      "[y0, y1] of the slab whose profile gives Eq. (18); unset: y_range")
-          .optional(),
+      [](C& c, const Params& p, const std::string& name) {
+        c.use_top = p.isSet(name);
+        const bool has_h = c.layer_thickness > 0;
+        if (has_h == c.use_top)
+          throw ParamError(has_h ? name : "layer_thickness",
+                           "give exactly one of layer_thickness and top (the analysis "
+                           "box top)");
+        if (c.use_top) c.top = p.real(name);
+      });
+  t.check([](const C& c) {
+    if (c.use_top && !(c.top > c.z_bottom)) throw ParamError("top", "top must be above z_bottom");
+  });
+  t.addWith(param::realList("profile_y", UnitKind::kLength,
+                            "[y0, y1] of the slab whose profile gives Eq. (18); unset: y_range")
+                .optional(),
+            rangeKey(&C::profile_auto, &C::profile_y));
+  t.addAuto(
       param::real("ray_spacing", UnitKind::kLength, "spacing of the rays; auto: the voxel size")
           .def("auto")
           .allowAuto()
           .positive(),
-      param::real("porosity_window", UnitKind::kLength,
-                  "edge of the window the local porosity is averaged over (whole voxels)")
-          .def("15 um")
-          .positive(),
-      param::choice("grid_region", {"box", "all"},
-                    "voxelise the solid near the analysis box (x-y plus a margin, all heights "
-                    "above its bottom), or the whole bed")
-          .def("box"),
-      param::boolean("voids", "find voids").def("true"),
-      param::real("void_min_diameter", UnitKind::kLength,
-                  "a void is an empty region a sphere of this diameter can occupy")
-          .def("30 um")
-          .positive(),
-      param::real("void_voxel_size", UnitKind::kLength,
-                  "voxel of the void search; auto: 2 x voxel_size")
-          .def("auto")
-          .allowAuto()
-          .positive(),
+      &C::ray_spacing, 0.0);
+  t.add(param::real("porosity_window", UnitKind::kLength,
+                    "edge of the window the local porosity is averaged over (whole voxels)")
+            .def("15 um")
+            .positive(),
+        &C::porosity_window);
+  t.add(param::choice("grid_region", {"box", "all"},
+                      "voxelise the solid near the analysis box (x-y plus a margin, all heights "
+                      "above its bottom), or the whole bed")
+            .def("box"),
+        &C::grid_all, {false, true});
+  t.add(param::boolean("voids", "find voids").def("true"), &C::voids);
+  t.add(param::real("void_min_diameter", UnitKind::kLength,
+                    "a void is an empty region a sphere of this diameter can occupy")
+            .def("30 um")
+            .positive(),
+        &C::void_min_diameter);
+  t.addAuto(param::real("void_voxel_size", UnitKind::kLength,
+                        "voxel of the void search; auto: 2 x voxel_size")
+                .def("auto")
+                .allowAuto()
+                .positive(),
+            &C::void_voxel, 0.0);
+  t.add(
       param::real("void_min_volume", UnitKind::kVolume, "voids smaller than this are not reported")
           .def("0 m^3")
           .nonNegative(),
-  };
-  m.make = [](const Params& p) -> std::unique_ptr<Module> {
-    AnalyserConfig c;
-    c.voxel.voxel_um = p.real("voxel_size") * kUm;
-    c.voxel.supersample = static_cast<int>(p.integer("supersample"));
-    if (p.isSet("x_range")) c.x_auto = false, c.x = pairOf(p, "x_range");
-    if (p.isSet("y_range")) c.y_auto = false, c.y = pairOf(p, "y_range");
-    c.z_bottom = p.real("z_bottom");
-    const bool has_h = p.isSet("layer_thickness"), has_top = p.isSet("top");
-    if (has_h == has_top)
-      throw ParamError(has_h ? "top" : "layer_thickness",
-                       "give exactly one of layer_thickness and top (the analysis box top)");
-    c.use_top = has_top;
-    if (has_top) c.top = p.real("top");
-    if (has_h) c.layer_thickness = p.real("layer_thickness");
-    if (has_top && !(c.top > c.z_bottom)) throw ParamError("top", "top must be above z_bottom");
-    if (p.isSet("profile_y")) c.profile_auto = false, c.profile_y = pairOf(p, "profile_y");
-    if (!p.isAuto("ray_spacing")) c.ray_spacing = p.real("ray_spacing");
-    c.porosity_window = p.real("porosity_window");
-    c.voids = p.boolean("voids");
-    c.grid_all = p.string("grid_region") == "all";
-    c.void_min_diameter = p.real("void_min_diameter");
-    if (!p.isAuto("void_voxel_size")) c.void_voxel = p.real("void_voxel_size");
-    c.void_min_volume = p.real("void_min_volume");
+      &C::void_min_volume);
+  t.check([](const C& c) {
     if (c.voxel.voxel_um < 0.1)
       throw ParamError("voxel_size", "voxel_size below 0.1 um is not supported");
-    return std::make_unique<BedAnalyserModule>(std::move(c));
+  });
+  m.params = t.specs();
+  m.make = [t](const Params& p) -> std::unique_ptr<Module> {
+    return std::make_unique<BedAnalyserModule>(t.read(p));
   };
   registry.add(std::move(m));
 }

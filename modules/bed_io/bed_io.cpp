@@ -1,4 +1,5 @@
 #include "bed_io/bed_io.hpp"
+#include "powderbed/param_table.hpp"
 
 #include <fcntl.h>
 #include <hdf5.h>
@@ -773,19 +774,26 @@ void registerLoadBedModule(ModuleRegistry& registry) {
   m.name = "load_bed";
   m.summary = "reads a saved bed file (HDF5) onto the graph: restarts, analysis of old runs";
   m.outputs = {{"bed", {product::kBed}, true, "the saved bed"}};
-  m.params = {
-      param::string("file", "bed file written by powderbed (e.g. a dem node's bed_final.h5)")};
-  m.make = [](const Params& p) -> std::unique_ptr<Module> {
-    if (p.string("file").empty()) throw ParamError("file", "give the bed file to read");
-    if (!std::filesystem::is_regular_file(p.string("file")))
-      throw ParamError("file", "no bed file at '" + p.string("file") + "'");
+  struct Settings {
+    std::string file;
+  };
+  ParamTable<Settings> t;
+  t.add(param::string("file", "bed file written by powderbed (e.g. a dem node's bed_final.h5)"),
+        &Settings::file);
+  t.check([](const Settings& s) {
+    if (s.file.empty()) throw ParamError("file", "give the bed file to read");
+    if (!std::filesystem::is_regular_file(s.file))
+      throw ParamError("file", "no bed file at '" + s.file + "'");
     // Its header now, so that validate refuses what is not a bed this build reads.
     try {
-      checkBedFileHeader(p.string("file"));
+      checkBedFileHeader(s.file);
     } catch (const std::exception& e) {
       throw ParamError("file", e.what());
     }
-    return std::make_unique<LoadBedModule>(p.string("file"));
+  });
+  m.params = t.specs();
+  m.make = [t](const Params& p) -> std::unique_ptr<Module> {
+    return std::make_unique<LoadBedModule>(t.read(p).file);
   };
   registry.add(std::move(m));
 }

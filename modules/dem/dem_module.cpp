@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 
 #include "bed_io/bed_io.hpp"
 #include "dem/dem_module.hpp"
@@ -10,6 +11,7 @@
 #include "dem/step_driver.hpp"
 #include "dem/time_step_params.hpp"
 #include "powderbed/interrupt.hpp"
+#include "powderbed/param_table.hpp"
 
 namespace powderbed {
 namespace {
@@ -18,34 +20,58 @@ using dem::Engine;
 using dem::EngineSettings;
 using dem::WallSpec;
 
-std::vector<ParamSpec> wallFields() {
-  return {
-      param::string("name", "wall name (used in the time series columns)").def("wall"),
-      param::choice("shape", {"plane", "box", "cylinder"}, "wall shape").def("plane"),
-      param::string("material", "material name").def("steel_316L").material(),
-      param::vector3("position", UnitKind::kLength,
-                     "plane: a point on it; box: its centre; cylinder: a point on its axis")
-          .def("[0 um, 0 um, 0 um]"),
-      param::vector3("direction", UnitKind::kDimensionless,
-                     "plane: normal towards the particles; cylinder: axis")
-          .def("[0, 0, 1]"),
-      param::vector3("half_extent", UnitKind::kLength, "box: half sizes").def("[0 um, 0 um, 0 um]"),
-      param::real("radius", UnitKind::kLength, "cylinder radius").def("0 um").nonNegative(),
-      param::real("half_length", UnitKind::kLength, "cylinder half length (0: infinite)")
-          .def("0 um")
-          .nonNegative(),
-      param::boolean("inside", "cylinder: particles are inside a hollow tube").def("false"),
-      param::vector3("velocity", UnitKind::kVelocity, "prescribed translation")
-          .def("[0 m/s, 0 m/s, 0 m/s]"),
-      param::vector3("angular_velocity", UnitKind::kAngularVelocity,
-                     "prescribed rotation about its position")
-          .def("[0 rad/s, 0 rad/s, 0 rad/s]"),
+// A wall as the config gives it: its material by name, found when the node runs.
+struct WallEntry {
+  WallSpec spec;
+  std::string material;
+};
+
+ParamTable<WallEntry> wallTable() {
+  using Shape = WallSpec::Shape;
+  auto spec = [](auto member) {
+    return [member](WallEntry & w) -> auto& {
+      return std::invoke(member, w.spec);
+    };
   };
+  ParamTable<WallEntry> t;
+  t.add(param::string("name", "wall name (used in the time series columns)").def("wall"),
+        spec(&WallSpec::name));
+  t.add(param::choice("shape", {"plane", "box", "cylinder"}, "wall shape").def("plane"),
+        spec(&WallSpec::shape), {Shape::kPlane, Shape::kBox, Shape::kCylinder});
+  t.add(param::string("material", "material name").def("steel_316L").material(),
+        &WallEntry::material);
+  t.add(param::vector3("position", UnitKind::kLength,
+                       "plane: a point on it; box: its centre; cylinder: a point on its axis")
+            .def("[0 um, 0 um, 0 um]"),
+        spec(&WallSpec::position));
+  t.add(param::vector3("direction", UnitKind::kDimensionless,
+                       "plane: normal towards the particles; cylinder: axis")
+            .def("[0, 0, 1]"),
+        spec(&WallSpec::direction));
+  t.add(
+      param::vector3("half_extent", UnitKind::kLength, "box: half sizes").def("[0 um, 0 um, 0 um]"),
+      spec(&WallSpec::half_extent));
+  t.add(param::real("radius", UnitKind::kLength, "cylinder radius").def("0 um").nonNegative(),
+        spec(&WallSpec::radius));
+  t.add(param::real("half_length", UnitKind::kLength, "cylinder half length (0: infinite)")
+            .def("0 um")
+            .nonNegative(),
+        spec(&WallSpec::half_length));
+  t.add(param::boolean("inside", "cylinder: particles are inside a hollow tube").def("false"),
+        spec(&WallSpec::inside));
+  t.add(param::vector3("velocity", UnitKind::kVelocity, "prescribed translation")
+            .def("[0 m/s, 0 m/s, 0 m/s]"),
+        spec(&WallSpec::velocity));
+  t.add(param::vector3("angular_velocity", UnitKind::kAngularVelocity,
+                       "prescribed rotation about its position")
+            .def("[0 rad/s, 0 rad/s, 0 rad/s]"),
+        spec(&WallSpec::angular_velocity));
+  return t;
 }
 
 struct DemConfig {
   EngineSettings engine;
-  std::vector<Params> walls;
+  std::vector<WallEntry> walls;
   double duration = 0.0, output_interval = 0.0, ke_threshold = -1.0, min_duration = 0.0;
   bool ke_translational = false;  // ke_energy: translational
   double speed_threshold = -1.0;
@@ -67,8 +93,13 @@ class DemModule final : public Module {
     const EngineState* resume = input->engine_state.get();
     MaterialTable& mats = ctx.materials();
     std::vector<WallSpec> walls;
-    for (const Params& w : c_.walls)
-      walls.push_back(makeWall(w, mats));
+    for (const WallEntry& w : c_.walls) {
+      walls.push_back(w.spec);
+      walls.back().material = mats.find(w.material);
+      if (walls.back().material < 0)
+        throw std::runtime_error("wall '" + w.spec.name + "': unknown material '" + w.material +
+                                 "'");
+    }
     EngineSettings s = c_.engine;
     s.threads = ctx.threads();
     // On --resume, the checkpoint this node left: the engine goes on from it exactly.
@@ -230,28 +261,6 @@ class DemModule final : public Module {
     writeBedFile(eng.snapshot(), mats, (dir / "bed_final.h5").string());
   }
 
-  static WallSpec makeWall(const Params& p, MaterialTable& mats) {
-    WallSpec w;
-    w.name = p.string("name");
-    const std::string& shape = p.string("shape");
-    w.shape = shape == "plane" ? WallSpec::Shape::kPlane
-              : shape == "box" ? WallSpec::Shape::kBox
-                               : WallSpec::Shape::kCylinder;
-    w.material = mats.find(p.string("material"));
-    if (w.material < 0)
-      throw std::runtime_error("wall '" + w.name + "': unknown material '" + p.string("material") +
-                               "'");
-    w.position = p.vector3("position");
-    w.direction = p.vector3("direction");
-    w.half_extent = p.vector3("half_extent");
-    w.radius = p.real("radius");
-    w.half_length = p.real("half_length");
-    w.inside = p.boolean("inside");
-    w.velocity = p.vector3("velocity");
-    w.angular_velocity = p.vector3("angular_velocity");
-    return w;
-  }
-
   DemConfig c_;
 };
 
@@ -270,116 +279,123 @@ void registerDemModule(ModuleRegistry& registry) {
                 {product::kTimeSeries},
                 true,
                 "kinetic energy, coordination number, contacts and wall loads per output"}};
-  m.params = {
-      param::vector3("gravity", UnitKind::kAcceleration, "gravitational acceleration")
-          .def("[0 m/s^2, 0 m/s^2, -9.81 m/s^2]"),
-      param::real("duration", UnitKind::kTime, "simulated time to run (at most)").positive(),
-      param::real("output_interval", UnitKind::kTime, "time between snapshots and series rows")
-          .def("1 ms")
-          .positive(),
-      param::real("ke_threshold", UnitKind::kEnergy,
-                  "stop early once the kinetic energy is below this (checked at outputs)")
-          .optional()
-          .nonNegative(),
-      param::choice("ke_energy", {"total", "translational"},
-                    "the kinetic energy ke_threshold bounds: translational + rotational, or "
-                    "translational only (LIGGGHTS' ke; rolling spheres keep spinning)")
-          .def("total"),
-      param::real("speed_threshold", UnitKind::kVelocity,
-                  "stop early once the largest (or mean, speed_measure) particle speed is "
-                  "below this (checked at outputs; a fibre moves at its centre of mass's speed)")
-          .optional()
-          .positive(),
-      param::choice("speed_measure", {"max", "mean"}, "the speed speed_threshold bounds")
-          .def("max"),
-      param::real("min_duration", UnitKind::kTime,
-                  "run at least this long before ke_threshold or speed_threshold applies")
-          .def("0 s")
-          .nonNegative(),
-      param::boolean("periodic_x", "periodic along x").def("false"),
-      param::boolean("periodic_y", "periodic along y").def("false"),
-      param::boolean("periodic_z", "periodic along z").def("false"),
-      param::vector3("domain_min", UnitKind::kLength, "lower corner of the periodic box")
-          .def("[0 um, 0 um, 0 um]"),
-      param::vector3("domain_max", UnitKind::kLength, "upper corner of the periodic box")
-          .def("[0 um, 0 um, 0 um]"),
-      param::real("skin", UnitKind::kLength, "Verlet skin; auto: 0.2 x the smallest contact radius")
-          .def("auto")
-          .allowAuto()
-          .positive(),
-      param::boolean("cohesion", "DMT cohesion (Eq. 6)").def("true"),
-      param::real("bond_damping", UnitKind::kDimensionless,
-                  "fibre bond damping coefficient beta_b of Eq. (12)")
-          .def("0.03")
-          .nonNegative(),
-      param::real("max_speed", UnitKind::kVelocity,
-                  "a body faster than this stops the run as unstable")
-          .def("50 m/s")
-          .positive(),
-      param::boolean("snapshots", "write a bed file (HDF5) at every output").def("true"),
-      dem::checkpointIntervalParam(),
-      param::sectionList("walls", wallFields(), "walls: planes, boxes and cylinders with motion")
-          .def("[]"),
+  ParamTable<DemConfig> t;
+  t.include(dem::timeStepTable(), &DemConfig::engine);
+  auto engine = [](auto member) {
+    return [member](DemConfig & c) -> auto& {
+      return std::invoke(member, c.engine);
+    };
   };
-  const auto step = dem::timeStepParams();
-  m.params.insert(m.params.begin(), step.begin(), step.end());
-  m.make = [](const Params& p) -> std::unique_ptr<Module> {
-    DemConfig c;
-    dem::readTimeStep(p, c.engine);
-    c.engine.gravity = p.vector3("gravity");
-    c.engine.periodic = {p.boolean("periodic_x"), p.boolean("periodic_y"), p.boolean("periodic_z")};
-    c.engine.periodic_lo = p.vector3("domain_min");
-    c.engine.periodic_hi = p.vector3("domain_max");
-    c.domain_mark = p.markOf("domain_max");
+  t.add(param::vector3("gravity", UnitKind::kAcceleration, "gravitational acceleration")
+            .def("[0 m/s^2, 0 m/s^2, -9.81 m/s^2]"),
+        engine(&EngineSettings::gravity));
+  t.add(param::real("duration", UnitKind::kTime, "simulated time to run (at most)").positive(),
+        &DemConfig::duration);
+  t.add(param::real("output_interval", UnitKind::kTime, "time between snapshots and series rows")
+            .def("1 ms")
+            .positive(),
+        &DemConfig::output_interval);
+  t.addAuto(param::real("ke_threshold", UnitKind::kEnergy,
+                        "stop early once the kinetic energy is below this (checked at outputs)")
+                .optional()
+                .nonNegative(),
+            &DemConfig::ke_threshold, -1.0);
+  t.add(param::choice("ke_energy", {"total", "translational"},
+                      "the kinetic energy ke_threshold bounds: translational + rotational, or "
+                      "translational only (LIGGGHTS' ke; rolling spheres keep spinning)")
+            .def("total"),
+        &DemConfig::ke_translational, {false, true});
+  t.addAuto(param::real("speed_threshold", UnitKind::kVelocity,
+                        "stop early once the largest (or mean, speed_measure) particle speed is "
+                        "below this (checked at outputs; a fibre moves at its centre of mass's "
+                        "speed)")
+                .optional()
+                .positive(),
+            &DemConfig::speed_threshold, -1.0);
+  t.add(param::choice("speed_measure", {"max", "mean"}, "the speed speed_threshold bounds")
+            .def("max"),
+        &DemConfig::speed_mean, {false, true});
+  t.add(param::real("min_duration", UnitKind::kTime,
+                    "run at least this long before ke_threshold or speed_threshold applies")
+            .def("0 s")
+            .nonNegative(),
+        &DemConfig::min_duration);
+  for (int k = 0; k < 3; ++k)
+    t.add(param::boolean(std::string("periodic_") + "xyz"[k],
+                         std::string("periodic along ") + "xyz"[k])
+              .def("false"),
+          [k](DemConfig& c) -> bool& { return c.engine.periodic[k]; });
+  t.add(param::vector3("domain_min", UnitKind::kLength, "lower corner of the periodic box")
+            .def("[0 um, 0 um, 0 um]"),
+        engine(&EngineSettings::periodic_lo));
+  t.addWith(param::vector3("domain_max", UnitKind::kLength, "upper corner of the periodic box")
+                .def("[0 um, 0 um, 0 um]"),
+            [](DemConfig& c, const Params& p, const std::string& name) {
+              c.engine.periodic_hi = p.vector3(name);
+              c.domain_mark = p.markOf(name);
+            });
+  t.check([](const DemConfig& c) {
     for (int k = 0; k < 3; ++k)
       if (c.engine.periodic[k] && !(c.engine.periodic_hi[k] > c.engine.periodic_lo[k]))
         throw ParamError("domain_max", std::string("periodic along ") + "xyz"[k] +
                                            " needs domain_max > domain_min along that axis");
-    c.engine.skin = p.isAuto("skin") ? 0.0 : p.real("skin");
-    c.engine.cohesion = p.boolean("cohesion");
-    c.engine.bond_damping = p.real("bond_damping");
-    c.engine.max_speed = p.real("max_speed");
-    c.duration = p.real("duration");
-    c.output_interval = p.real("output_interval");
-    if (p.isSet("ke_threshold")) c.ke_threshold = p.real("ke_threshold");
-    c.ke_translational = p.string("ke_energy") == "translational";
-    if (p.isSet("speed_threshold")) c.speed_threshold = p.real("speed_threshold");
-    c.speed_mean = p.string("speed_measure") == "mean";
-    c.min_duration = p.real("min_duration");
-    c.snapshots = p.boolean("snapshots");
-    c.checkpoint_interval = p.real("checkpoint_interval");
-    c.walls = p.sections("walls");
+  });
+  t.addAuto(
+      param::real("skin", UnitKind::kLength, "Verlet skin; auto: 0.2 x the smallest contact radius")
+          .def("auto")
+          .allowAuto()
+          .positive(),
+      engine(&EngineSettings::skin), 0.0);
+  t.add(param::boolean("cohesion", "DMT cohesion (Eq. 6)").def("true"),
+        engine(&EngineSettings::cohesion));
+  t.add(param::real("bond_damping", UnitKind::kDimensionless,
+                    "fibre bond damping coefficient beta_b of Eq. (12)")
+            .def("0.03")
+            .nonNegative(),
+        engine(&EngineSettings::bond_damping));
+  t.add(param::real("max_speed", UnitKind::kVelocity,
+                    "a body faster than this stops the run as unstable")
+            .def("50 m/s")
+            .positive(),
+        engine(&EngineSettings::max_speed));
+  t.add(param::boolean("snapshots", "write a bed file (HDF5) at every output").def("true"),
+        &DemConfig::snapshots);
+  t.add(dem::checkpointIntervalParam(), &DemConfig::checkpoint_interval);
+  t.addSections(
+      param::sectionList("walls", {}, "walls: planes, boxes and cylinders with motion").def("[]"),
+      &DemConfig::walls, wallTable());
+  t.check([](const DemConfig& c) {
+    using Shape = WallSpec::Shape;
     for (std::size_t i = 0; i < c.walls.size(); ++i) {
-      const Params& w = c.walls[i];
-      const std::string& shape = w.string("shape");
-      if (shape == "box") {
-        const auto h = w.vector3("half_extent");
-        if (!(h[0] > 0 && h[1] > 0 && h[2] > 0))
-          throw ParamError("walls",
-                           "box wall " + std::to_string(i) + " needs a positive half_extent");
-      }
-      if (shape == "cylinder" && !(w.real("radius") > 0))
+      const WallSpec& w = c.walls[i].spec;
+      if (w.shape == Shape::kBox &&
+          !(w.half_extent[0] > 0 && w.half_extent[1] > 0 && w.half_extent[2] > 0))
+        throw ParamError("walls",
+                         "box wall " + std::to_string(i) + " needs a positive half_extent");
+      if (w.shape == Shape::kCylinder && !(w.radius > 0))
         throw ParamError("walls",
                          "cylinder wall " + std::to_string(i) + " needs a positive radius");
-      const auto d = w.vector3("direction");
-      if (shape != "box" && d[0] == 0 && d[1] == 0 && d[2] == 0)
+      const auto& d = w.direction;
+      if (w.shape != Shape::kBox && d[0] == 0 && d[1] == 0 && d[2] == 0)
         throw ParamError("walls", "wall " + std::to_string(i) + " needs a non-zero direction");
     }
-    return std::make_unique<DemModule>(std::move(c));
+  });
+  m.params = t.specs();
+  m.make = [t](const Params& p) -> std::unique_ptr<Module> {
+    return std::make_unique<DemModule>(t.read(p));
   };
-  m.facts = [](const Params& p, const PortFacts& in) {
+  m.facts = [t](const Params& p, const PortFacts& in) {
     const ProductFacts powder = dem::inputFacts(in, "particles");
-    const auto lo = p.vector3("domain_min"), hi = p.vector3("domain_max");
-    const char* keys[3] = {"periodic_x", "periodic_y", "periodic_z"};
+    const DemConfig c = t.read(p);
     for (int k = 0; k < 3; ++k)
-      if (p.boolean(keys[k]))
-        dem::checkPeriodicLength(powder, hi[k] - lo[k], "xyz"[k],
-                                 p.isAuto("skin") ? 0.0 : p.real("skin"), "domain_max");
+      if (c.engine.periodic[k])
+        dem::checkPeriodicLength(powder, c.engine.periodic_hi[k] - c.engine.periodic_lo[k],
+                                 "xyz"[k], c.engine.skin, "domain_max");
     return PortFacts{{"bed", dem::movedBodies(powder)}};
   };
-  m.cost = [](const Params& p) {
+  m.cost = [t](const Params& p) {
     CostHint h;
-    h.simulated_time = p.real("duration");
+    h.simulated_time = t.read(p).duration;
     return h;
   };
   registry.add(std::move(m));

@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "export/export.hpp"
+#include "powderbed/param_table.hpp"
 
 namespace powderbed {
 
@@ -136,49 +137,52 @@ void registerExportModule(ModuleRegistry& registry) {
                "bed_analyser.grids (level set, solid fraction, porosity); unconnected: the bed "
                "is voxelised here (no porosity)"}};
   m.outputs = {};
-  m.params = {
-      param::boolean("vdb", "OpenVDB file <prefix>.vdb (sdf, solid_fraction, porosity)")
-          .def("true"),
+  using C = ExportConfig;
+  ParamTable<C> t;
+  t.add(param::boolean("vdb", "OpenVDB file <prefix>.vdb (sdf, solid_fraction, porosity)")
+            .def("true"),
+        &C::vdb);
+  t.add(
       param::boolean("hdf5", "<prefix>_grids.h5 with <prefix>_grids.xdmf for ParaView").def("true"),
-      param::boolean("vti", "VTK image data <prefix>_grids.vti (+ _porosity.vti)").def("true"),
-      param::boolean("vtp", "VTK poly data <prefix>_particles.vtp (sphere centres)").def("true"),
-      param::boolean("liggghts", "LIGGGHTS dump <prefix>.liggghts: x y z radius id type")
-          .def("true"),
-      param::boolean("csv", "CSV <prefix>_particles.csv: x,y,z,r").def("true"),
-      param::boolean("gltf",
-                     "glTF 2.0 <prefix>.glb: a sphere mesh per particle sphere, metres "
-                     "(Blender, web viewers)")
-          .def("true"),
-      param::choice("particle_units", {"m", "um"}, "units of the dump and the CSV").def("m"),
-      param::real("fibre_sphere_spacing", UnitKind::kDimensionless,
-                  "fibres become chains of spheres of their radius this many radii apart (0.5: "
-                  "the chain holds 97.9 % of the fibre's volume)")
-          .def("0.5")
-          .positive()
-          .max(2),
-      param::real("voxel_size", UnitKind::kLength, "voxel when no grids are connected")
-          .def("1.5 um")
-          .positive(),
-      param::string("prefix", "file name prefix").def("bed"),
-  };
-  m.make = [](const Params& p) -> std::unique_ptr<Module> {
-    ExportConfig c;
-    c.vdb = p.boolean("vdb");
-    c.hdf5 = p.boolean("hdf5");
-    c.vti = p.boolean("vti");
-    c.vtp = p.boolean("vtp");
-    c.liggghts = p.boolean("liggghts");
-    c.csv = p.boolean("csv");
-    c.gltf = p.boolean("gltf");
-    c.list_scale = p.string("particle_units") == "um" ? 1e6 : 1.0;
-    c.fibre_spacing = p.real("fibre_sphere_spacing");
-    c.voxel_um = p.real("voxel_size") * 1e6;
-    c.prefix = p.string("prefix");
+      &C::hdf5);
+  t.add(param::boolean("vti", "VTK image data <prefix>_grids.vti (+ _porosity.vti)").def("true"),
+        &C::vti);
+  t.add(param::boolean("vtp", "VTK poly data <prefix>_particles.vtp (sphere centres)").def("true"),
+        &C::vtp);
+  t.add(param::boolean("liggghts", "LIGGGHTS dump <prefix>.liggghts: x y z radius id type")
+            .def("true"),
+        &C::liggghts);
+  t.add(param::boolean("csv", "CSV <prefix>_particles.csv: x,y,z,r").def("true"), &C::csv);
+  t.add(param::boolean("gltf",
+                       "glTF 2.0 <prefix>.glb: a sphere mesh per particle sphere, metres "
+                       "(Blender, web viewers)")
+            .def("true"),
+        &C::gltf);
+  t.add(param::choice("particle_units", {"m", "um"}, "units of the dump and the CSV").def("m"),
+        &C::list_scale, {1.0, 1e6});
+  t.add(param::real("fibre_sphere_spacing", UnitKind::kDimensionless,
+                    "fibres become chains of spheres of their radius this many radii apart (0.5: "
+                    "the chain holds 97.9 % of the fibre's volume)")
+            .def("0.5")
+            .positive()
+            .max(2),
+        &C::fibre_spacing);
+  t.addWith(param::real("voxel_size", UnitKind::kLength, "voxel when no grids are connected")
+                .def("1.5 um")
+                .positive(),
+            [](C& c, const Params& p, const std::string& name) {
+              c.voxel_um = p.real(name) * 1e6;  // the grids are in micrometres
+            });
+  t.add(param::string("prefix", "file name prefix").def("bed"), &C::prefix);
+  t.check([](const C& c) {
     if (c.prefix.empty() || c.prefix.find('/') != std::string::npos)
       throw ParamError("prefix", "prefix must be a plain file name (no '/')");
     if (c.voxel_um < 0.1)
       throw ParamError("voxel_size", "voxel_size below 0.1 um is not supported");
-    return std::make_unique<ExportModule>(std::move(c));
+  });
+  m.params = t.specs();
+  m.make = [t](const Params& p) -> std::unique_ptr<Module> {
+    return std::make_unique<ExportModule>(t.read(p));
   };
   registry.add(std::move(m));
 }

@@ -13,6 +13,7 @@
 #include "powderbed/interrupt.hpp"
 #include "powderbed/mass_properties.hpp"
 #include "powderbed/output_file.hpp"
+#include "powderbed/param_table.hpp"
 #include "shape_library.hpp"
 #include "size_distribution.hpp"
 
@@ -551,23 +552,268 @@ void PowderGenerator::run(RunContext& ctx, PortData& io) {
 }
 
 // The node's settings from its resolved parameters; ParamError for what cannot be.
-GeneratorSpec generatorSpec(const Params& p) {
-  GeneratorSpec s;
-  s.material = p.string("material");
-  if (!p.isAuto("polymer_count")) s.polymer_count = p.integer("polymer_count");
-  s.distribution = p.string("size_distribution");
-  s.basis = p.string("size_basis") == "volume" ? SizeBasis::kVolume : SizeBasis::kNumber;
-  auto onlyFor = [&](const std::string& key, const std::string& kind) {
-    if (p.isSet(key) && !p.isAuto(key) && s.distribution != kind)
-      throw ParamError(key, "'" + key + "' applies to size_distribution: " + kind + " only");
+// What a node's config says, one field per parameter (generatorTable binds them);
+// generatorSpec derives the generator's settings from it.
+struct ShapeInput {
+  std::optional<std::string> name, file;
+  std::filesystem::path file_path;  // `file` beside the pipeline file, or in the data folder
+  std::string solid;
+  std::array<double, 3> semi_axes{};
+  double exponent = 2;
+  int spheres = 8;
+  double min_size = 0;
+};
+
+struct GeneratorInput {
+  std::string material;
+  std::optional<long long> polymer_count;
+  std::string size_distribution, size_file;
+  std::filesystem::path size_file_path;
+  SizeBasis basis = SizeBasis::kVolume;
+  std::optional<double> d10, d50, d90, sigma, size_min, size_max, size;
+  std::optional<std::vector<ShapeInput>> shapes;
+  double small_size_limit = 0;
+  long long small_size_shapes = 0;
+  double min_member_radius = 0;
+  int shape_resolution = 0;
+  double fibre_weight_fraction = 0;
+  std::optional<long long> fibre_count;
+  std::string fibre_material, fibre_length_distribution;
+  double fibre_diameter = 0, fibre_diameter_sd = 0;
+  double fibre_length_min = 0, fibre_length_max = 0, fibre_length_mean = 0, fibre_length_sd = 0;
+  int fibre_segments = 1;
+  bool heap = false;
+  std::vector<double> region_x, region_y;
+  std::optional<double> region_z_min, region_height, powder_volume;
+  double heap_angle = 0, solid_fraction = 0;
+  int insert_attempts = 0;
+};
+
+// A file key: its text, and the file it names (beside the pipeline file, then in
+// powderbed's data folder).
+template <class S>
+auto fileKey(std::string S::*text, std::filesystem::path S::*path) {
+  return [text, path](S& s, const Params& p, const std::string& name) {
+    s.*text = p.string(name);
+    s.*path = resolvePath(p, name);
   };
-  for (const char* k : {"d10", "d50", "d90", "sigma", "size_min"})
-    onlyFor(k, "lognormal");
-  onlyFor("size", "fixed");
+}
+
+ParamTable<ShapeInput> shapeTable() {
+  ParamTable<ShapeInput> t;
+  t.add(param::string("name", "shape name").optional(), &ShapeInput::name);
+  t.addWith(param::string("file", "template file 'x, y, z, r' (normalised on load)").optional(),
+            [](ShapeInput& e, const Params& p, const std::string& name) {
+              if (!p.isSet(name)) return;
+              e.file = p.string(name);
+              e.file_path = resolvePath(p, name);
+            });
+  t.add(param::choice("solid", {"none", "ellipsoid", "superquadric"},
+                      "build the template by sphere-filling this solid instead of a file")
+            .def("none"),
+        &ShapeInput::solid);
+  t.add(param::vector3("semi_axes", UnitKind::kDimensionless, "solid: semi-axes (any scale)")
+            .def("[1, 0.75, 0.5]"),
+        &ShapeInput::semi_axes);
+  t.add(param::real("exponent", UnitKind::kDimensionless,
+                    "superquadric: |x/a|^n + |y/b|^n + |z/c|^n <= 1 (2 = ellipsoid)")
+            .def("2")
+            .min(1),
+        &ShapeInput::exponent);
+  t.add(param::integer("spheres", "solid: number of member spheres").def("8").min(1).max(64),
+        &ShapeInput::spheres);
+  t.add(param::real("min_size", UnitKind::kLength, "used for particle sizes from this up")
+            .def("0 um")
+            .nonNegative(),
+        &ShapeInput::min_size);
+  return t;
+}
+
+ParamTable<GeneratorInput> generatorTable() {
+  using G = GeneratorInput;
+  ParamTable<G> t;
+  // polymer
+  t.add(param::string("material", "polymer material").def("PA12").material(), &G::material);
+  t.add(param::integer("polymer_count",
+                       "number of polymer particles; auto: as many as fill the "
+                       "powder_volume or region_height at solid_fraction")
+            .def("auto")
+            .allowAuto()
+            .min(0),
+        &G::polymer_count);
+  t.add(param::choice("size_distribution", {"table", "lognormal", "fixed"},
+                      "polymer size distribution (size = smallest enclosing sphere's diameter)")
+            .def("table"),
+        &G::size_distribution);
+  t.addWith(param::string("size_file",
+                          "table: CSV 'size [unit], cumulative [%]' (relative to the pipeline "
+                          "file, then to powderbed's data folder)")
+                .def("psd/pa12_default.csv"),
+            fileKey(&G::size_file, &G::size_file_path));
+  t.add(param::choice(
+            "size_basis", {"volume", "number"},
+            "what the table or the log-normal's quantiles count (laser diffraction: volume)")
+            .def("volume"),
+        &G::basis, {SizeBasis::kVolume, SizeBasis::kNumber});
+  t.add(param::real("d10", UnitKind::kLength, "lognormal: 10 % quantile").optional().positive(),
+        &G::d10);
+  t.add(param::real("d50", UnitKind::kLength, "lognormal: median").optional().positive(), &G::d50);
+  t.add(param::real("d90", UnitKind::kLength, "lognormal: 90 % quantile").optional().positive(),
+        &G::d90);
+  t.add(param::real("sigma", UnitKind::kDimensionless,
+                    "lognormal: standard deviation of ln(d), with d50 instead of d10/d90")
+            .optional()
+            .positive(),
+        &G::sigma);
+  t.add(param::real("size_min", UnitKind::kLength, "lognormal: truncation; auto = 0.1 % quantile")
+            .def("auto")
+            .allowAuto()
+            .positive(),
+        &G::size_min);
+  t.add(param::real("size_max", UnitKind::kLength,
+                    "lognormal: truncation, auto = 99.9 % quantile; table: the table cut above "
+                    "it and renormalised, auto = no cut; fixed: a bound the size must keep")
+            .def("auto")
+            .allowAuto()
+            .positive(),
+        &G::size_max);
+  t.add(
+      param::real("size", UnitKind::kLength, "fixed: the one particle size").optional().positive(),
+      &G::size);
+  t.addSections(
+      param::sectionList(
+          "shapes", {},
+          "shape templates; unset: the nine shipped PA12 shapes with the spec's size rule")
+          .optional(),
+      &G::shapes, shapeTable());
+  t.add(param::real("small_size_limit", UnitKind::kLength,
+                    "shipped shapes: below this size only the first small_size_shapes are used")
+            .def("35 um")
+            .nonNegative(),
+        &G::small_size_limit);
+  t.add(param::integer("small_size_shapes", "shipped shapes used below small_size_limit")
+            .def("5")
+            .min(1)
+            .max(9),
+        &G::small_size_shapes);
+  t.add(param::real("min_member_radius", UnitKind::kLength,
+                    "templates whose smallest member would be smaller at a size are not used "
+                    "there (it sets the time step, Eq. 15)")
+            .def("0 um")
+            .nonNegative(),
+        &G::min_member_radius);
+  t.add(param::integer("shape_resolution", "voxels along a template's longest edge for Eq. 7")
+            .def("96")
+            .min(16)
+            .max(512),
+        &G::shape_resolution);
+  // fibres
+  t.add(param::real("fibre_weight_fraction", UnitKind::kFraction,
+                    "w = m_f / (m_f + m_p) over the generated polymer mass")
+            .def("0 %")
+            .min(0)
+            .max(1, true),
+        &G::fibre_weight_fraction);
+  t.add(param::integer("fibre_count", "a fixed number of fibres instead of a weight fraction")
+            .def("auto")
+            .allowAuto()
+            .min(0),
+        &G::fibre_count);
+  t.add(param::string("fibre_material", "fibre material").def("glass_fibre").material(),
+        &G::fibre_material);
+  t.add(param::real("fibre_diameter", UnitKind::kLength, "fibre diameter").def("8 um").positive(),
+        &G::fibre_diameter);
+  t.add(param::real("fibre_diameter_sd", UnitKind::kLength, "standard deviation of the diameter")
+            .def("0 um")
+            .nonNegative(),
+        &G::fibre_diameter_sd);
+  t.add(param::choice("fibre_length_distribution", {"uniform", "normal", "fixed"},
+                      "tip-to-tip length: uniform in [min, max], normal(mean, sd) cut to [min, "
+                      "max], or fixed at mean")
+            .def("uniform"),
+        &G::fibre_length_distribution);
+  t.add(
+      param::real("fibre_length_min", UnitKind::kLength, "shortest fibre").def("80 um").positive(),
+      &G::fibre_length_min);
+  t.add(
+      param::real("fibre_length_max", UnitKind::kLength, "longest fibre").def("120 um").positive(),
+      &G::fibre_length_max);
+  t.add(param::real("fibre_length_mean", UnitKind::kLength, "normal/fixed: mean length")
+            .def("100 um")
+            .positive(),
+        &G::fibre_length_mean);
+  t.add(param::real("fibre_length_sd", UnitKind::kLength, "normal: standard deviation")
+            .def("10 um")
+            .nonNegative(),
+        &G::fibre_length_sd);
+  t.add(param::integer("fibre_segments", "bonded segments per fibre (n + 1 nodes)")
+            .def("1")
+            .min(1)
+            .max(64),
+        &G::fibre_segments);
+  // placement
+  t.add(param::choice("region_shape", {"box", "heap"},
+                      "box, or a heap: the box cut by slopes rising at heap_angle from its "
+                      "bottom x edges")
+            .def("box"),
+        &G::heap, {false, true});
+  t.add(param::realList("region_x", UnitKind::kLength, "x range [x0, x1] of the region"),
+        &G::region_x);
+  t.add(param::realList("region_y", UnitKind::kLength, "y range [y0, y1] of the region"),
+        &G::region_y);
+  t.add(param::real("region_z_min", UnitKind::kLength,
+                    "bottom of the region; auto: on top of the base bodies under it, else 0")
+            .def("auto")
+            .allowAuto(),
+        &G::region_z_min);
+  t.add(param::real("region_height", UnitKind::kLength,
+                    "height of the region; auto: what the powder needs at solid_fraction")
+            .def("auto")
+            .allowAuto()
+            .positive(),
+        &G::region_height);
+  t.add(param::real("heap_angle", UnitKind::kAngle, "heap: slope of its sides")
+            .def("30 deg")
+            .min(0, true)
+            .max(M_PI / 2, true),
+        &G::heap_angle);
+  t.add(param::real("powder_volume", UnitKind::kVolume,
+                    "bulk volume of the dose (solid = solid_fraction x this)")
+            .optional()
+            .positive(),
+        &G::powder_volume);
+  t.add(
+      param::real("solid_fraction", UnitKind::kFraction, "solid fraction of the cloud (spec 0.45)")
+          .def("45 %")
+          .min(0, true)
+          .max(0.74),
+      &G::solid_fraction);
+  t.add(param::integer("insert_attempts", "random positions tried per body").def("200").min(1),
+        &G::insert_attempts);
+  return t;
+}
+
+GeneratorSpec generatorSpec(const GeneratorInput& in) {
+  GeneratorSpec s;
+  s.material = in.material;
+  s.polymer_count = in.polymer_count;
+  s.distribution = in.size_distribution;
+  s.basis = in.basis;
+  auto onlyFor = [&](const std::optional<double>& v, const char* key, const std::string& kind) {
+    if (v && s.distribution != kind)
+      throw ParamError(
+          key, "'" + std::string(key) + "' applies to size_distribution: " + kind + " only");
+  };
+  onlyFor(in.d10, "d10", "lognormal");
+  onlyFor(in.d50, "d50", "lognormal");
+  onlyFor(in.d90, "d90", "lognormal");
+  onlyFor(in.sigma, "sigma", "lognormal");
+  onlyFor(in.size_min, "size_min", "lognormal");
+  onlyFor(in.size, "size", "fixed");
   if (s.distribution == "table") {
-    s.size_file = resolvePath(p, "size_file");
+    s.size_file = in.size_file_path;
     if (!std::filesystem::exists(s.size_file))
-      throw ParamError("size_file", "size distribution file '" + p.string("size_file") +
+      throw ParamError("size_file", "size distribution file '" + in.size_file +
                                         "' not found (looked beside the pipeline file and in " +
                                         dataDir().string() + ")");
     // Read now, so that validate names a bad row by file:line before anything runs.
@@ -578,8 +824,8 @@ GeneratorSpec generatorSpec(const Params& p) {
       throw ParamError("size_file", e.what());
     }
     s.table_top = table->maxSize();
-    if (!p.isAuto("size_max")) {
-      s.table_max = p.real("size_max");
+    if (in.size_max) {
+      s.table_max = in.size_max;
       try {
         (void)table->truncatedAbove(*s.table_max);
       } catch (const std::exception& e) {
@@ -587,16 +833,15 @@ GeneratorSpec generatorSpec(const Params& p) {
       }
     }
   } else if (s.distribution == "lognormal") {
-    if (!p.isSet("d50")) throw ParamError("d50", "a log-normal needs d50 (its median)");
-    s.median = p.real("d50");
-    if (p.isSet("sigma")) {
-      if (p.isSet("d10") || p.isSet("d90"))
-        throw ParamError("sigma", "give either sigma or d10 and d90, not both");
-      s.sigma = p.real("sigma");
+    if (!in.d50) throw ParamError("d50", "a log-normal needs d50 (its median)");
+    s.median = *in.d50;
+    if (in.sigma) {
+      if (in.d10 || in.d90) throw ParamError("sigma", "give either sigma or d10 and d90, not both");
+      s.sigma = *in.sigma;
     } else {
-      if (!p.isSet("d10") || !p.isSet("d90"))
+      if (!in.d10 || !in.d90)
         throw ParamError("d10", "a log-normal needs sigma, or d10 and d90, beside d50");
-      const double d10 = p.real("d10"), d90 = p.real("d90");
+      const double d10 = *in.d10, d90 = *in.d90;
       if (!(d10 < s.median && s.median < d90))
         throw ParamError("d10", "the quantiles must rise: d10 < d50 < d90");
       s.sigma = std::log(d90 / d10) / (2 * 1.2815515655446004);
@@ -608,37 +853,33 @@ GeneratorSpec generatorSpec(const Params& p) {
                              formatQuantity(geo, UnitKind::kLength) +
                              "): not a log-normal; give a table instead");
     }
-    s.size_lo =
-        p.isAuto("size_min") ? s.median * std::exp(-3.0902323 * s.sigma) : p.real("size_min");
-    s.size_hi =
-        p.isAuto("size_max") ? s.median * std::exp(3.0902323 * s.sigma) : p.real("size_max");
+    s.size_lo = in.size_min ? *in.size_min : s.median * std::exp(-3.0902323 * s.sigma);
+    s.size_hi = in.size_max ? *in.size_max : s.median * std::exp(3.0902323 * s.sigma);
     if (!(s.size_hi > s.size_lo)) throw ParamError("size_max", "size_max must exceed size_min");
   } else {
-    if (!p.isSet("size")) throw ParamError("size", "size_distribution: fixed needs 'size'");
-    s.fixed_size = p.real("size");
+    if (!in.size) throw ParamError("size", "size_distribution: fixed needs 'size'");
+    s.fixed_size = *in.size;
     // A bound the one size must keep (a pipeline that caps its table may be run with
     // one size).
-    if (!p.isAuto("size_max") && s.fixed_size > p.real("size_max"))
-      throw ParamError("size_max", "the fixed size " +
-                                       formatQuantity(s.fixed_size, UnitKind::kLength) +
-                                       " is above size_max " +
-                                       formatQuantity(p.real("size_max"), UnitKind::kLength));
+    if (in.size_max && s.fixed_size > *in.size_max)
+      throw ParamError("size_max",
+                       "the fixed size " + formatQuantity(s.fixed_size, UnitKind::kLength) +
+                           " is above size_max " + formatQuantity(*in.size_max, UnitKind::kLength));
   }
-  if (p.isSet("shapes")) {
+  if (in.shapes) {
     s.default_shapes = false;
     int k = 0;
-    for (const Params& e : p.sections("shapes")) {
+    for (const ShapeInput& e : *in.shapes) {
       ++k;
       ShapeEntry se;
-      se.name = e.isSet("name") ? e.string("name") : "shape" + std::to_string(k);
-      se.min_size = e.real("min_size");
-      const std::string solid = e.string("solid");
-      if (solid == "none") {
-        if (!e.isSet("file"))
+      se.name = e.name ? *e.name : "shape" + std::to_string(k);
+      se.min_size = e.min_size;
+      if (e.solid == "none") {
+        if (!e.file)
           throw ParamError("shapes", "shape " + std::to_string(k) + " needs a file or a solid");
-        se.file = resolvePath(e, "file");
+        se.file = e.file_path;
         if (!std::filesystem::exists(se.file))
-          throw ParamError("shapes", "shape file '" + e.string("file") + "' not found");
+          throw ParamError("shapes", "shape file '" + *e.file + "' not found");
         // Read now, so that validate names a bad row by file:line before anything runs.
         try {
           (void)readShapeMembers(se.file);
@@ -646,14 +887,14 @@ GeneratorSpec generatorSpec(const Params& p) {
           throw ParamError("shapes", x.what());
         }
       } else {
-        if (e.isSet("file"))
+        if (e.file)
           throw ParamError("shapes", "shape " + std::to_string(k) + " has both a file and a solid");
         SuperquadricSpec q;
-        q.semi_axes = e.vector3("semi_axes");
+        q.semi_axes = e.semi_axes;
         for (double a : q.semi_axes)
           if (!(a > 0)) throw ParamError("shapes", "semi_axes must be > 0");
-        q.exponent = solid == "ellipsoid" ? 2.0 : e.real("exponent");
-        q.spheres = static_cast<int>(e.integer("spheres"));
+        q.exponent = e.solid == "ellipsoid" ? 2.0 : e.exponent;
+        q.spheres = e.spheres;
         se.solid = q;
       }
       s.shapes.push_back(se);
@@ -665,24 +906,24 @@ GeneratorSpec generatorSpec(const Params& p) {
     if (!any_small)
       throw ParamError("shapes", "no shape is used for the smallest sizes (every min_size > 0)");
   }
-  s.small_size_limit = p.real("small_size_limit");
-  s.small_size_shapes = p.integer("small_size_shapes");
-  s.min_member_radius = p.real("min_member_radius");
-  s.shape_resolution = static_cast<int>(p.integer("shape_resolution"));
-  s.weight_fraction = p.real("fibre_weight_fraction");
-  if (!p.isAuto("fibre_count")) {
+  s.small_size_limit = in.small_size_limit;
+  s.small_size_shapes = in.small_size_shapes;
+  s.min_member_radius = in.min_member_radius;
+  s.shape_resolution = in.shape_resolution;
+  s.weight_fraction = in.fibre_weight_fraction;
+  if (in.fibre_count) {
     if (s.weight_fraction > 0)
       throw ParamError("fibre_count", "give fibre_count or fibre_weight_fraction, not both");
-    s.fibre_count = p.integer("fibre_count");
+    s.fibre_count = in.fibre_count;
   }
-  s.fibre_material = p.string("fibre_material");
-  s.fibre_diameter = p.real("fibre_diameter");
-  s.fibre_diameter_sd = p.real("fibre_diameter_sd");
-  s.length_distribution = p.string("fibre_length_distribution");
-  s.length_min = p.real("fibre_length_min");
-  s.length_max = p.real("fibre_length_max");
-  s.length_mean = p.real("fibre_length_mean");
-  s.length_sd = p.real("fibre_length_sd");
+  s.fibre_material = in.fibre_material;
+  s.fibre_diameter = in.fibre_diameter;
+  s.fibre_diameter_sd = in.fibre_diameter_sd;
+  s.length_distribution = in.fibre_length_distribution;
+  s.length_min = in.fibre_length_min;
+  s.length_max = in.fibre_length_max;
+  s.length_mean = in.fibre_length_mean;
+  s.length_sd = in.fibre_length_sd;
   if (s.length_max < s.length_min)
     throw ParamError("fibre_length_max", "fibre_length_max is below fibre_length_min");
   if (s.length_distribution != "uniform" && s.length_min > s.fibre_diameter &&
@@ -695,7 +936,7 @@ GeneratorSpec generatorSpec(const Params& p) {
     throw ParamError(s.length_distribution == "fixed" ? "fibre_length_mean" : "fibre_length_min",
                      "fibres must be longer than their diameter " +
                          formatQuantity(s.fibre_diameter, UnitKind::kLength));
-  s.segments = static_cast<int>(p.integer("fibre_segments"));
+  s.segments = in.fibre_segments;
   // Counts that cannot fit in this machine's memory are refused now, not after hours of
   // placement: a body costs about 3 kB once the engine holds it (its state, members,
   // neighbour lists; 0.8 kB of it is the Figure 7 checkpoint's per body).
@@ -716,8 +957,8 @@ GeneratorSpec generatorSpec(const Params& p) {
     }
   }
   // region
-  const auto& rx = p.realList("region_x");
-  const auto& ry = p.realList("region_y");
+  const auto& rx = in.region_x;
+  const auto& ry = in.region_y;
   if (rx.size() != 2 || !(rx[1] > rx[0]))
     throw ParamError("region_x", "region_x must be two values [x0, x1] with x0 < x1");
   if (ry.size() != 2 || !(ry[1] > ry[0]))
@@ -738,20 +979,20 @@ GeneratorSpec generatorSpec(const Params& p) {
     const double narrow = std::min(dx, dy), wide = std::max(dx, dy);
     if (s.distribution == "fixed") mustFit(s.fixed_size, narrow, "size", "a particle");
     if (s.distribution == "lognormal")
-      mustFit(s.size_hi, narrow, p.isAuto("size_max") ? "d50" : "size_max",
+      mustFit(s.size_hi, narrow, in.size_max ? "size_max" : "d50",
               "the largest particle (size_max, or d50 x exp(3.09 sigma))");
     if (s.weight_fraction > 0 || (s.fibre_count && *s.fibre_count > 0))
       mustFit(s.length_distribution == "fixed" ? s.length_mean : s.length_max, wide,
               s.length_distribution == "fixed" ? "fibre_length_mean" : "fibre_length_max",
               "a fibre");
   }
-  s.z_auto = p.isAuto("region_z_min");
-  if (!s.z_auto) s.region.lo[2] = p.real("region_z_min");
-  s.height_auto = p.isAuto("region_height");
-  if (!s.height_auto) s.region.hi[2] = s.region.lo[2] + p.real("region_height");
-  if (p.string("region_shape") == "heap") s.region.heap_angle = p.real("heap_angle");
-  if (p.isSet("powder_volume")) s.powder_volume = p.real("powder_volume");
-  s.solid_fraction = p.real("solid_fraction");
+  s.z_auto = !in.region_z_min;
+  if (!s.z_auto) s.region.lo[2] = *in.region_z_min;
+  s.height_auto = !in.region_height;
+  if (!s.height_auto) s.region.hi[2] = s.region.lo[2] + *in.region_height;
+  if (in.heap) s.region.heap_angle = in.heap_angle;
+  s.powder_volume = in.powder_volume;
+  s.solid_fraction = in.solid_fraction;
   const int amounts =
       (s.polymer_count ? 1 : 0) + (s.powder_volume ? 1 : 0) + (s.height_auto ? 0 : 1);
   if (amounts == 0)
@@ -761,7 +1002,7 @@ GeneratorSpec generatorSpec(const Params& p) {
     throw ParamError(s.polymer_count ? "polymer_count" : "powder_volume",
                      "give only one of polymer_count, powder_volume and region_height: the "
                      "other follows from solid_fraction");
-  s.placement.attempts = static_cast<int>(p.integer("insert_attempts"));
+  s.placement.attempts = in.insert_attempts;
   return s;
 }
 
@@ -801,146 +1042,14 @@ void registerPowderGeneratorModule(ModuleRegistry& registry) {
                false,
                "bodies already there (a bed to dose onto); kept, and avoided"}};
   m.outputs = {{"particles", {product::kParticles}, true, "the base bodies plus the new powder"}};
-  m.params = {
-      // polymer
-      param::string("material", "polymer material").def("PA12").material(),
-      param::integer("polymer_count",
-                     "number of polymer particles; auto: as many as fill the "
-                     "powder_volume or region_height at solid_fraction")
-          .def("auto")
-          .allowAuto()
-          .min(0),
-      param::choice("size_distribution", {"table", "lognormal", "fixed"},
-                    "polymer size distribution (size = smallest enclosing sphere's diameter)")
-          .def("table"),
-      param::string("size_file",
-                    "table: CSV 'size [unit], cumulative [%]' (relative to the pipeline file, "
-                    "then to powderbed's data folder)")
-          .def("psd/pa12_default.csv"),
-      param::choice(
-          "size_basis", {"volume", "number"},
-          "what the table or the log-normal's quantiles count (laser diffraction: volume)")
-          .def("volume"),
-      param::real("d10", UnitKind::kLength, "lognormal: 10 % quantile").optional().positive(),
-      param::real("d50", UnitKind::kLength, "lognormal: median").optional().positive(),
-      param::real("d90", UnitKind::kLength, "lognormal: 90 % quantile").optional().positive(),
-      param::real("sigma", UnitKind::kDimensionless,
-                  "lognormal: standard deviation of ln(d), with d50 instead of d10/d90")
-          .optional()
-          .positive(),
-      param::real("size_min", UnitKind::kLength, "lognormal: truncation; auto = 0.1 % quantile")
-          .def("auto")
-          .allowAuto()
-          .positive(),
-      param::real("size_max", UnitKind::kLength,
-                  "lognormal: truncation, auto = 99.9 % quantile; table: the table cut above "
-                  "it and renormalised, auto = no cut; fixed: a bound the size must keep")
-          .def("auto")
-          .allowAuto()
-          .positive(),
-      param::real("size", UnitKind::kLength, "fixed: the one particle size").optional().positive(),
-      param::sectionList(
-          "shapes",
-          {param::string("name", "shape name").optional(),
-           param::string("file", "template file 'x, y, z, r' (normalised on load)").optional(),
-           param::choice("solid", {"none", "ellipsoid", "superquadric"},
-                         "build the template by sphere-filling this solid instead of a file")
-               .def("none"),
-           param::vector3("semi_axes", UnitKind::kDimensionless, "solid: semi-axes (any scale)")
-               .def("[1, 0.75, 0.5]"),
-           param::real("exponent", UnitKind::kDimensionless,
-                       "superquadric: |x/a|^n + |y/b|^n + |z/c|^n <= 1 (2 = ellipsoid)")
-               .def("2")
-               .min(1),
-           param::integer("spheres", "solid: number of member spheres").def("8").min(1).max(64),
-           param::real("min_size", UnitKind::kLength, "used for particle sizes from this up")
-               .def("0 um")
-               .nonNegative()},
-          "shape templates; unset: the nine shipped PA12 shapes with the spec's size rule")
-          .optional(),
-      param::real("small_size_limit", UnitKind::kLength,
-                  "shipped shapes: below this size only the first small_size_shapes are used")
-          .def("35 um")
-          .nonNegative(),
-      param::integer("small_size_shapes", "shipped shapes used below small_size_limit")
-          .def("5")
-          .min(1)
-          .max(9),
-      param::real("min_member_radius", UnitKind::kLength,
-                  "templates whose smallest member would be smaller at a size are not used "
-                  "there (it sets the time step, Eq. 15)")
-          .def("0 um")
-          .nonNegative(),
-      param::integer("shape_resolution", "voxels along a template's longest edge for Eq. 7")
-          .def("96")
-          .min(16)
-          .max(512),
-      // fibres
-      param::real("fibre_weight_fraction", UnitKind::kFraction,
-                  "w = m_f / (m_f + m_p) over the generated polymer mass")
-          .def("0 %")
-          .min(0)
-          .max(1, true),
-      param::integer("fibre_count", "a fixed number of fibres instead of a weight fraction")
-          .def("auto")
-          .allowAuto()
-          .min(0),
-      param::string("fibre_material", "fibre material").def("glass_fibre").material(),
-      param::real("fibre_diameter", UnitKind::kLength, "fibre diameter").def("8 um").positive(),
-      param::real("fibre_diameter_sd", UnitKind::kLength, "standard deviation of the diameter")
-          .def("0 um")
-          .nonNegative(),
-      param::choice("fibre_length_distribution", {"uniform", "normal", "fixed"},
-                    "tip-to-tip length: uniform in [min, max], normal(mean, sd) cut to [min, "
-                    "max], or fixed at mean")
-          .def("uniform"),
-      param::real("fibre_length_min", UnitKind::kLength, "shortest fibre").def("80 um").positive(),
-      param::real("fibre_length_max", UnitKind::kLength, "longest fibre").def("120 um").positive(),
-      param::real("fibre_length_mean", UnitKind::kLength, "normal/fixed: mean length")
-          .def("100 um")
-          .positive(),
-      param::real("fibre_length_sd", UnitKind::kLength, "normal: standard deviation")
-          .def("10 um")
-          .nonNegative(),
-      param::integer("fibre_segments", "bonded segments per fibre (n + 1 nodes)")
-          .def("1")
-          .min(1)
-          .max(64),
-      // placement
-      param::choice("region_shape", {"box", "heap"},
-                    "box, or a heap: the box cut by slopes rising at heap_angle from its "
-                    "bottom x edges")
-          .def("box"),
-      param::realList("region_x", UnitKind::kLength, "x range [x0, x1] of the region"),
-      param::realList("region_y", UnitKind::kLength, "y range [y0, y1] of the region"),
-      param::real("region_z_min", UnitKind::kLength,
-                  "bottom of the region; auto: on top of the base bodies under it, else 0")
-          .def("auto")
-          .allowAuto(),
-      param::real("region_height", UnitKind::kLength,
-                  "height of the region; auto: what the powder needs at solid_fraction")
-          .def("auto")
-          .allowAuto()
-          .positive(),
-      param::real("heap_angle", UnitKind::kAngle, "heap: slope of its sides")
-          .def("30 deg")
-          .min(0, true)
-          .max(M_PI / 2, true),
-      param::real("powder_volume", UnitKind::kVolume,
-                  "bulk volume of the dose (solid = solid_fraction x this)")
-          .optional()
-          .positive(),
-      param::real("solid_fraction", UnitKind::kFraction, "solid fraction of the cloud (spec 0.45)")
-          .def("45 %")
-          .min(0, true)
-          .max(0.74),
-      param::integer("insert_attempts", "random positions tried per body").def("200").min(1),
+  const ParamTable<GeneratorInput> t = generatorTable();
+  m.params = t.specs();
+  m.make = [t](const Params& p) -> std::unique_ptr<Module> {
+    return std::make_unique<PowderGenerator>(generatorSpec(t.read(p)));
   };
-  m.make = [](const Params& p) -> std::unique_ptr<Module> {
-    return std::make_unique<PowderGenerator>(generatorSpec(p));
-  };
-  m.facts = [](const Params& p, const PortFacts& in) {
-    const std::optional<double> own = largestContactRadius(generatorSpec(p));
+  m.facts = [t](const Params& p, const PortFacts& in) {
+    const GeneratorInput g = t.read(p);
+    const std::optional<double> own = largestContactRadius(generatorSpec(g));
     ProductFacts out;
     const auto base = in.find("base");
     std::optional<double> r = own;
@@ -950,8 +1059,7 @@ void registerPowderGeneratorModule(ModuleRegistry& registry) {
     }
     if (r) out[facts::kMaxContactRadius] = *r;
     // The new bodies' centres lie in region_x; with a base, where the base's lie too.
-    const auto& rx = p.realList("region_x");
-    std::optional<double> lo = rx[0], hi = rx[1];
+    std::optional<double> lo = g.region_x[0], hi = g.region_x[1];
     if (base != in.end()) {
       const auto bl = base->second.find(facts::kXLo), bh = base->second.find(facts::kXHi);
       lo = bl == base->second.end() ? std::nullopt
@@ -962,14 +1070,14 @@ void registerPowderGeneratorModule(ModuleRegistry& registry) {
     if (lo && hi) out[facts::kXLo] = *lo, out[facts::kXHi] = *hi;
     return PortFacts{{"particles", out}};
   };
-  m.cost = [](const Params& p) {
+  m.cost = [t](const Params& p) {
     // Fibres add about 2.5 bodies per polymer particle and unit weight fraction (the
     // spec's 4,500 PA12 particles at w = 20 % come with about 2,200 fibres).
     CostHint h;
-    const double polymers =
-        p.isAuto("polymer_count") ? 1000.0 : static_cast<double>(p.integer("polymer_count"));
-    h.bodies = p.isAuto("fibre_count") ? polymers * (1.0 + 2.5 * p.real("fibre_weight_fraction"))
-                                       : polymers + static_cast<double>(p.integer("fibre_count"));
+    const GeneratorInput g = t.read(p);
+    const double polymers = g.polymer_count ? static_cast<double>(*g.polymer_count) : 1000.0;
+    h.bodies = g.fibre_count ? polymers + static_cast<double>(*g.fibre_count)
+                             : polymers * (1.0 + 2.5 * g.fibre_weight_fraction);
     return h;
   };
   registry.add(std::move(m));

@@ -1,6 +1,7 @@
 #include "lattice/lattice.hpp"
 
 #include "powderbed/output_file.hpp"
+#include "powderbed/param_table.hpp"
 
 #include <cmath>
 #include <fstream>
@@ -124,53 +125,70 @@ void registerLatticeModule(ModuleRegistry& registry) {
   m.summary = "spheres on a cubic lattice (sc, bcc, fcc), a packing of known solid fraction";
   m.inputs = {{"base", {product::kParticles}, false, "bodies to add the lattice to"}};
   m.outputs = {{"particles", {product::kParticles}, true, "the base bodies plus the lattice"}};
-  m.params = {
-      param::choice("lattice", {"sc", "bcc", "fcc"}, "lattice type").def("fcc"),
-      param::real("radius", UnitKind::kLength, "sphere radius").def("25 um").positive(),
-      param::real("lattice_constant", UnitKind::kLength,
-                  "cubic cell edge; auto makes nearest neighbours touch")
-          .def("auto")
-          .allowAuto()
-          .positive(),
-      param::integer("cells_x", "unit cells along x").def("4").min(1).max(1000),
-      param::integer("cells_y", "unit cells along y").def("4").min(1).max(1000),
-      param::integer("cells_z", "unit cells along z").def("4").min(1).max(1000),
-      param::vector3("origin", UnitKind::kLength, "lower corner of the lattice")
-          .def("[0 um, 0 um, 0 um]"),
-      param::string("material", "material name (a Table 1 preset or one from 'materials')")
-          .def("PA12")
-          .material(),
-      param::real("jitter", UnitKind::kFraction,
-                  "random shift of every sphere along each axis (seeded), as a fraction of the "
-                  "largest that cannot make two spheres overlap (simple cubic: half the gap "
-                  "between neighbours)")
-          .def("0 %")
-          .min(0)
-          .max(1),
+  struct Settings {
+    LatticeSpec spec;
+    std::string material;
   };
-  m.make = [](const Params& p) -> std::unique_ptr<Module> {
-    LatticeSpec s;
-    const std::string& t = p.string("lattice");
-    s.type = t == "sc"    ? LatticeType::kSimpleCubic
-             : t == "bcc" ? LatticeType::kBodyCentredCubic
-                          : LatticeType::kFaceCentredCubic;
-    s.radius = p.real("radius");
-    s.lattice_constant = p.isAuto("lattice_constant") ? 0.0 : p.real("lattice_constant");
+  auto spec = [](auto member) {
+    return [member](Settings & s) -> auto& {
+      return std::invoke(member, s.spec);
+    };
+  };
+  ParamTable<Settings> t;
+  t.add(
+      param::choice("lattice", {"sc", "bcc", "fcc"}, "lattice type").def("fcc"),
+      spec(&LatticeSpec::type),
+      {LatticeType::kSimpleCubic, LatticeType::kBodyCentredCubic, LatticeType::kFaceCentredCubic});
+  t.add(param::real("radius", UnitKind::kLength, "sphere radius").def("25 um").positive(),
+        spec(&LatticeSpec::radius));
+  t.addAuto(param::real("lattice_constant", UnitKind::kLength,
+                        "cubic cell edge; auto makes nearest neighbours touch")
+                .def("auto")
+                .allowAuto()
+                .positive(),
+            spec(&LatticeSpec::lattice_constant), 0.0);
+  t.check([](const Settings& st) {
+    const LatticeSpec& s = st.spec;
     if (s.lattice_constant > 0 && s.lattice_constant < touchingLatticeConstant(s.type, s.radius))
       throw ParamError(
           "lattice_constant",
           "lattice constant " + formatQuantity(s.lattice_constant, UnitKind::kLength) +
               " makes the spheres overlap (touching at " +
               formatQuantity(touchingLatticeConstant(s.type, s.radius), UnitKind::kLength) + ")");
-    s.cells = {p.integer("cells_x"), p.integer("cells_y"), p.integer("cells_z")};
-    s.origin = p.vector3("origin");
-    s.jitter = p.real("jitter");
-    if (s.cells[0] * s.cells[1] * s.cells[2] > 20'000'000)
+  });
+  for (int k = 0; k < 3; ++k)
+    t.add(param::integer(std::string("cells_") + "xyz"[k],
+                         std::string("unit cells along ") + "xyz"[k])
+              .def("4")
+              .min(1)
+              .max(1000),
+          [k](Settings& s) -> long long& { return s.spec.cells[static_cast<std::size_t>(k)]; });
+  t.add(param::vector3("origin", UnitKind::kLength, "lower corner of the lattice")
+            .def("[0 um, 0 um, 0 um]"),
+        spec(&LatticeSpec::origin));
+  t.add(param::string("material", "material name (a Table 1 preset or one from 'materials')")
+            .def("PA12")
+            .material(),
+        &Settings::material);
+  t.add(param::real("jitter", UnitKind::kFraction,
+                    "random shift of every sphere along each axis (seeded), as a fraction of "
+                    "the largest that cannot make two spheres overlap (simple cubic: half the "
+                    "gap between neighbours)")
+            .def("0 %")
+            .min(0)
+            .max(1),
+        spec(&LatticeSpec::jitter));
+  t.check([](const Settings& s) {
+    if (s.spec.cells[0] * s.spec.cells[1] * s.spec.cells[2] > 20'000'000)
       throw ParamError("cells_x", "more than 20 million unit cells");
-    return std::make_unique<LatticeModule>(s, p.string("material"));
+  });
+  m.params = t.specs();
+  m.make = [t](const Params& p) -> std::unique_ptr<Module> {
+    Settings s = t.read(p);
+    return std::make_unique<LatticeModule>(s.spec, std::move(s.material));
   };
-  m.facts = [](const Params& p, const PortFacts& in) {
-    ProductFacts out{{facts::kMaxContactRadius, p.real("radius")}};
+  m.facts = [t](const Params& p, const PortFacts& in) {
+    ProductFacts out{{facts::kMaxContactRadius, t.read(p).spec.radius}};
     if (const auto base = in.find("base"); base != in.end()) {
       const auto b = base->second.find(facts::kMaxContactRadius);
       if (b == base->second.end()) return PortFacts{{"particles", {}}};

@@ -1,5 +1,7 @@
 #include "packing_density/packing_density.hpp"
 
+#include "powderbed/param_table.hpp"
+
 #include <cmath>
 
 namespace powderbed {
@@ -80,16 +82,17 @@ void registerPackingDensityModule(ModuleRegistry& registry) {
       "images of a bed counted";
   m.inputs = {{"particles", {product::kParticles, product::kBed}, true, "the spheres to measure"}};
   m.outputs = {{"metrics", {product::kMetrics}, true, "packing_density and solid_volume"}};
-  m.params = {
-      param::vector3("box_min", UnitKind::kLength, "lower corner of the analysis box"),
-      param::vector3("box_max", UnitKind::kLength, "upper corner of the analysis box"),
-  };
-  m.make = [](const Params& p) -> std::unique_ptr<Module> {
-    Box b{p.vector3("box_min"), p.vector3("box_max")};
+  ParamTable<Box> t;
+  t.add(param::vector3("box_min", UnitKind::kLength, "lower corner of the analysis box"), &Box::lo);
+  t.add(param::vector3("box_max", UnitKind::kLength, "upper corner of the analysis box"), &Box::hi);
+  t.check([](const Box& b) {
     for (int k = 0; k < 3; ++k)
       if (!(b.hi[k] > b.lo[k]))
         throw ParamError("box_max", "box_max must exceed box_min along every axis");
-    return std::make_unique<PackingDensityModule>(b);
+  });
+  m.params = t.specs();
+  m.make = [t](const Params& p) -> std::unique_ptr<Module> {
+    return std::make_unique<PackingDensityModule>(t.read(p));
   };
   registry.add(std::move(m));
 }

@@ -4,21 +4,31 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <optional>
+#include <vector>
 
 #include "particle_io/load_particles.hpp"
 #include "particle_io/particle_file.hpp"
+#include "powderbed/param_table.hpp"
 
 namespace powderbed {
 namespace {
+
+struct TypeMaterial {
+  int type = 0;
+  std::string material;
+};
 
 struct LoadConfig {
   std::string file;
   ParticleFormat format = ParticleFormat::kAuto;
   double scale = 1.0;
   std::string material = "PA12";
-  std::map<int, std::string> type_material;
+  std::vector<TypeMaterial> types;
+  std::map<int, std::string> type_material;  // from `types`
   std::array<double, 3> shift{};
-  bool box = false;
+  std::optional<std::array<double, 3>> box_min, box_max;
+  bool box = false;  // both corners given: lo and hi
   std::array<double, 3> lo{}, hi{};
   std::array<bool, 3> periodic{};
 };
@@ -85,62 +95,68 @@ void registerLoadParticlesModule(ModuleRegistry& registry) {
       "reads a particle list (CSV with units in its header, LIGGGHTS dump custom, or x y z r "
       "text) as spheres";
   m.outputs = {{"particles", {product::kParticles}, true, "the spheres read"}};
-  m.params = {
-      param::string("file", "the particle file"),
-      param::choice("format", {"auto", "csv", "liggghts", "xyz"},
-                    "auto: a LIGGGHTS dump starts with ITEM:, a CSV has commas, else x y z r")
-          .def("auto"),
-      param::choice("units", {"m", "mm", "um"},
-                    "length unit of columns that name none (xyz text, CSV columns without "
-                    "brackets, LIGGGHTS dumps)")
-          .def("m"),
-      param::string("material", "material of every particle without a type mapping")
-          .def("PA12")
-          .material(),
-      param::sectionList("type_materials",
-                         {param::integer("type", "atom type (LIGGGHTS) or the CSV's type column"),
-                          param::string("material", "its material").material()},
-                         "material per type")
-          .def("[]"),
-      param::vector3("shift", UnitKind::kLength, "added to every position")
-          .def("[0 um, 0 um, 0 um]"),
-      param::vector3("box_min", UnitKind::kLength, "keep particles whose centre is in the box")
-          .optional(),
-      param::vector3("box_max", UnitKind::kLength, "upper corner of the box").optional(),
-      param::boolean("periodic_x", "wrap x into the box before keeping").def("false"),
-      param::boolean("periodic_y", "wrap y into the box").def("false"),
-      param::boolean("periodic_z", "wrap z into the box").def("false"),
-  };
-  m.make = [](const Params& p) -> std::unique_ptr<Module> {
-    LoadConfig c;
-    c.file = p.string("file");
+  using C = LoadConfig;
+  ParamTable<TypeMaterial> type_table;
+  type_table.add(param::integer("type", "atom type (LIGGGHTS) or the CSV's type column"),
+                 &TypeMaterial::type);
+  type_table.add(param::string("material", "its material").material(), &TypeMaterial::material);
+  ParamTable<C> t;
+  t.add(param::string("file", "the particle file"), &C::file);
+  t.check([](const C& c) {
     if (c.file.empty()) throw ParamError("file", "give the particle file to read");
     if (!std::filesystem::is_regular_file(c.file))
       throw ParamError("file", "no particle file at '" + c.file + "'");
-    const std::string& f = p.string("format");
-    c.format = f == "csv"        ? ParticleFormat::kCsv
-               : f == "liggghts" ? ParticleFormat::kLiggghts
-               : f == "xyz"      ? ParticleFormat::kXyz
-                                 : ParticleFormat::kAuto;
-    const std::string& u = p.string("units");
-    c.scale = u == "um" ? 1e-6 : u == "mm" ? 1e-3 : 1.0;
-    c.material = p.string("material");
-    for (const Params& t : p.sections("type_materials"))
-      c.type_material[static_cast<int>(t.integer("type"))] = t.string("material");
-    c.shift = p.vector3("shift");
-    c.periodic = {p.boolean("periodic_x"), p.boolean("periodic_y"), p.boolean("periodic_z")};
-    c.box = p.isSet("box_min") || p.isSet("box_max");
-    if (c.box != (p.isSet("box_min") && p.isSet("box_max")))
-      throw ParamError(p.isSet("box_min") ? "box_max" : "box_min", "give both box_min and box_max");
+  });
+  t.add(param::choice("format", {"auto", "csv", "liggghts", "xyz"},
+                      "auto: a LIGGGHTS dump starts with ITEM:, a CSV has commas, else x y z r")
+            .def("auto"),
+        &C::format,
+        {ParticleFormat::kAuto, ParticleFormat::kCsv, ParticleFormat::kLiggghts,
+         ParticleFormat::kXyz});
+  t.add(param::choice("units", {"m", "mm", "um"},
+                      "length unit of columns that name none (xyz text, CSV columns without "
+                      "brackets, LIGGGHTS dumps)")
+            .def("m"),
+        &C::scale, {1.0, 1e-3, 1e-6});
+  t.add(param::string("material", "material of every particle without a type mapping")
+            .def("PA12")
+            .material(),
+        &C::material);
+  t.addSections(param::sectionList("type_materials", {}, "material per type").def("[]"), &C::types,
+                type_table);
+  t.derive([](C& c) {
+    for (const TypeMaterial& e : c.types)
+      c.type_material[e.type] = e.material;
+  });
+  t.add(param::vector3("shift", UnitKind::kLength, "added to every position")
+            .def("[0 um, 0 um, 0 um]"),
+        &C::shift);
+  t.add(param::vector3("box_min", UnitKind::kLength, "keep particles whose centre is in the box")
+            .optional(),
+        &C::box_min);
+  t.add(param::vector3("box_max", UnitKind::kLength, "upper corner of the box").optional(),
+        &C::box_max);
+  const char* wrap_doc[3] = {"wrap x into the box before keeping", "wrap y into the box",
+                             "wrap z into the box"};
+  for (int k = 0; k < 3; ++k)
+    t.add(param::boolean(std::string("periodic_") + "xyz"[k], wrap_doc[k]).def("false"),
+          [k](C& c) -> bool& { return c.periodic[static_cast<std::size_t>(k)]; });
+  t.derive([](C& c) {
+    c.box = c.box_min || c.box_max;
+    if (c.box != (c.box_min && c.box_max))
+      throw ParamError(c.box_min ? "box_max" : "box_min", "give both box_min and box_max");
     if ((c.periodic[0] || c.periodic[1] || c.periodic[2]) && !c.box)
       throw ParamError("periodic_x", "a periodic wrap needs box_min and box_max");
     if (c.box) {
-      c.lo = p.vector3("box_min"), c.hi = p.vector3("box_max");
+      c.lo = *c.box_min, c.hi = *c.box_max;
       for (int k = 0; k < 3; ++k)
         if (!(c.hi[static_cast<std::size_t>(k)] > c.lo[static_cast<std::size_t>(k)]))
           throw ParamError("box_max", std::string("box_max must exceed box_min along ") + "xyz"[k]);
     }
-    return std::make_unique<LoadParticlesModule>(std::move(c));
+  });
+  m.params = t.specs();
+  m.make = [t](const Params& p) -> std::unique_ptr<Module> {
+    return std::make_unique<LoadParticlesModule>(t.read(p));
   };
   registry.add(std::move(m));
 }

@@ -7,12 +7,14 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <sstream>
 
 #include "bed_analyser/bed_grids.hpp"
 #include "bed_io/bed_io.hpp"
 #include "charts.hpp"
+#include "powderbed/param_table.hpp"
 #include "render/animation.hpp"
 #include "render/bed_view.hpp"
 #include "render/report.hpp"
@@ -210,72 +212,82 @@ void registerRenderModule(ModuleRegistry& registry) {
       {"profile", {product::kTimeSeries}, false, "bed_analyser.profile: the height profile"},
   };
   m.outputs = {{"images", {product::kImages}, true, "the PNG files"}};
-  m.params = {
-      param::string("views",
-                    "comma-separated views: 3d, top, side, slab, fibres, vectors, forces, "
-                    "porosity; auto: 3d, top, slab, vectors, and fibres / forces / porosity "
-                    "when the bed has them")
-          .def("auto"),
-      param::integer("width", "image width in pixels").def("1600").min(64).max(8192),
-      param::integer("height", "image height in pixels").def("1000").min(64).max(8192),
-      param::realList("slab_y", UnitKind::kLength,
-                      "[y0, y1] of the x-z slab views; unset: the middle fifth of the bed")
-          .optional(),
-      param::choice("color_by", {"velocity", "height", "material"}, "what the colours show")
-          .def("velocity"),
-      param::real("color_max", UnitKind::kVelocity,
-                  "top of the velocity colour scale; auto: the fastest body")
-          .def("auto")
-          .allowAuto()
-          .positive(),
-      param::boolean("walls", "draw the recoater, substrate and other walls").def("true"),
-      param::boolean("charts", "charts of the connected time series and profile").def("true"),
-      param::boolean("web_view",
-                     "an interactive 3-D view of the bed in report.html (WebGL; bed_3d.f32)")
-          .def("true"),
-      param::string("animation_from",
-                    "a node folder of this run holding bed_*.h5 snapshots (e.g. spread, with "
-                    "snapshots: true): frames are rendered, and joined into spreading.mp4 when "
-                    "ffmpeg is installed; unset: no animation")
-          .optional(),
-      param::choice("animation_view", {"3d", "top", "side", "slab", "fibres", "vectors"},
-                    "the view of the animation frames")
-          .def("slab"),
-      param::integer("fps", "frames per second of the animation").def("10").min(1).max(120),
+  using C = RenderConfig;
+  auto opt = [](auto member) {
+    return [member](C & c) -> auto& {
+      return std::invoke(member, c.opt);
+    };
   };
-  m.make = [](const Params& p) -> std::unique_ptr<Module> {
-    RenderConfig c;
-    if (p.string("views") != "auto") {
-      c.views = splitList(p.string("views"));
-      const auto known = render::viewNames();
-      for (const auto& v : c.views)
-        if (std::find(known.begin(), known.end(), v) == known.end())
-          throw ParamError("views", "unknown view '" + v +
-                                        "' (views: 3d, top, side, slab, fibres, vectors, forces, "
-                                        "porosity)");
-      if (c.views.empty()) throw ParamError("views", "no view named");
-    }
-    c.opt.width = static_cast<int>(p.integer("width"));
-    c.opt.height = static_cast<int>(p.integer("height"));
-    if (p.isSet("slab_y")) {
-      const auto& v = p.realList("slab_y");
-      if (v.size() != 2 || !(v[1] > v[0]))
-        throw ParamError("slab_y", "slab_y must be [y0, y1], y0 < y1");
-      c.opt.slab_auto = false;
-      c.opt.slab_y = {v[0], v[1]};
-    }
-    c.opt.color_by = p.string("color_by");
-    if (!p.isAuto("color_max")) c.opt.color_max = p.real("color_max");
-    c.opt.walls = p.boolean("walls");
-    c.charts = p.boolean("charts");
-    c.web_view = p.boolean("web_view");
-    if (p.isSet("animation_from")) c.animation_from = p.string("animation_from");
-    c.animation_view = p.string("animation_view");
-    c.fps = static_cast<int>(p.integer("fps"));
+  ParamTable<C> t;
+  t.addWith(param::string("views",
+                          "comma-separated views: 3d, top, side, slab, fibres, vectors, forces, "
+                          "porosity; auto: 3d, top, slab, vectors, and fibres / forces / "
+                          "porosity when the bed has them")
+                .def("auto"),
+            [](C& c, const Params& p, const std::string& name) {
+              const std::string& text = p.string(name);
+              if (text == "auto") return;
+              c.views = splitList(text);
+              const auto known = render::viewNames();
+              for (const auto& v : c.views)
+                if (std::find(known.begin(), known.end(), v) == known.end())
+                  throw ParamError(name, "unknown view '" + v +
+                                             "' (views: 3d, top, side, slab, fibres, vectors, "
+                                             "forces, porosity)");
+              if (c.views.empty()) throw ParamError(name, "no view named");
+            });
+  t.add(param::integer("width", "image width in pixels").def("1600").min(64).max(8192),
+        opt(&render::ViewOptions::width));
+  t.add(param::integer("height", "image height in pixels").def("1000").min(64).max(8192),
+        opt(&render::ViewOptions::height));
+  t.addWith(param::realList("slab_y", UnitKind::kLength,
+                            "[y0, y1] of the x-z slab views; unset: the middle fifth of the bed")
+                .optional(),
+            [](C& c, const Params& p, const std::string& name) {
+              if (!p.isSet(name)) return;
+              const auto& v = p.realList(name);
+              if (v.size() != 2 || !(v[1] > v[0]))
+                throw ParamError(name, "slab_y must be [y0, y1], y0 < y1");
+              c.opt.slab_auto = false;
+              c.opt.slab_y = {v[0], v[1]};
+            });
+  t.add(param::choice("color_by", {"velocity", "height", "material"}, "what the colours show")
+            .def("velocity"),
+        opt(&render::ViewOptions::color_by));
+  t.addAuto(param::real("color_max", UnitKind::kVelocity,
+                        "top of the velocity colour scale; auto: the fastest body")
+                .def("auto")
+                .allowAuto()
+                .positive(),
+            opt(&render::ViewOptions::color_max), 0.0);
+  t.add(param::boolean("walls", "draw the recoater, substrate and other walls").def("true"),
+        opt(&render::ViewOptions::walls));
+  t.add(param::boolean("charts", "charts of the connected time series and profile").def("true"),
+        &C::charts);
+  t.add(param::boolean("web_view",
+                       "an interactive 3-D view of the bed in report.html (WebGL; bed_3d.f32)")
+            .def("true"),
+        &C::web_view);
+  t.addAuto(param::string("animation_from",
+                          "a node folder of this run holding bed_*.h5 snapshots (e.g. spread, "
+                          "with snapshots: true): frames are rendered, and joined into "
+                          "spreading.mp4 when ffmpeg is installed; unset: no animation")
+                .optional(),
+            &C::animation_from, std::string());
+  t.add(param::choice("animation_view", {"3d", "top", "side", "slab", "fibres", "vectors"},
+                      "the view of the animation frames")
+            .def("slab"),
+        &C::animation_view);
+  t.add(param::integer("fps", "frames per second of the animation").def("10").min(1).max(120),
+        &C::fps);
+  t.check([](const C& c) {
     if (c.animation_from.find("..") != std::string::npos ||
         (!c.animation_from.empty() && c.animation_from[0] == '/'))
       throw ParamError("animation_from", "animation_from is a folder inside the run (e.g. spread)");
-    return std::make_unique<RenderModule>(std::move(c));
+  });
+  m.params = t.specs();
+  m.make = [t](const Params& p) -> std::unique_ptr<Module> {
+    return std::make_unique<RenderModule>(t.read(p));
   };
   registry.add(std::move(m));
 

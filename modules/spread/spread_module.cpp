@@ -11,6 +11,7 @@
 #include "dem/time_step_params.hpp"
 #include "pile_cache.hpp"
 #include "powderbed/interrupt.hpp"
+#include "powderbed/param_table.hpp"
 #include "spread/spread.hpp"
 
 namespace powderbed {
@@ -587,141 +588,145 @@ void registerSpreadModule(ModuleRegistry& registry) {
                 {product::kTimeSeries},
                 true,
                 "recoater force, coordination number, kinetic energy against travel"}};
-  const auto settle = dem::settleParams("50 ms"), step = dem::timeStepParams();
-  m.params = {
-      param::choice("recoater", {"roller", "blade"}, "what spreads").def("roller"),
-      param::real("roller_radius", UnitKind::kLength, "roller radius R").def("10 mm").positive(),
-      param::choice("rotation", {"counter", "forward", "none"},
-                    "roller spin: counter-rotating (omega = -v/R, surface at the bottom moves "
-                    "forward), rolling forward (+v/R), or none")
-          .def("counter"),
-      param::real("blade_thickness", UnitKind::kLength, "blade thickness along x")
-          .def("1 mm")
-          .positive(),
-      param::real("blade_edge_radius", UnitKind::kLength, "blade: radius of its lower edge")
-          .def("0 um")
-          .nonNegative(),
-      param::real("layer_thickness", UnitKind::kLength, "H: gap per layer")
-          .def("150 um")
-          .positive(),
-      param::integer("layer_index",
-                     "layer k: the recoater's lowest point is (k + 1) H above "
-                     "the substrate (use `index` inside a repeat)")
-          .def("0")
-          .min(0),
-      param::real("substrate_z", UnitKind::kLength, "top of the substrate").def("0 um"),
-      param::realList("domain_x", UnitKind::kLength,
-                      "[x0, x1]: the substrate; powder pushed past x1 falls off and is counted"),
-      param::real("width", UnitKind::kLength, "periodic width along y (spec 0.65 mm)")
-          .def("650 um")
-          .positive(),
-      param::real("speed", UnitKind::kVelocity, "recoater speed v along +x")
-          .def("0.1 m/s")
-          .positive(),
-      param::real("start_x", UnitKind::kLength,
-                  "recoater's start (its lowest point's x); auto: just behind the powder")
-          .def("auto")
-          .allowAuto(),
-      param::real("end_x", UnitKind::kLength,
-                  "where it stops; auto: x1, where its lowest point leaves the substrate")
-          .def("auto")
-          .allowAuto(),
+  using C = SpreadConfig;
+  ParamTable<C> t;
+  t.add(param::choice("recoater", {"roller", "blade"}, "what spreads").def("roller"), &C::blade,
+        {false, true});
+  t.add(param::real("roller_radius", UnitKind::kLength, "roller radius R").def("10 mm").positive(),
+        &C::roller_radius);
+  t.add(param::choice("rotation", {"counter", "forward", "none"},
+                      "roller spin: counter-rotating (omega = -v/R, surface at the bottom moves "
+                      "forward), rolling forward (+v/R), or none")
+            .def("counter"),
+        &C::rotation);
+  t.add(param::real("blade_thickness", UnitKind::kLength, "blade thickness along x")
+            .def("1 mm")
+            .positive(),
+        &C::blade_thickness);
+  t.add(param::real("blade_edge_radius", UnitKind::kLength, "blade: radius of its lower edge")
+            .def("0 um")
+            .nonNegative(),
+        &C::blade_edge_radius);
+  t.add(param::real("layer_thickness", UnitKind::kLength, "H: gap per layer")
+            .def("150 um")
+            .positive(),
+        &C::layer_thickness);
+  t.add(param::integer("layer_index",
+                       "layer k: the recoater's lowest point is (k + 1) H above "
+                       "the substrate (use `index` inside a repeat)")
+            .def("0")
+            .min(0),
+        &C::layer_index);
+  t.add(param::real("substrate_z", UnitKind::kLength, "top of the substrate").def("0 um"),
+        &C::substrate_z);
+  t.addWith(param::realList("domain_x", UnitKind::kLength,
+                            "[x0, x1]: the substrate; powder pushed past x1 falls off and is "
+                            "counted"),
+            [](C& c, const Params& p, const std::string& name) {
+              const auto& dx = p.realList(name);
+              if (dx.size() != 2 || !(dx[1] > dx[0]))
+                throw ParamError(name, "domain_x must be [x0, x1] with x0 < x1");
+              c.x0 = dx[0], c.x1 = dx[1];
+            });
+  t.addWith(param::real("width", UnitKind::kLength, "periodic width along y (spec 0.65 mm)")
+                .def("650 um")
+                .positive(),
+            [](C& c, const Params& p, const std::string& name) {
+              c.width = p.real(name);
+              c.width_mark = p.markOf(name);
+            });
+  t.add(param::real("speed", UnitKind::kVelocity, "recoater speed v along +x")
+            .def("0.1 m/s")
+            .positive(),
+        &C::speed);
+  // An auto position: its flag set, the position left at 0.
+  auto autoFlag = [](double C::*value, bool C::*is_auto) {
+    return [value, is_auto](C& c, const Params& p, const std::string& name) {
+      c.*is_auto = p.isAuto(name);
+      if (!(c.*is_auto)) c.*value = p.real(name);
+    };
+  };
+  t.addWith(param::real("start_x", UnitKind::kLength,
+                        "recoater's start (its lowest point's x); auto: just behind the powder")
+                .def("auto")
+                .allowAuto(),
+            autoFlag(&C::start_x, &C::start_auto));
+  t.addWith(param::real("end_x", UnitKind::kLength,
+                        "where it stops; auto: x1, where its lowest point leaves the substrate")
+                .def("auto")
+                .allowAuto(),
+            autoFlag(&C::end_x, &C::end_auto));
+  t.add(
       param::boolean("settle_pile", "let the powder fall and settle before spreading").def("true"),
-      param::real("freeze_depth", UnitKind::kLength,
-                  "bodies whose top lies more than this below the previous layer's top are "
-                  "frozen; auto: none")
-          .def("auto")
-          .allowAuto()
-          .nonNegative(),
-      param::real("output_interval", UnitKind::kTime, "time between series rows")
-          .def("0.2 ms")
-          .positive(),
-      param::boolean("snapshots", "write a bed file at every output").def("false"),
-      param::choice("back_wall", {"none", "plane", "box"},
-                    "a wall on the feed side that holds the pile's rear while it settles and "
-                    "during the pass: none, a plane facing +x (infinitely high), or a box "
-                    "standing on the substrate")
-          .def("none"),
-      param::real("back_wall_x", UnitKind::kLength,
-                  "the back wall's face (on the substrate); auto: just behind the powder")
-          .def("auto")
-          .allowAuto(),
-      param::real("back_wall_height", UnitKind::kLength,
-                  "box back wall: height above the substrate")
-          .def("2 mm")
-          .positive(),
-      param::real("back_wall_thickness", UnitKind::kLength, "box back wall: thickness along x")
-          .def("100 um")
-          .positive(),
-      param::string("back_wall_material", "back wall material").def("steel_316L").material(),
-      param::boolean("pile_cache",
-                     "keep the settled pile in the run's cache folder (a sweep's is shared) and "
-                     "reuse it in every case with the same powder and settle, bit for bit")
-          .def("true"),
-      dem::checkpointIntervalParam(),
-      param::string("recoater_material", "recoater material").def("steel_316L").material(),
-      param::string("substrate_material", "substrate material").def("steel_316L").material(),
-      param::boolean("cohesion", "DMT cohesion (Eq. 6)").def("true"),
-      param::real("bond_damping", UnitKind::kDimensionless, "beta_b of Eq. (12)")
-          .def("0.03")
-          .nonNegative(),
-  };
-  for (auto* group : {&settle, &step})
-    m.params.insert(m.params.end(), group->begin(), group->end());
-  m.make = [](const Params& p) -> std::unique_ptr<Module> {
-    SpreadConfig c;
-    c.blade = p.string("recoater") == "blade";
-    c.roller_radius = p.real("roller_radius");
-    c.rotation = p.string("rotation");
-    c.blade_thickness = p.real("blade_thickness");
-    c.blade_edge_radius = p.real("blade_edge_radius");
-    c.layer_thickness = p.real("layer_thickness");
-    c.layer_index = p.integer("layer_index");
-    c.substrate_z = p.real("substrate_z");
-    const auto& dx = p.realList("domain_x");
-    if (dx.size() != 2 || !(dx[1] > dx[0]))
-      throw ParamError("domain_x", "domain_x must be [x0, x1] with x0 < x1");
-    c.x0 = dx[0], c.x1 = dx[1];
-    c.width = p.real("width");
-    c.width_mark = p.markOf("width");
-    c.speed = p.real("speed");
-    c.start_auto = p.isAuto("start_x");
-    if (!c.start_auto) c.start_x = p.real("start_x");
-    c.end_auto = p.isAuto("end_x");
-    if (!c.end_auto) c.end_x = p.real("end_x");
-    c.settle_before = p.boolean("settle_pile");
-    c.settle = dem::readSettleRule(p);
-    c.freeze_auto = p.isAuto("freeze_depth");
-    if (!c.freeze_auto) c.freeze_depth = p.real("freeze_depth");
-    c.output_interval = p.real("output_interval");
-    c.snapshots = p.boolean("snapshots");
-    c.recoater_material = p.string("recoater_material");
-    c.substrate_material = p.string("substrate_material");
-    const std::string& back = p.string("back_wall");
-    c.back_wall = back == "plane" ? SpreadConfig::BackWall::kPlane
-                  : back == "box" ? SpreadConfig::BackWall::kBox
-                                  : SpreadConfig::BackWall::kNone;
-    c.back_auto = p.isAuto("back_wall_x");
-    if (!c.back_auto) c.back_x = p.real("back_wall_x");
-    c.back_height = p.real("back_wall_height");
-    c.back_thickness = p.real("back_wall_thickness");
-    c.back_material = p.string("back_wall_material");
-    c.pile_cache = p.boolean("pile_cache");
-    c.checkpoint_interval = p.real("checkpoint_interval");
-    if (c.back_wall != SpreadConfig::BackWall::kNone && !c.back_auto &&
-        !(c.back_x >= c.x0 && c.back_x < c.x1))
+      &C::settle_before);
+  t.addWith(param::real("freeze_depth", UnitKind::kLength,
+                        "bodies whose top lies more than this below the previous layer's top "
+                        "are frozen; auto: none")
+                .def("auto")
+                .allowAuto()
+                .nonNegative(),
+            autoFlag(&C::freeze_depth, &C::freeze_auto));
+  t.add(param::real("output_interval", UnitKind::kTime, "time between series rows")
+            .def("0.2 ms")
+            .positive(),
+        &C::output_interval);
+  t.add(param::boolean("snapshots", "write a bed file at every output").def("false"),
+        &C::snapshots);
+  t.add(param::choice("back_wall", {"none", "plane", "box"},
+                      "a wall on the feed side that holds the pile's rear while it settles and "
+                      "during the pass: none, a plane facing +x (infinitely high), or a box "
+                      "standing on the substrate")
+            .def("none"),
+        &C::back_wall, {C::BackWall::kNone, C::BackWall::kPlane, C::BackWall::kBox});
+  t.addWith(param::real("back_wall_x", UnitKind::kLength,
+                        "the back wall's face (on the substrate); auto: just behind the powder")
+                .def("auto")
+                .allowAuto(),
+            autoFlag(&C::back_x, &C::back_auto));
+  t.add(param::real("back_wall_height", UnitKind::kLength,
+                    "box back wall: height above the substrate")
+            .def("2 mm")
+            .positive(),
+        &C::back_height);
+  t.add(param::real("back_wall_thickness", UnitKind::kLength, "box back wall: thickness along x")
+            .def("100 um")
+            .positive(),
+        &C::back_thickness);
+  t.add(param::string("back_wall_material", "back wall material").def("steel_316L").material(),
+        &C::back_material);
+  t.add(param::boolean("pile_cache",
+                       "keep the settled pile in the run's cache folder (a sweep's is shared) and "
+                       "reuse it in every case with the same powder and settle, bit for bit")
+            .def("true"),
+        &C::pile_cache);
+  t.add(dem::checkpointIntervalParam(), &C::checkpoint_interval);
+  t.check([](const C& c) {
+    if (c.back_wall != C::BackWall::kNone && !c.back_auto && !(c.back_x >= c.x0 && c.back_x < c.x1))
       throw ParamError("back_wall_x", "back_wall_x must lie on the substrate, in domain_x");
-    dem::readTimeStep(p, c.engine);
-    c.engine.cohesion = p.boolean("cohesion");
-    c.engine.bond_damping = p.real("bond_damping");
-    return std::make_unique<SpreadModule>(std::move(c));
+  });
+  t.add(param::string("recoater_material", "recoater material").def("steel_316L").material(),
+        &C::recoater_material);
+  t.add(param::string("substrate_material", "substrate material").def("steel_316L").material(),
+        &C::substrate_material);
+  t.add(param::boolean("cohesion", "DMT cohesion (Eq. 6)").def("true"),
+        [](C& c) -> bool& { return c.engine.cohesion; });
+  t.add(param::real("bond_damping", UnitKind::kDimensionless, "beta_b of Eq. (12)")
+            .def("0.03")
+            .nonNegative(),
+        [](C& c) -> double& { return c.engine.bond_damping; });
+  t.include(dem::settleTable("50 ms"), &C::settle);
+  t.include(dem::timeStepTable(), &C::engine);
+  m.params = t.specs();
+  m.make = [t](const Params& p) -> std::unique_ptr<Module> {
+    return std::make_unique<SpreadModule>(t.read(p));
   };
-  m.facts = [](const Params& p, const PortFacts& in) {
+  m.facts = [t](const Params& p, const PortFacts& in) {
     const ProductFacts powder = dem::inputFacts(in, "powder");
     // Periodic along y over the width; the engine's skin is automatic here.
-    dem::checkPeriodicLength(powder, p.real("width"), 'y', 0.0, "width");
+    const C c = t.read(p);
+    dem::checkPeriodicLength(powder, c.width, 'y', 0.0, "width");
     // Powder that lies wholly beside the substrate falls past it: nothing to spread.
-    const auto& dx = p.realList("domain_x");
+    const double dx[2] = {c.x0, c.x1};
     const auto lo = powder.find(facts::kXLo), hi = powder.find(facts::kXHi);
     if (lo != powder.end() && hi != powder.end() && (hi->second < dx[0] || lo->second > dx[1]))
       throw ParamError("domain_x", "the powder it gets lies at x = " +
@@ -736,13 +741,11 @@ void registerSpreadModule(ModuleRegistry& registry) {
     bed[facts::kXLo] = dx[0], bed[facts::kXHi] = dx[1];
     return PortFacts{{"bed", bed}};
   };
-  m.cost = [](const Params& p) {
+  m.cost = [t](const Params& p) {
     // The settles at most, and the pass over the substrate.
     CostHint h;
-    const auto& dx = p.realList("domain_x");
-    const double span = dx.size() == 2 ? dx[1] - dx[0] : 0.0;
-    h.simulated_time =
-        (p.boolean("settle_pile") ? 2.0 : 1.0) * p.real("settle_max") + span / p.real("speed");
+    const C c = t.read(p);
+    h.simulated_time = (c.settle_before ? 2.0 : 1.0) * c.settle.max_time + (c.x1 - c.x0) / c.speed;
     return h;
   };
   registry.add(std::move(m));

@@ -4,9 +4,8 @@
 #pragma once
 
 #include <string>
-#include <vector>
 
-#include "powderbed/params.hpp"
+#include "powderbed/param_table.hpp"
 
 namespace powderbed::dem {
 
@@ -27,10 +26,8 @@ struct SettleRule {
 };
 
 /// settle_on, settle_speed, settle_ke, settle_energy, settle_min and settle_max, with
-/// `max_default` as settle_max's default.
-std::vector<ParamSpec> settleParams(const std::string& max_default);
-/// Reads them; ParamError for settle_min > settle_max and for a threshold that does not
-/// belong to settle_on.
-SettleRule readSettleRule(const Params& p);
+/// `max_default` as settle_max's default; reading them gives ParamError for settle_min >
+/// settle_max and for a threshold that does not belong to settle_on.
+ParamTable<SettleRule> settleTable(const std::string& max_default);
 
 }  // namespace powderbed::dem

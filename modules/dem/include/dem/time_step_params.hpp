@@ -2,15 +2,12 @@
 // module that runs the engine.
 #pragma once
 
-#include <vector>
-
 #include "dem/engine.hpp"
-#include "powderbed/params.hpp"
+#include "powderbed/param_table.hpp"
 
 namespace powderbed::dem {
 
-std::vector<ParamSpec> timeStepParams();
-/// Reads them into `s` (dt 0 for auto).
-void readTimeStep(const Params& p, EngineSettings& s);
+/// dt (0 for auto), dt_rule, dt_fraction and force_dt, read into the engine's settings.
+ParamTable<EngineSettings> timeStepTable();
 
 }  // namespace powderbed::dem
