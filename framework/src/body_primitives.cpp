@@ -42,34 +42,79 @@ double primitiveGap(const Primitive& p, const Primitive& q, V3* normal) {
   return dist - p.r - q.r;
 }
 
-void storePrimitives(const BodyStore& bs, std::vector<Primitive>& prims,
-                     std::vector<std::int32_t>& owner) {
-  for (std::size_t i = 0; i < bs.size(); ++i) {
-    const V3 c{bs.px[i], bs.py[i], bs.pz[i]};
-    if (bs.kind[i] == BodyKind::kSphere) {
-      prims.push_back({c, c, bs.radius[i]});
-      owner.push_back(static_cast<std::int32_t>(i));
-    } else if (bs.kind[i] == BodyKind::kClump) {
-      const std::array<double, 4> q{bs.qw[i], bs.qx[i], bs.qy[i], bs.qz[i]};
-      for (int m = bs.member_first[i]; m < bs.member_first[i] + bs.member_count[i]; ++m) {
-        const V3 w = add(c, rotate(q, {bs.member_ox[m], bs.member_oy[m], bs.member_oz[m]}));
-        prims.push_back({w, w, bs.member_r[m]});
-        owner.push_back(static_cast<std::int32_t>(i));
-      }
+std::vector<ParticlePrimitives> particlePrimitives(const BodyStore& b, const PeriodicFrame& frame,
+                                                   double scale) {
+  std::vector<ParticlePrimitives> out;
+  out.reserve(b.size());
+  // Wraps a particle into [lo, hi) on the periodic axes by its reference point.
+  auto wrap = [&](ParticlePrimitives& p, const V3& ref) {
+    for (int k = 0; k < 3; ++k) {
+      if (!frame.periodic[k]) continue;
+      const double lo = frame.lo[k] * scale, L = (frame.hi[k] - frame.lo[k]) * scale;
+      if (!(L > 0.0)) continue;
+      const double shift = -std::floor((ref[k] - lo) / L) * L;
+      for (auto& q : p.prims)
+        q.a[k] += shift, q.b[k] += shift;
     }
+  };
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    if (b.flags[i] & kBodyRemoved) continue;
+    // Fibre nodes go with their fibre's capsules; a fibre of one node (no bond) is a sphere.
+    if (b.kind[i] == BodyKind::kFibreNode && b.fibre[i] >= 0 &&
+        b.fibre_bond_count[static_cast<std::size_t>(b.fibre[i])] > 0)
+      continue;
+    const V3 c{b.px[i] * scale, b.py[i] * scale, b.pz[i] * scale};
+    const auto body = static_cast<std::int32_t>(i);
+    ParticlePrimitives p;
+    p.body = body;
+    if (b.kind[i] == BodyKind::kClump) {
+      const auto first = static_cast<std::size_t>(b.member_first[i]);
+      for (std::size_t m = first; m < first + static_cast<std::size_t>(b.member_count[i]); ++m) {
+        const V3 o = rotate({b.qw[i], b.qx[i], b.qy[i], b.qz[i]},
+                            {b.member_ox[m], b.member_oy[m], b.member_oz[m]});
+        const V3 q{c[0] + o[0] * scale, c[1] + o[1] * scale, c[2] + o[2] * scale};
+        p.prims.push_back({q, q, b.member_r[m] * scale, body});
+      }
+    } else {
+      p.prims.push_back({c, c, b.radius[i] * scale, body});  // sphere, or a free node
+    }
+    wrap(p, c);
+    out.push_back(std::move(p));
   }
-  for (std::size_t b = 0; b < bs.bondCount(); ++b) {
-    const int i = bs.bond_a[b], j = bs.bond_b[b];
-    prims.push_back({{bs.px[i], bs.py[i], bs.pz[i]}, {bs.px[j], bs.py[j], bs.pz[j]}, bs.radius[i]});
-    owner.push_back(i);
+  for (std::size_t f = 0; f < b.fibreCount(); ++f) {
+    const auto first = static_cast<std::size_t>(b.fibre_first_bond[f]);
+    const auto count = static_cast<std::size_t>(b.fibre_bond_count[f]);
+    if (count == 0 || (b.flags[static_cast<std::size_t>(b.bond_a[first])] & kBodyRemoved)) continue;
+    ParticlePrimitives p;
+    p.fibre = static_cast<std::int32_t>(f);
+    p.body = b.bond_a[first];
+    const double r = b.fibre_radius[f] * scale;
+    const auto n0 = static_cast<std::size_t>(b.bond_a[first]);
+    V3 prev{b.px[n0] * scale, b.py[n0] * scale, b.pz[n0] * scale};
+    const V3 ref = prev;
+    for (std::size_t k = first; k < first + count; ++k) {
+      const auto nb = static_cast<std::size_t>(b.bond_b[k]);
+      V3 q{b.px[nb] * scale, b.py[nb] * scale, b.pz[nb] * scale};
+      for (int ax = 0; ax < 3; ++ax)
+        if (frame.periodic[ax]) {
+          const double L = (frame.hi[ax] - frame.lo[ax]) * scale;
+          if (L > 0.0) q[ax] -= std::round((q[ax] - prev[ax]) / L) * L;
+        }
+      p.prims.push_back({prev, q, r, b.bond_a[k]});
+      prev = q;
+    }
+    wrap(p, ref);
+    out.push_back(std::move(p));
   }
-  // A fibre without bonds (one node) is still a sphere.
-  for (std::size_t i = 0; i < bs.size(); ++i)
-    if (bs.kind[i] == BodyKind::kFibreNode && bs.fibre[i] >= 0 &&
-        bs.fibre_bond_count[bs.fibre[i]] == 0) {
-      const V3 c{bs.px[i], bs.py[i], bs.pz[i]};
-      prims.push_back({c, c, bs.radius[i]});
-      owner.push_back(static_cast<std::int32_t>(i));
+  return out;
+}
+
+void storePrimitives(const BodyStore& bodies, std::vector<Primitive>& prims,
+                     std::vector<std::int32_t>& owner) {
+  for (const auto& p : particlePrimitives(bodies))
+    for (const Primitive& q : p.prims) {
+      prims.push_back(q);
+      owner.push_back(q.body);
     }
 }
 

@@ -29,7 +29,7 @@ double overlap1(double a, double b, double lo, double hi) {
 std::vector<ParticleSolid> particleSolids(const BodyStore& b, const MaterialTable& materials,
                                           const PeriodicFrame& frame) {
   std::vector<ParticleSolid> out;
-  for (auto& p : particlePrimitives(b, frame)) {
+  for (auto& p : bedPrimitives(b, frame)) {
     ParticleSolid s;
     const auto i = static_cast<std::size_t>(p.body);
     if (p.fibre >= 0) {
@@ -484,7 +484,7 @@ FibreOrientation fibreOrientation(const BodyStore& b, const PeriodicFrame& frame
                                   const BoxUm& box) {
   FibreOrientation out;
   double wsum = 0.0;
-  for (const auto& p : particlePrimitives(b, frame)) {
+  for (const auto& p : bedPrimitives(b, frame)) {
     if (p.fibre < 0) continue;
     const auto& mid = p.prims[p.prims.size() / 2].a;
     bool in = true;

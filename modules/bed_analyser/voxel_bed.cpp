@@ -35,78 +35,14 @@ constexpr double kUm = 1e6;
 
 }  // namespace
 
-std::vector<ParticlePrimitives> particlePrimitives(const BodyStore& b, const PeriodicFrame& frame) {
-  std::vector<ParticlePrimitives> out;
-  out.reserve(b.size());
-  // Wraps a particle into [lo, hi) on the periodic axes by its reference point.
-  auto wrap = [&](ParticlePrimitives& p, const std::array<double, 3>& ref) {
-    for (int k = 0; k < 3; ++k) {
-      if (!frame.periodic[k]) continue;
-      const double lo = frame.lo[k] * kUm, L = (frame.hi[k] - frame.lo[k]) * kUm;
-      if (!(L > 0.0)) continue;
-      const double shift = -std::floor((ref[k] - lo) / L) * L;
-      for (auto& q : p.prims)
-        q.a[k] += shift, q.b[k] += shift;
-    }
-  };
-  for (std::size_t i = 0; i < b.size(); ++i) {
-    if (b.flags[i] & kBodyRemoved) continue;
-    // Fibre nodes go with their fibre's capsules; a fibre of one node (no bond) is a sphere.
-    if (b.kind[i] == BodyKind::kFibreNode && b.fibre[i] >= 0 &&
-        b.fibre_bond_count[static_cast<std::size_t>(b.fibre[i])] > 0)
-      continue;
-    const std::array<double, 3> c{b.px[i] * kUm, b.py[i] * kUm, b.pz[i] * kUm};
-    const auto body = static_cast<std::int32_t>(i);
-    ParticlePrimitives p;
-    p.body = body;
-    if (b.kind[i] == BodyKind::kClump) {
-      const auto first = static_cast<std::size_t>(b.member_first[i]);
-      for (std::size_t m = first; m < first + static_cast<std::size_t>(b.member_count[i]); ++m) {
-        const auto o = rotate({b.qw[i], b.qx[i], b.qy[i], b.qz[i]},
-                              {b.member_ox[m], b.member_oy[m], b.member_oz[m]});
-        const std::array<double, 3> q{c[0] + o[0] * kUm, c[1] + o[1] * kUm, c[2] + o[2] * kUm};
-        p.prims.push_back({q, q, b.member_r[m] * kUm, body});
-      }
-    } else {
-      p.prims.push_back({c, c, b.radius[i] * kUm, body});  // sphere, or a free node
-    }
-    wrap(p, c);
-    out.push_back(std::move(p));
-  }
-  for (std::size_t f = 0; f < b.fibreCount(); ++f) {
-    const auto first = static_cast<std::size_t>(b.fibre_first_bond[f]);
-    const auto count = static_cast<std::size_t>(b.fibre_bond_count[f]);
-    if (count == 0 || (b.flags[static_cast<std::size_t>(b.bond_a[first])] & kBodyRemoved)) continue;
-    ParticlePrimitives p;
-    p.fibre = static_cast<std::int32_t>(f);
-    p.body = b.bond_a[first];
-    const double r = b.fibre_radius[f] * kUm;
-    // Nodes chained at their minimum image from the previous one, so a fibre across a
-    // periodic face stays one piece.
-    const auto n0 = static_cast<std::size_t>(b.bond_a[first]);
-    std::array<double, 3> prev{b.px[n0] * kUm, b.py[n0] * kUm, b.pz[n0] * kUm};
-    const std::array<double, 3> ref = prev;
-    for (std::size_t k = first; k < first + count; ++k) {
-      const auto nb = static_cast<std::size_t>(b.bond_b[k]);
-      std::array<double, 3> q{b.px[nb] * kUm, b.py[nb] * kUm, b.pz[nb] * kUm};
-      for (int ax = 0; ax < 3; ++ax)
-        if (frame.periodic[ax]) {
-          const double L = (frame.hi[ax] - frame.lo[ax]) * kUm;
-          if (L > 0.0) q[ax] -= std::round((q[ax] - prev[ax]) / L) * L;
-        }
-      p.prims.push_back({prev, q, r, b.bond_a[k]});
-      prev = q;
-    }
-    wrap(p, ref);
-    out.push_back(std::move(p));
-  }
-  return out;
+std::vector<ParticlePrimitives> bedPrimitives(const BodyStore& b, const PeriodicFrame& frame) {
+  return powderbed::particlePrimitives(b, frame, kUm);
 }
 
 std::vector<SolidPrimitive> solidPrimitives(const BodyStore& b, const PeriodicFrame& frame) {
   std::vector<SolidPrimitive> out;
   out.reserve(b.size() + b.memberCount());
-  for (const auto& p : particlePrimitives(b, frame))
+  for (const auto& p : bedPrimitives(b, frame))
     for (const auto& s : p.prims) {
       // Images across the periodic faces the primitive crosses (all combinations).
       const std::size_t first = out.size();

@@ -42,7 +42,7 @@ std::vector<ListSphere> expandToSpheres(const BodyStore& b, const vdb::PeriodicF
   if (!(factor > 0.0) || factor > 2.0)
     throw std::invalid_argument("the fibre sphere spacing must be in (0, 2] fibre radii");
   std::vector<ListSphere> out;
-  for (const auto& p : vdb::particlePrimitives(b, frame)) {
+  for (const auto& p : vdb::bedPrimitives(b, frame)) {
     const auto i = static_cast<std::size_t>(p.body);
     ListSphere base;
     base.body_id = b.id[i];

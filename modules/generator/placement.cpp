@@ -4,8 +4,8 @@
 #include <cmath>
 #include <numeric>
 #include <stdexcept>
-#include <unordered_map>
 
+#include "powderbed/cell_grid.hpp"
 #include "powderbed/geometry.hpp"
 #include "powderbed/mass_properties.hpp"
 
@@ -16,40 +16,6 @@ using V3 = std::array<double, 3>;
 inline V3 add(const V3& a, const V3& b) {
   return {a[0] + b[0], a[1] + b[1], a[2] + b[2]};
 }
-
-// A hash grid of primitive ids by the cells their bounding boxes touch.
-class CellGrid {
- public:
-  explicit CellGrid(double h) : h_(h), inv_(1.0 / h) {}
-  void clear() { cells_.clear(); }
-  template <class F>
-  void forCells(const V3& lo, const V3& hi, F&& f) const {
-    const long long i0 = cell(lo[0]), i1 = cell(hi[0]), j0 = cell(lo[1]), j1 = cell(hi[1]),
-                    k0 = cell(lo[2]), k1 = cell(hi[2]);
-    for (long long k = k0; k <= k1; ++k)
-      for (long long j = j0; j <= j1; ++j)
-        for (long long i = i0; i <= i1; ++i)
-          f(key(i, j, k));
-  }
-  void insert(int id, const V3& lo, const V3& hi) {
-    forCells(lo, hi, [&](std::uint64_t k) { cells_[k].push_back(id); });
-  }
-  const std::vector<int>* at(std::uint64_t k) const {
-    auto it = cells_.find(k);
-    return it == cells_.end() ? nullptr : &it->second;
-  }
-
- private:
-  long long cell(double x) const { return static_cast<long long>(std::floor(x * inv_)); }
-  static std::uint64_t key(long long i, long long j, long long k) {
-    const auto u = [](long long v) {
-      return static_cast<std::uint64_t>(v + (1LL << 20)) & 0x1FFFFF;
-    };
-    return (u(i) << 42) | (u(j) << 21) | u(k);
-  }
-  double h_, inv_;
-  std::unordered_map<std::uint64_t, std::vector<int>> cells_;
-};
 
 void bounds(const Primitive& p, V3& lo, V3& hi) {
   for (int k = 0; k < 3; ++k) {

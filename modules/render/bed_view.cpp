@@ -245,7 +245,7 @@ ViewResult drawBedView(const BedProduct& bed, const ViewOptions& o, const std::s
   frame.periodic = bed.periodic;
   frame.lo = bed.domain_min;
   frame.hi = bed.domain_max;
-  const auto parts = vdb::particlePrimitives(b, frame);
+  const auto parts = vdb::bedPrimitives(b, frame);
 
   // The slab: given, or the middle fifth of the bodies' y extent.
   double ylo = 1e300, yhi = -1e300;

@@ -26,7 +26,7 @@ std::size_t writeWebViewPoints(const BedProduct& bed, const std::string& path,
       v.push_back(static_cast<float>(x));
     v.push_back(kind);
   };
-  for (const auto& part : vdb::particlePrimitives(b, frame))
+  for (const auto& part : vdb::bedPrimitives(b, frame))
     for (const auto& q : part.prims) {
       const auto body = static_cast<std::size_t>(q.body);
       if (part.fibre < 0) {

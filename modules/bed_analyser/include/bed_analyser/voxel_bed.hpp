@@ -13,16 +13,13 @@
 #include <openvdb/openvdb.h>
 
 #include "powderbed/bodies.hpp"
+#include "powderbed/body_primitives.hpp"
 
 namespace powderbed::vdb {
 
 /// One convex piece of the solid, micrometres: a sphere (a == b) or a capsule (the
-/// points within r of the segment a-b). `body` is the index of the body it belongs to.
-struct SolidPrimitive {
-  std::array<double, 3> a{}, b{};
-  double r = 0.0;
-  std::int32_t body = -1;
-};
+/// points within r of the segment a-b), of body `body` (body_primitives.hpp).
+using SolidPrimitive = Primitive;
 
 /// Signed distance of p to the primitive (negative inside), micrometres.
 double signedDistance(const SolidPrimitive& s, const std::array<double, 3>& p);
@@ -30,20 +27,12 @@ double signedDistance(const SolidPrimitive& s, const std::array<double, 3>& p);
 /// Where the solid lies: periodic axes of the bed (with their [lo, hi] in metres) get
 /// image copies of primitives that cross the boundary, and centres are wrapped into
 /// [lo, hi), so a bed analysed over its full periodic width is seamless.
-struct PeriodicFrame {
-  std::array<bool, 3> periodic{};
-  std::array<double, 3> lo{}, hi{};  // m
-};
+using powderbed::ParticlePrimitives;
+using powderbed::PeriodicFrame;
 
-/// The primitives of one particle (a sphere, a clump, or a whole fibre) in one periodic
-/// image: wrapped into [lo, hi) by its centre (a fibre by its first node), its pieces
-/// kept together. `fibre` is the fibre index or -1; `body` its (first) body.
-struct ParticlePrimitives {
-  std::vector<SolidPrimitive> prims;
-  std::int32_t body = -1, fibre = -1;
-};
-std::vector<ParticlePrimitives> particlePrimitives(const BodyStore& bodies,
-                                                   const PeriodicFrame& frame);
+/// The particles of the bed in micrometres, each in one periodic image
+/// (powderbed::particlePrimitives with scale 1e6).
+std::vector<ParticlePrimitives> bedPrimitives(const BodyStore& bodies, const PeriodicFrame& frame);
 
 /// The solid of every body not removed: spheres, clump members at their world positions,
 /// one capsule per fibre bond (radius of the fibre), plus the periodic images of the
