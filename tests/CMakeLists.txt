@@ -76,8 +76,9 @@ if(TARGET powderbed::aor)
   add_dependencies(aor_tests powderbed)
 endif()
 if(TARGET powderbed::dem)
-  powderbed_add_test(dem_module_tests modules/dem_module_test.cpp modules/calibrate_dem_test.cpp)
-  target_link_libraries(dem_module_tests PRIVATE powderbed::modules powderbed::bed_io)
+  powderbed_add_test(dem_module_tests modules/dem_module_test.cpp modules/calibrate_dem_test.cpp
+    modules/kept_bed_test.cpp)
+  target_link_libraries(dem_module_tests PRIVATE powderbed::modules powderbed::bed_io powderbed::dem_driver)
   # The bed-file tests edit a file's attributes with HDF5 directly.
   find_package(HDF5 COMPONENTS C REQUIRED)
   target_include_directories(dem_module_tests SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})

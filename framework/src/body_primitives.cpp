@@ -4,24 +4,15 @@
 
 #include "powderbed/geometry.hpp"
 #include "powderbed/mass_properties.hpp"
+#include "powderbed/vec3.hpp"
 
 namespace powderbed {
 namespace {
-
-using V3 = std::array<double, 3>;
-inline V3 add(const V3& a, const V3& b) {
-  return {a[0] + b[0], a[1] + b[1], a[2] + b[2]};
-}
-inline V3 sub(const V3& a, const V3& b) {
-  return {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
-}
-inline V3 lerp(const V3& a, const V3& b, double t) {
-  return {a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])};
-}
-inline double norm(const V3& a) {
-  return std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-}
-
+using V3 = Vec3;
+using vec::add;
+using vec::lerp;
+using vec::norm;
+using vec::sub;
 }  // namespace
 
 double primitiveGap(const Primitive& p, const Primitive& q, V3* normal) {

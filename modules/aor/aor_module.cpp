@@ -6,6 +6,7 @@
 #include "aor/aor.hpp"
 #include "bed_io/bed_io.hpp"
 #include "dem/engine.hpp"
+#include "dem/kept_bed.hpp"
 #include "dem/settle_rule.hpp"
 #include "dem/step_driver.hpp"
 #include "dem/time_step_params.hpp"
@@ -189,20 +190,9 @@ class AorModule final : public Module {
     // On --resume, the checkpoint this node left: the engine goes on from it exactly.
     dem::StepDriver driver(ctx, mats, "aor", c_.checkpoint_interval);
     const std::optional<dem::Checkpoint> ck = driver.resumeFrom();
-    std::unique_ptr<Engine> engine;
-    try {
-      if (ck)
-        engine =
-            std::make_unique<Engine>(ck->bed.bodies, mats, s, walls, ck->bed.engine_state.get());
-      else
-        engine = std::make_unique<Engine>(std::move(bodies), mats, s, walls);
-    } catch (const std::invalid_argument& e) {
-      throw std::runtime_error(e.what());
-    }
+    const std::unique_ptr<Engine> engine =
+        driver.makeEngine(ck, std::move(bodies), nullptr, s, walls);
     Engine& eng = *engine;
-    if (ck && !eng.resumedExactly())
-      throw CheckpointError("checkpoint " + ck->file +
-                            " does not fit this node's bodies, walls or time step");
     const auto dir = ctx.nodeDir();
     std::ofstream csv(dir / "timeseries.csv");
     csv << "time [s],phase [1],tube_bottom [m],kinetic_energy [J],left_plate [1]\n";
@@ -295,14 +285,7 @@ class AorModule final : public Module {
       csv.flush();
       throw driver.lastGood(e);
     }
-    BedProduct snap = eng.snapshot();
-    std::vector<char> keep(snap.bodies.size());
-    for (std::size_t i = 0; i < keep.size(); ++i)
-      keep[i] = !(snap.bodies.flags[i] & kBodyRemoved);
-    auto bed = std::make_shared<BedProduct>();
-    bed->bodies = snap.bodies.select(keep);
-    std::fill(bed->bodies.flags.begin(), bed->bodies.flags.end(), std::uint8_t{0});
-    bed->time = snap.time;
+    auto bed = std::make_shared<BedProduct>(dem::keptBed(eng.snapshot()));
     writeBedFile(*bed, mats, (dir / "bed_final.h5").string());
     // The pile's radius: where the azimuthal mean surface falls below one particle.
     const double bin = c_.bin > 0 ? c_.bin : 2 * mean_r;

@@ -20,8 +20,8 @@ target_compile_options(powderbed_dem_engine PRIVATE -O3 -fno-math-errno)
 
 # The `dem` pipeline module: needs bed files (HDF5) for its snapshots.
 if(TARGET powderbed::bed_io)
-  # The stepping loop with checkpoints that dem, spread and aor share.
-  add_library(powderbed_dem_driver step_driver.cpp)
+  # The stepping loop with checkpoints, and the bed handed on, that dem, spread and aor share.
+  add_library(powderbed_dem_driver step_driver.cpp kept_bed.cpp)
   add_library(powderbed::dem_driver ALIAS powderbed_dem_driver)
   target_link_libraries(powderbed_dem_driver PUBLIC powderbed::dem_engine PRIVATE powderbed::bed_io powderbed_warnings)
   add_library(powderbed_dem dem_module.cpp)

@@ -105,23 +105,9 @@ class DemModule final : public Module {
     // On --resume, the checkpoint this node left: the engine goes on from it exactly.
     dem::StepDriver driver(ctx, mats, "dem", c_.checkpoint_interval);
     const std::optional<dem::Checkpoint> ck = driver.resumeFrom();
-    std::unique_ptr<Engine> engine;
-    try {
-      if (ck)
-        engine =
-            std::make_unique<Engine>(ck->bed.bodies, mats, s, walls, ck->bed.engine_state.get());
-      else
-        engine = std::make_unique<Engine>(std::move(bodies), mats, s, walls, resume);
-    } catch (const dem::PeriodicBoxError& e) {
-      // Bodies whose size validate could not bound (a bed file, a particle list).
-      throw ConfigError(c_.domain_mark, ctx.nodePath(), "domain_max", e.what());
-    } catch (const std::invalid_argument& e) {
-      throw std::runtime_error(e.what());
-    }
+    const std::unique_ptr<Engine> engine =
+        driver.makeEngine(ck, std::move(bodies), resume, s, walls, "domain_max", c_.domain_mark);
     Engine& eng = *engine;
-    if (ck && !eng.resumedExactly())
-      throw CheckpointError("checkpoint " + ck->file +
-                            " does not fit this node's bodies, walls or time step");
     ctx.info("dt " + formatQuantity(eng.dt(), UnitKind::kTime) + " (stable estimate " +
              formatQuantity(dem::ruleTimeStep(eng.bodies(), mats, s.dt_rule, s.dt_fraction),
                             UnitKind::kTime) +

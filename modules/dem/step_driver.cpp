@@ -110,6 +110,32 @@ std::optional<Checkpoint> StepDriver::resumeFrom() const {
   return ck;
 }
 
+std::unique_ptr<Engine> StepDriver::makeEngine(const std::optional<Checkpoint>& ck,
+                                               BodyStore bodies, const EngineState* state,
+                                               const EngineSettings& settings,
+                                               const std::vector<WallSpec>& walls,
+                                               const std::string& periodic_key,
+                                               const SourceMark& mark) const {
+  std::unique_ptr<Engine> engine;
+  try {
+    if (ck)
+      engine = std::make_unique<Engine>(ck->bed.bodies, mats_, settings, walls,
+                                        ck->bed.engine_state.get());
+    else
+      engine = std::make_unique<Engine>(std::move(bodies), mats_, settings, walls, state);
+  } catch (const PeriodicBoxError& e) {
+    // Bodies whose size validate could not bound (a bed file, a particle list).
+    if (periodic_key.empty()) throw std::runtime_error(e.what());
+    throw ConfigError(mark, ctx_.nodePath(), periodic_key, e.what());
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(e.what());
+  }
+  if (ck && !engine->resumedExactly())
+    throw CheckpointError("checkpoint " + ck->file +
+                          " does not fit this node's bodies, walls or time step");
+  return engine;
+}
+
 void StepDriver::start(Engine& eng, std::uint64_t expected_steps,
                        std::function<void(LoopState&)> save, std::function<void()> on_stop,
                        const char* during) {

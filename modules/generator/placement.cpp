@@ -8,14 +8,13 @@
 #include "powderbed/cell_grid.hpp"
 #include "powderbed/geometry.hpp"
 #include "powderbed/mass_properties.hpp"
+#include "powderbed/vec3.hpp"
 
 namespace powderbed {
 namespace {
 
-using V3 = std::array<double, 3>;
-inline V3 add(const V3& a, const V3& b) {
-  return {a[0] + b[0], a[1] + b[1], a[2] + b[2]};
-}
+using V3 = Vec3;
+using vec::add;
 
 void bounds(const Primitive& p, V3& lo, V3& hi) {
   for (int k = 0; k < 3; ++k) {

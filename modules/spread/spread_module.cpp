@@ -6,6 +6,7 @@
 
 #include "bed_io/bed_io.hpp"
 #include "dem/engine.hpp"
+#include "dem/kept_bed.hpp"
 #include "dem/settle_rule.hpp"
 #include "dem/step_driver.hpp"
 #include "dem/time_step_params.hpp"
@@ -231,30 +232,15 @@ class SpreadModule final : public Module {
         if (reuse) pile_lock.reset();
       }
     }
-    std::unique_ptr<Engine> engine;
-    try {
-      if (ck)
-        engine =
-            std::make_unique<Engine>(ck->bed.bodies, mats, s, walls, ck->bed.engine_state.get());
-      else if (reuse)
-        engine = std::make_unique<Engine>(cached.bed.bodies, mats, s, walls,
-                                          cached.bed.engine_state.get());
-      else
-        engine = std::make_unique<Engine>(std::move(bodies), mats, s, walls, resume);
-    } catch (const dem::PeriodicBoxError& e) {
-      // Bodies whose size validate could not bound (a bed file, a particle list).
-      throw ConfigError(c_.width_mark, ctx.nodePath(), "width", e.what());
-    } catch (const std::invalid_argument& e) {
-      throw std::runtime_error(e.what());
-    }
+    const std::unique_ptr<Engine> engine =
+        reuse ? driver.makeEngine(ck, cached.bed.bodies, cached.bed.engine_state.get(), s, walls,
+                                  "width", c_.width_mark)
+              : driver.makeEngine(ck, std::move(bodies), resume, s, walls, "width", c_.width_mark);
     Engine& eng = *engine;
     if (reuse && !eng.resumedExactly())
       throw std::runtime_error((ctx.cacheDir() / ("pile_" + pile_key + ".h5")).string() +
                                " does not fit this case (another build or a damaged file): "
                                "delete it, or set pile_cache: false");
-    if (ck && !eng.resumedExactly())
-      throw CheckpointError("checkpoint " + ck->file +
-                            " does not fit this node's bodies, walls or time step");
     const std::size_t nrec = eng.wallCount() - static_cast<std::size_t>(rec);
     {
       // A recoater that moves more than a twentieth of the smallest contact sphere's
@@ -507,39 +493,19 @@ class SpreadModule final : public Module {
     // The layer: bodies still on the substrate; the ones pushed past its end (or fallen)
     // are counted and left out of the bed.
     BedProduct snap = eng.snapshot();
-    std::vector<char> keep(snap.bodies.size(), 0);
-    for (std::size_t i = 0; i < snap.bodies.size(); ++i)
-      keep[i] = !(snap.bodies.flags[i] & kBodyRemoved) &&
-                !(snap.bodies.px[i] > c_.x1 || snap.bodies.px[i] < c_.x0 ||
-                  snap.bodies.pz[i] < c_.substrate_z - 100e-6);
-    auto bed = std::make_shared<BedProduct>();
-    bed->bodies = snap.bodies.select(keep);
-    // The next layer decides again what is frozen.
-    std::fill(bed->bodies.flags.begin(), bed->bodies.flags.end(), std::uint8_t{0});
+    auto bed =
+        std::make_shared<BedProduct>(dem::keptBed(snap, [&](const BodyStore& b, std::size_t i) {
+          return !(b.px[i] > c_.x1 || b.px[i] < c_.x0 || b.pz[i] < c_.substrate_z - 100e-6);
+        }));
     const std::size_t left = snap.bodies.size() - bed->bodies.size();
     // Removed bodies stay where they left: those behind x0 went over the rear edge.
     std::size_t lost_behind = 0;
     for (std::size_t i = 0; i < snap.bodies.size(); ++i)
       lost_behind += (snap.bodies.flags[i] & kBodyRemoved) && snap.bodies.px[i] < c_.x0;
-    for (std::size_t c = 0; c < snap.contacts.size(); ++c) {
-      const auto a = static_cast<std::size_t>(snap.contacts.body_a[c]),
-                 b = static_cast<std::size_t>(snap.contacts.body_b[c]);
-      if (!keep[a] || !keep[b]) continue;
-      bed->contacts.body_a.push_back(
-          static_cast<std::int32_t>(bed->bodies.indexOf(snap.bodies.id[a])));
-      bed->contacts.body_b.push_back(
-          static_cast<std::int32_t>(bed->bodies.indexOf(snap.bodies.id[b])));
-      bed->contacts.point.push_back(snap.contacts.point[c]);
-      bed->contacts.normal_force.push_back(snap.contacts.normal_force[c]);
-      bed->contacts.tangential_force.push_back(snap.contacts.tangential_force[c]);
-    }
-    bed->walls = snap.walls;
-    bed->time = snap.time;
     bed->layer = static_cast<int>(c_.layer_index);
     bed->domain_min = {c_.x0, 0, c_.substrate_z};
     bed->domain_max = {c_.x1, c_.width, lowest};
     bed->periodic = {false, true, false};
-    bed->engine_state = snap.engine_state;  // for the keyed history of whatever comes next
     writeBedFile(*bed, mats, (dir / "bed_final.h5").string());
     ctx.info("spread: " + std::to_string(bed->bodies.size()) + " bodies on the substrate, " +
              std::to_string(left) + " pushed past its end or fallen off (of " +

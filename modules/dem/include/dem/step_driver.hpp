@@ -67,6 +67,17 @@ class StepDriver {
   /// was written by another module or node.
   std::optional<Checkpoint> resumeFrom() const;
 
+  /// The node's engine: from `ck` when resuming (it must fit the node's bodies, walls and
+  /// time step exactly, else CheckpointError naming the file), else from `bodies` with
+  /// `state` (an input bed's or a cached pile's engine state, or null). A periodic box
+  /// the bodies do not fit is bad input on `periodic_key` at `mark` (ConfigError); any
+  /// other refusal of the engine's is a runtime_error with its message.
+  std::unique_ptr<Engine> makeEngine(const std::optional<Checkpoint>& ck, BodyStore bodies,
+                                     const EngineState* state, const EngineSettings& settings,
+                                     const std::vector<WallSpec>& walls,
+                                     const std::string& periodic_key = "",
+                                     const SourceMark& mark = {}) const;
+
   /// Starts driving `eng`. `expected_steps`: for the progress line (setExpected revises
   /// it). `save` fills the module's loop state for a checkpoint (the driver adds its own);
   /// `on_stop` writes what a user should see of an interrupted run (a last series row,
