@@ -6,10 +6,10 @@ add_library(powderbed::modules ALIAS powderbed_modules)
 target_include_directories(powderbed_modules PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(powderbed_modules
   PUBLIC powderbed::framework
-  PRIVATE powderbed::generator powderbed::lattice powderbed::packing_density powderbed::particle_io
+  PRIVATE powderbed::powder_generator powderbed::lattice powderbed::packing_density powderbed::load_particles
           powderbed_warnings)
 if(TARGET powderbed::dem)
-  target_link_libraries(powderbed_modules PRIVATE powderbed::dem powderbed::bed_io powderbed::spread powderbed::aor)
+  target_link_libraries(powderbed_modules PRIVATE powderbed::dem powderbed::bed_io powderbed::load_bed powderbed::spread powderbed::aor)
   target_compile_definitions(powderbed_modules PRIVATE POWDERBED_HAVE_DEM=1)
 endif()
 if(TARGET powderbed::bed_analyser)

@@ -1,13 +1,14 @@
 #include "powderbed/builtin_modules.hpp"
 
-#include "generator/generator.hpp"
 #include "lattice/lattice.hpp"
+#include "load_particles/load_particles.hpp"
 #include "packing_density/packing_density.hpp"
-#include "particle_io/load_particles.hpp"
+#include "powder_generator/powder_generator.hpp"
 #ifdef POWDERBED_HAVE_DEM
 #include "aor/aor.hpp"
 #include "bed_io/bed_io.hpp"
 #include "dem/dem_module.hpp"
+#include "load_bed/load_bed.hpp"
 #include "spread/spread.hpp"
 #endif
 #ifdef POWDERBED_HAVE_OPENVDB

@@ -1,12 +1,16 @@
 # One target per module; each exposes register<Name>Module(ModuleRegistry&). A module
 # whose dependency is missing is switched off with a message, never silently.
 option(POWDERBED_WITH_HDF5 "Build the modules that read and write bed files (HDF5)" ON)
-add_subdirectory(generator)
+add_subdirectory(powder_generator)
 add_subdirectory(lattice)
 add_subdirectory(packing_density)
 add_subdirectory(particle_io)
+add_subdirectory(load_particles)
 if(POWDERBED_WITH_HDF5)
   add_subdirectory(bed_io)
+  if(TARGET powderbed::bed_io)
+    add_subdirectory(load_bed)
+  endif()
 else()
   message(STATUS "powderbed: bed_io, load_bed and dem are off (POWDERBED_WITH_HDF5=OFF)")
 endif()

@@ -47,12 +47,12 @@ if(TARGET powderbed::bed_io)  # the quickstart's layer, read back
   target_compile_definitions(module_tests PRIVATE POWDERBED_HAVE_BED_IO=1)
 endif()
 
-powderbed_add_test(generator_tests modules/generator_test.cpp)
+powderbed_add_test(powder_generator_tests modules/powder_generator_test.cpp)
 
 powderbed_add_test(particle_io_tests modules/particle_io_test.cpp)
 target_link_libraries(particle_io_tests PRIVATE powderbed::particle_io)
 add_dependencies(particle_io_tests powderbed)
-target_link_libraries(generator_tests PRIVATE powderbed::modules powderbed::generator powderbed::lattice Eigen3::Eigen)
+target_link_libraries(powder_generator_tests PRIVATE powderbed::modules powderbed::powder_generator powderbed::lattice Eigen3::Eigen)
 
 powderbed_add_test(dem_tests
   modules/dem_contact_test.cpp
@@ -67,7 +67,7 @@ target_link_libraries(dem_tests PRIVATE powderbed::dem_engine powderbed::particl
 
 if(TARGET powderbed::spread)
   powderbed_add_test(spread_tests modules/spread_test.cpp modules/roller_liggghts_test.cpp)
-  target_link_libraries(spread_tests PRIVATE powderbed::modules powderbed::generator powderbed::bed_io)
+  target_link_libraries(spread_tests PRIVATE powderbed::modules powderbed::powder_generator powderbed::bed_io)
   add_dependencies(spread_tests powderbed)
 endif()
 if(TARGET powderbed::aor)
@@ -135,7 +135,7 @@ if(POWDERBED_WITH_MPI AND POWDERBED_MPIRUN AND TARGET powderbed::dem)
   set_tests_properties(mpi_sweep PROPERTIES TIMEOUT 300)
 endif()
 # docs/examples/read_bed.py (h5py) against a run's metrics; skipped without python3-h5py.
-if(TARGET powderbed::dem AND TARGET powderbed::generator)
+if(TARGET powderbed::dem AND TARGET powderbed::powder_generator)
   add_test(NAME read_bed_python
     COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/read_bed_python.sh $<TARGET_FILE:powderbed> ${PROJECT_SOURCE_DIR})
   set_tests_properties(read_bed_python PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)

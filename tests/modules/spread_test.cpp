@@ -10,7 +10,7 @@
 #include <iterator>
 
 #include "bed_io/bed_io.hpp"
-#include "generator/placement.hpp"
+#include "powder_generator/placement.hpp"
 #include "powderbed/builtin_modules.hpp"
 #include "powderbed/pipeline.hpp"
 #include "powderbed/runner.hpp"

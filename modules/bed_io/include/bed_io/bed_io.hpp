@@ -46,6 +46,4 @@ BedProduct readBedFile(const std::string& path, MaterialTable& materials,
 /// bed files.
 void registerBedCodecs(ModuleRegistry& registry);
 
-void registerLoadBedModule(ModuleRegistry& registry);
-
 }  // namespace powderbed

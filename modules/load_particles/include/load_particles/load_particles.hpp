@@ -1,4 +1,5 @@
-// The `load_particles` module (load_particles_module.cpp).
+// The `load_particles` module (load_particles_module.cpp): particle lists from elsewhere
+// (particle_io) onto the graph.
 #pragma once
 
 #include "powderbed/module.hpp"

@@ -7,11 +7,11 @@
 #include <cmath>
 #include <fstream>
 
-#include "generator/generator.hpp"
-#include "generator/placement.hpp"
-#include "generator/shape_library.hpp"
-#include "generator/size_distribution.hpp"
 #include "lattice/lattice.hpp"
+#include "powder_generator/placement.hpp"
+#include "powder_generator/powder_generator.hpp"
+#include "powder_generator/shape_library.hpp"
+#include "powder_generator/size_distribution.hpp"
 #include "powderbed/builtin_modules.hpp"
 #include "powderbed/geometry.hpp"
 #include "powderbed/interrupt.hpp"

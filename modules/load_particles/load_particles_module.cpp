@@ -7,7 +7,7 @@
 #include <optional>
 #include <vector>
 
-#include "particle_io/load_particles.hpp"
+#include "load_particles/load_particles.hpp"
 #include "particle_io/particle_file.hpp"
 #include "powderbed/param_table.hpp"
 

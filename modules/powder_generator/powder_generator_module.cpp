@@ -8,8 +8,8 @@
 #include <optional>
 #include <sstream>
 
-#include "generator/generator.hpp"
 #include "placement.hpp"
+#include "powder_generator/powder_generator.hpp"
 #include "powderbed/interrupt.hpp"
 #include "powderbed/mass_properties.hpp"
 #include "powderbed/output_file.hpp"
