@@ -150,11 +150,7 @@ class DemModule final : public Module {
       eng.resetLoads();
       writeRow(row);
       csv << std::flush;
-      if (c_.snapshots) {
-        char name[32];
-        std::snprintf(name, sizeof name, "bed_%04d.h5", snapshot_index);
-        writeBedFile(eng.snapshot(), mats, (dir / name).string());
-      }
+      if (c_.snapshots) driver.snapshot(eng, snapshot_index);
       ++snapshot_index;
     };
 

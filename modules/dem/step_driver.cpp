@@ -228,6 +228,12 @@ std::runtime_error StepDriver::lastGood(const EngineError& e) {
   return std::runtime_error(std::string(e.what()) + " Saved to " + saved + ".");
 }
 
+void StepDriver::snapshot(const Engine& eng, int index) const {
+  char name[32];
+  std::snprintf(name, sizeof name, "bed_%04d.h5", index);
+  writeBedFile(eng.snapshot(), mats_, (ctx_.nodeDir() / name).string());
+}
+
 void StepDriver::checkpoint(long long left_of_advance) {
   LoopState st;
   if (save_) save_(st);

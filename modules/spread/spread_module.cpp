@@ -345,11 +345,7 @@ class SpreadModule final : public Module {
                                        gone};
       writeRow(row);
       csv << std::flush;
-      if (c_.snapshots) {
-        char name[32];
-        std::snprintf(name, sizeof name, "bed_%04d.h5", snapshot++);
-        writeBedFile(eng.snapshot(), mats, (dir / name).string());
-      }
+      if (c_.snapshots) driver.snapshot(eng, snapshot++);
     };
     const long long per_output =
         std::max(1LL, static_cast<long long>(std::llround(c_.output_interval / eng.dt())));

@@ -97,6 +97,9 @@ class StepDriver {
   /// passed since `t0`; the outcome is logged with `what`. True when it settled.
   bool settle(const SettleRule& rule, const char* what, long long per_output, double t0,
               double wait, const std::function<void()>& record);
+  /// Writes the bed of `eng` now to <node>/bed_NNNN.h5 (NNNN: `index`, four digits); also
+  /// before start().
+  void snapshot(const Engine& eng, int index) const;
   /// Writes the engine's last good state to <node>/last_good.h5 and returns the error to
   /// throw for `e`: its message and where the state went.
   std::runtime_error lastGood(const EngineError& e);
