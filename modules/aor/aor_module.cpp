@@ -5,6 +5,7 @@
 
 #include "aor/aor.hpp"
 #include "bed_io/bed_io.hpp"
+#include "dem/contact_params.hpp"
 #include "dem/engine.hpp"
 #include "dem/kept_bed.hpp"
 #include "dem/settle_rule.hpp"
@@ -369,8 +370,7 @@ void registerAorModule(ModuleRegistry& registry) {
   });
   t.add(param::string("material", "tube and plate material").def("steel_316L").material(),
         &AorConfig::material);
-  t.add(param::boolean("cohesion", "DMT cohesion (Eq. 6)").def("true"),
-        [](AorConfig& c) -> bool& { return c.engine.cohesion; });
+  t.include(dem::contactTable(), &AorConfig::engine);
   t.include(dem::settleTable("50 ms"), &AorConfig::settle);
   t.include(dem::timeStepTable(), &AorConfig::engine);
   m.params = t.specs();

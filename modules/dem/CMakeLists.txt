@@ -1,5 +1,6 @@
 # The engine: a library other modules (the spreader, the angle-of-repose test) drive.
 add_library(powderbed_dem_engine
+  contact_params.cpp
   engine.cpp
   engine_state.cpp
   fibres.cpp

@@ -6,6 +6,7 @@
 #include <functional>
 
 #include "bed_io/bed_io.hpp"
+#include "dem/contact_params.hpp"
 #include "dem/dem_module.hpp"
 #include "dem/engine.hpp"
 #include "dem/step_driver.hpp"
@@ -328,13 +329,7 @@ void registerDemModule(ModuleRegistry& registry) {
           .allowAuto()
           .positive(),
       engine(&EngineSettings::skin), 0.0);
-  t.add(param::boolean("cohesion", "DMT cohesion (Eq. 6)").def("true"),
-        engine(&EngineSettings::cohesion));
-  t.add(param::real("bond_damping", UnitKind::kDimensionless,
-                    "fibre bond damping coefficient beta_b of Eq. (12)")
-            .def("0.03")
-            .nonNegative(),
-        engine(&EngineSettings::bond_damping));
+  t.include(dem::contactTable(), &DemConfig::engine);
   t.add(param::real("max_speed", UnitKind::kVelocity,
                     "a body faster than this stops the run as unstable")
             .def("50 m/s")

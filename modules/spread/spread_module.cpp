@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "bed_io/bed_io.hpp"
+#include "dem/contact_params.hpp"
 #include "dem/engine.hpp"
 #include "dem/kept_bed.hpp"
 #include "dem/settle_rule.hpp"
@@ -670,12 +671,7 @@ void registerSpreadModule(ModuleRegistry& registry) {
         &C::recoater_material);
   t.add(param::string("substrate_material", "substrate material").def("steel_316L").material(),
         &C::substrate_material);
-  t.add(param::boolean("cohesion", "DMT cohesion (Eq. 6)").def("true"),
-        [](C& c) -> bool& { return c.engine.cohesion; });
-  t.add(param::real("bond_damping", UnitKind::kDimensionless, "beta_b of Eq. (12)")
-            .def("0.03")
-            .nonNegative(),
-        [](C& c) -> double& { return c.engine.bond_damping; });
+  t.include(dem::contactTable(), &C::engine);
   t.include(dem::settleTable("50 ms"), &C::settle);
   t.include(dem::timeStepTable(), &C::engine);
   m.params = t.specs();

@@ -559,3 +559,39 @@ TEST(BedFile, DamagedFilesFoundByFuzzingAreRefusedWithOneSentence) {
     }
   }
 }
+
+// The parameter groups the three process modules share are one declaration each: the
+// same keys with the same type, default, range and doc in dem, spread and aor.
+TEST(ProcessModules, ShareTheirEngineParameterGroups) {
+  ModuleRegistry reg;
+  initialize(reg);
+  auto spec = [&](const std::string& module, const std::string& key) -> const ParamSpec* {
+    const ModuleInfo* info = reg.find(module);
+    if (!info) return nullptr;
+    for (const ParamSpec& p : info->params)
+      if (p.name == key) return &p;
+    return nullptr;
+  };
+  for (const char* key : {"cohesion", "bond_damping", "dt", "dt_rule", "dt_fraction", "force_dt",
+                          "checkpoint_interval"}) {
+    const ParamSpec* d = spec("dem", key);
+    ASSERT_NE(d, nullptr) << key;
+    for (const char* module : {"spread", "aor"}) {
+      const ParamSpec* o = spec(module, key);
+      ASSERT_NE(o, nullptr) << module << " lacks " << key;
+      EXPECT_EQ(o->type, d->type) << module << "." << key;
+      EXPECT_EQ(o->default_text, d->default_text) << module << "." << key;
+      EXPECT_EQ(o->rangeText(), d->rangeText()) << module << "." << key;
+      EXPECT_EQ(o->doc, d->doc) << module << "." << key;
+    }
+  }
+  for (const char* key :
+       {"settle_on", "settle_speed", "settle_ke", "settle_energy", "settle_min", "settle_max"}) {
+    const ParamSpec* s = spec("spread", key);
+    const ParamSpec* a = spec("aor", key);
+    ASSERT_NE(s, nullptr) << key;
+    ASSERT_NE(a, nullptr) << key;
+    EXPECT_EQ(s->doc, a->doc) << key;
+    EXPECT_EQ(s->default_text, a->default_text) << key;
+  }
+}
