@@ -3,7 +3,7 @@
 behaviour (a refactoring): every metrics.json's values (the version, commit and wall
 times left out), every bed and grid file (HDF5, by content with h5diff from Debian's
 hdf5-tools: the files hold write times) and every CSV (a sweep's summary.csv without
-its wall_time and commit columns).
+its wall_time and commit columns). `scripts/setup-debian.sh --tests` installs hdf5-tools.
 
     scripts/compare-runs.py BEFORE_RUN AFTER_RUN
 

@@ -17,10 +17,11 @@ packages=(
   libopenmpi-dev openmpi-bin
   libnlopt-cxx-dev
 )
-# --tests: what only the test suite needs (headless Chromium opens the reports; h5py
-# runs docs/examples/read_bed.py).
+# --tests: what only the test suite and the developers' checks need (headless Chromium
+# opens the reports; h5py runs docs/examples/read_bed.py; hdf5-tools' h5diff compares bed
+# files by content in scripts/compare-runs.py).
 if [ "${1:-}" = "--tests" ]; then
-  packages+=(chromium python3-h5py)
+  packages+=(chromium python3-h5py hdf5-tools)
 fi
 
 missing=()
