@@ -1,5 +1,7 @@
 #include "charts.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 #include <vtkAxis.h>
@@ -41,6 +43,15 @@ vtkSmartPointer<vtkChartXY> makeChart(const ChartSpec& spec) {
   chart->GetAxis(vtkAxis::BOTTOM)->SetTitle(spec.x_label);
   chart->GetAxis(vtkAxis::LEFT)->SetTitle(spec.y_label);
   chart->SetShowLegend(spec.series.size() > 1);
+  // Cap width of the error bars: 1.5 % of the x range of all series.
+  double x_lo = 0, x_hi = 0;
+  bool any_x = false;
+  for (const auto& s : spec.series)
+    for (double x : s.x) {
+      x_lo = any_x ? std::min(x_lo, x) : x, x_hi = any_x ? std::max(x_hi, x) : x;
+      any_x = true;
+    }
+  const double cap = 0.015 * (x_hi > x_lo ? x_hi - x_lo : 1.0);
   std::size_t k = 0;
   for (const auto& s : spec.series) {
     if (s.x.size() != s.y.size())
@@ -64,6 +75,36 @@ vtkSmartPointer<vtkChartXY> makeChart(const ChartSpec& spec) {
     line->SetWidth(2.0);
     if (spec.points || s.points_only)
       if (auto* pl = vtkPlotPoints::SafeDownCast(line)) pl->SetMarkerStyle(vtkPlotPoints::CIRCLE);
+    if (s.err.empty()) continue;
+    if (s.err.size() != s.x.size())
+      throw std::invalid_argument("chart '" + spec.title + "': series '" + s.name +
+                                  "' has error bars for " + std::to_string(s.err.size()) +
+                                  " of its " + std::to_string(s.x.size()) + " points");
+    // One line plot of separate segments: per point the bar and its two caps.
+    vtkNew<vtkTable> bars;
+    vtkNew<vtkDoubleArray> bx, by;
+    bx->SetName("x");
+    by->SetName((s.name + " error").c_str());
+    auto segment = [&](double x0, double y0, double x1, double y1) {
+      bx->InsertNextValue(x0), by->InsertNextValue(y0);
+      bx->InsertNextValue(x1), by->InsertNextValue(y1);
+    };
+    for (std::size_t i = 0; i < s.x.size(); ++i) {
+      const double e = s.err[i];
+      if (!(e > 0) || !std::isfinite(e)) continue;
+      segment(s.x[i], s.y[i] - e, s.x[i], s.y[i] + e);
+      segment(s.x[i] - cap, s.y[i] - e, s.x[i] + cap, s.y[i] - e);
+      segment(s.x[i] - cap, s.y[i] + e, s.x[i] + cap, s.y[i] + e);
+    }
+    if (bx->GetNumberOfValues() == 0) continue;
+    bars->AddColumn(bx);
+    bars->AddColumn(by);
+    auto* bar = vtkPlotLine::SafeDownCast(chart->AddPlot(vtkChart::LINE));
+    bar->SetInputData(bars, 0, 1);
+    bar->SetPolyLine(false);
+    bar->SetLegendVisibility(false);
+    bar->SetColor(c[0], c[1], c[2], 255);
+    bar->SetWidth(1.5);
   }
   return chart;
 }

@@ -15,6 +15,9 @@ struct Series {
   std::string name;
   std::vector<double> x, y;
   bool points_only = false;  // markers without a line (scattered evaluations)
+  /// Half-lengths of vertical error bars at each point (empty: none; NaN: none there),
+  /// drawn as bars with caps in the series' colour and kept out of the legend.
+  std::vector<double> err = {};
 };
 
 struct ChartSpec {

@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -15,6 +16,7 @@
 
 #include "charts.hpp"
 #include "report_html.hpp"
+#include "seed_statistics.hpp"
 #include "web_view.hpp"
 
 #include "powderbed/module.hpp"
@@ -168,31 +170,11 @@ std::string writeRunReport(const fs::path& run_dir) {
   return out.string();
 }
 
-std::string writeSweepReport(const fs::path& dir) {
-  const fs::path sc = dir / "summary.csv";
-  std::ifstream in(sc);
-  if (!in) throw std::runtime_error(sc.string() + ": no summary.csv, not a sweep folder");
-  std::string line;
-  std::getline(in, line);
-  const auto header = splitCsvLine(line);
-  std::vector<std::vector<std::string>> rows;
-  while (std::getline(in, line))
-    if (!line.empty()) rows.push_back(splitCsvLine(line));
-  // Swept parameters: the columns between `status` and the first metric (`node.name [unit]`).
-  // After the metrics come the case's wall time and the commit, which are neither.
-  std::vector<std::size_t> params, metrics;
-  for (std::size_t c = 2; c < header.size(); ++c) {
-    if (header[c] == "wall_time [s]" || header[c] == "commit") continue;
-    const bool metric = header[c].size() > 1 && header[c].back() == ']' &&
-                        header[c].find(" [") != std::string::npos;
-    if (metric)
-      metrics.push_back(c);
-    else if (metrics.empty())
-      params.push_back(c);
-  }
-  const fs::path rep = dir / "report";
-  fs::create_directories(rep);
-  // The bed-quality metrics (Figures 11, 13, 15 (a)) against every numeric parameter.
+namespace {
+
+// The bed-quality metrics (Figures 11, 13, 15 (a)) a sweep report charts against every
+// numeric parameter.
+bool chartedMetric(const std::string& key) {
   static const std::vector<std::string> kKeys = {"packing_density",
                                                  "packing_density_voxel",
                                                  "surface_roughness_um",
@@ -204,20 +186,160 @@ std::string writeSweepReport(const fs::path& dir) {
                                                  "angle_of_repose_deg",
                                                  "recoater_force_peak",
                                                  "bodies_in_bed"};
-  std::vector<fs::path> charts;
-  for (std::size_t pc : params) {
-    std::vector<double> xs;
-    bool numeric = !rows.empty();
-    for (const auto& r : rows) {
-      double v = 0;
-      numeric = numeric && pc < r.size() && leadingNumber(r[pc], v);
-      xs.push_back(v);
+  const std::string mname = key.substr(key.rfind('.') + 1);
+  return std::find(kKeys.begin(), kKeys.end(), mname) != kKeys.end();
+}
+
+std::string chartFile(const std::string& stem) {
+  std::string file = stem + ".png";
+  for (auto& ch : file)
+    if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '.' && ch != '_' && ch != '-')
+      ch = '_';
+  return file;
+}
+
+// The numbers of column `c` in `rows` (of the table's rows), or nothing if one is not a number.
+std::optional<std::vector<double>> numericColumn(const SummaryTable& t,
+                                                 const std::vector<std::size_t>& rows,
+                                                 std::size_t c) {
+  std::vector<double> xs;
+  for (std::size_t r : rows) {
+    double v = 0;
+    if (c >= t.rows[r].size() || !leadingNumber(t.rows[r][c], v)) return std::nullopt;
+    xs.push_back(v);
+  }
+  if (xs.empty()) return std::nullopt;
+  return xs;
+}
+
+// The axis title of swept column `c`: its name and, when every value in `rows` carries the
+// same unit after its number ("10 %", "150 um"), that unit.
+std::string axisTitle(const SummaryTable& t, const std::vector<std::size_t>& rows, std::size_t c) {
+  std::string unit;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const std::string& cell = t.rows[rows[i]][c];
+    char* end = nullptr;
+    std::strtod(cell.c_str(), &end);
+    std::string u(end);
+    u.erase(0, u.find_first_not_of(' '));
+    if (i == 0)
+      unit = u;
+    else if (u != unit)
+      return t.header[c];
+  }
+  return unit.empty() ? t.header[c] : t.header[c] + " [" + unit + "]";
+}
+
+Series sortedByX(Series s) {
+  std::vector<std::size_t> order(s.x.size());
+  for (std::size_t i = 0; i < order.size(); ++i)
+    order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](auto a, auto b) { return s.x[a] < s.x[b]; });
+  Series out{s.name, {}, {}, s.points_only, {}};
+  for (auto i : order) {
+    out.x.push_back(s.x[i]), out.y.push_back(s.y[i]);
+    if (!s.err.empty()) out.err.push_back(s.err[i]);
+  }
+  return out;
+}
+
+// Charts of every charted metric against swept parameter `pc` over the seeds: per setting
+// of the other swept parameters a line of the means over the seeds with +-1 sample
+// standard deviation as error bars, and each seed's value as a marker.
+void seedCharts(const SummaryTable& t, std::size_t seed_col, std::size_t pc, const fs::path& rep,
+                std::vector<fs::path>& charts) {
+  const auto groups = groupOverSeeds(t, seed_col);
+  std::vector<std::size_t> all_rows;
+  for (const auto& g : groups)
+    all_rows.insert(all_rows.end(), g.rows.begin(), g.rows.end());
+  if (!numericColumn(t, all_rows, pc)) return;
+  // The position of pc in a group's setting, and the settings of the other parameters.
+  std::size_t at = 0;
+  for (std::size_t c : t.params)
+    if (c != seed_col && c < pc) ++at;
+  auto others = [&](const SeedGroup& g) {
+    std::string label;
+    std::size_t i = 0;
+    for (std::size_t c : t.params) {
+      if (c == seed_col) continue;
+      if (c != pc) label += (label.empty() ? "" : ", ") + t.header[c] + " = " + g.setting[i];
+      ++i;
     }
-    if (!numeric) continue;
-    for (std::size_t mc : metrics) {
+    return label;
+  };
+  for (std::size_t mc : t.metrics) {
+    const std::string key = t.header[mc].substr(0, t.header[mc].find(" ["));
+    if (!chartedMetric(key)) continue;
+    std::vector<std::pair<std::string, Series>> means;  // by the other parameters' setting
+    Series seeds;
+    seeds.name = "each seed";
+    seeds.points_only = true;
+    std::size_t most = 0, least = 0;
+    for (const auto& g : groups) {
+      const auto values = groupValues(t, g, mc);
+      if (values.empty()) continue;
+      double x = 0;
+      leadingNumber(g.setting[at], x);
+      const SeedStats s = seedStats(values);
+      most = std::max(most, s.n), least = least == 0 ? s.n : std::min(least, s.n);
+      const std::string label = others(g);
+      auto m =
+          std::find_if(means.begin(), means.end(), [&](const auto& p) { return p.first == label; });
+      if (m == means.end()) m = means.insert(means.end(), {label, Series{}});
+      m->second.x.push_back(x), m->second.y.push_back(s.mean), m->second.err.push_back(s.sd);
+      for (double v : values)
+        seeds.x.push_back(x), seeds.y.push_back(v);
+    }
+    if (means.empty() || seeds.x.size() < 2) continue;
+    const std::string seeds_text =
+        least == most ? std::to_string(most) : std::to_string(least) + "-" + std::to_string(most);
+    ChartSpec spec;
+    spec.title = key + " against " + t.header[pc] + " (mean +- sd over " + seeds_text + " seeds)";
+    spec.x_label = axisTitle(t, all_rows, pc);
+    spec.y_label = t.header[mc];
+    spec.points = true;
+    for (auto& [label, series] : means) {
+      series.name = "mean" + (label.empty() ? "" : " (" + label + ")");
+      spec.series.push_back(sortedByX(series));
+    }
+    spec.series.push_back(seeds);
+    const std::string file = chartFile(key + "_vs_" + t.header[pc] + "_over_seeds");
+    writeChartPng(makeChart(spec), 900, 560, (rep / file).string());
+    charts.push_back(rep / file);
+  }
+}
+
+}  // namespace
+
+std::string writeSweepReport(const fs::path& dir) {
+  const fs::path sc = dir / "summary.csv";
+  const SummaryTable t = readSummary(sc.string());
+  const auto& header = t.header;
+  const auto& rows = t.rows;
+  const fs::path rep = dir / "report";
+  fs::create_directories(rep);
+  std::vector<fs::path> charts;
+  // With a seed axis the cases of one setting are replicates: their statistics, and charts
+  // of the means with seed-to-seed error bars, not of every case in a line.
+  const auto seed_col = seedColumn(t);
+  if (seed_col) {
+    writeSeedStatistics(t, *seed_col, (rep / "seed_statistics.csv").string());
+    for (std::size_t pc : t.params)
+      if (pc != *seed_col) seedCharts(t, *seed_col, pc, rep, charts);
+  }
+  std::vector<std::size_t> every_row(rows.size());
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    every_row[i] = i;
+  for (std::size_t pc : t.params) {
+    if (seed_col) break;
+    std::vector<double> xs(rows.size(), 0.0);
+    if (const auto col = numericColumn(t, every_row, pc))
+      xs = *col;
+    else
+      continue;
+    for (std::size_t mc : t.metrics) {
       const std::string key = header[mc].substr(0, header[mc].find(" ["));
-      const std::string mname = key.substr(key.rfind('.') + 1);
-      if (std::find(kKeys.begin(), kKeys.end(), mname) == kKeys.end()) continue;
+      if (!chartedMetric(key)) continue;
       Series s;
       s.name = key;
       for (std::size_t i = 0; i < rows.size(); ++i) {
@@ -226,26 +348,14 @@ std::string writeSweepReport(const fs::path& dir) {
           s.x.push_back(xs[i]), s.y.push_back(v);
       }
       if (s.x.size() < 2) continue;
-      // Sort by the parameter.
-      std::vector<std::size_t> order(s.x.size());
-      for (std::size_t i = 0; i < order.size(); ++i)
-        order[i] = i;
-      std::sort(order.begin(), order.end(), [&](auto a, auto b) { return s.x[a] < s.x[b]; });
-      Series sorted{s.name, {}, {}};
-      for (auto i : order)
-        sorted.x.push_back(s.x[i]), sorted.y.push_back(s.y[i]);
       ChartSpec spec;
       spec.title = key + " against " + header[pc];
-      spec.x_label = header[pc];
+      spec.x_label = axisTitle(t, every_row, pc);
       spec.y_label = header[mc];
-      spec.series = {sorted};
+      spec.series = {sortedByX(s)};
       spec.points = true;
-      auto chart = makeChart(spec);
-      std::string file = key + "_vs_" + header[pc] + ".png";
-      for (auto& ch : file)
-        if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '.' && ch != '_' && ch != '-')
-          ch = '_';
-      writeChartPng(chart, 900, 560, (rep / file).string());
+      const std::string file = chartFile(key + "_vs_" + header[pc]);
+      writeChartPng(makeChart(spec), 900, 560, (rep / file).string());
       charts.push_back(rep / file);
     }
   }
@@ -253,7 +363,13 @@ std::string writeSweepReport(const fs::path& dir) {
   o << "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>sweep - powderbed report</title>"
     << kStyle << "</head><body>\n<h1>Sweep: " << html(dir.filename().string()) << "</h1>\n<p>"
     << link(sc, dir, "summary.csv")
-    << link(dir / "config.resolved.yaml", dir, "config.resolved.yaml") << "</p>\n<h2>Trends</h2>\n";
+    << link(dir / "config.resolved.yaml", dir, "config.resolved.yaml")
+    << link(rep / "seed_statistics.csv", dir, "seed_statistics.csv") << "</p>\n<h2>Trends</h2>\n";
+  if (seed_col)
+    o << "<p>The cases that differ only in <code>" << html(header[*seed_col])
+      << "</code> are replicates: each chart shows their mean, +-1 sample standard deviation "
+         "over the seeds as error bars, and every seed's value as a marker "
+         "(seed_statistics.csv: n, mean, sd, standard error, min, max).</p>\n";
   if (charts.empty()) o << "<p>No numeric parameter with bed-quality metrics to plot.</p>\n";
   for (const auto& c : charts)
     o << figure(c, dir);

@@ -25,6 +25,7 @@
 #include "render/charts.hpp"
 #include "render/display.hpp"
 #include "render/report.hpp"
+#include "render/seed_statistics.hpp"
 #include "run_node.hpp"
 #include "test_util.hpp"
 
@@ -327,6 +328,70 @@ TEST(Report, RunAndSweepPagesReferenceOnlyFilesThatExist) {
   EXPECT_TRUE(fs::exists(run / "report" / "analyse.packing_density_vs_H.png"));
   EXPECT_TRUE(fs::exists(run / "report" / "analyse.surface_roughness_um_vs_H.png"));
   EXPECT_NE(all.find("case_002/report.html"), std::string::npos);
+}
+
+// A sweep with a seed axis (issue 17: seed-to-seed error bars): the cases that differ only in
+// the seed are grouped, and each setting's statistics are the textbook ones of its values
+// (here 20, 22, 27: mean 23, sample sd sqrt(13), sem sqrt(13/3)); a failed case is left
+// out; a setting with one seed has no sd; the report charts the means with error bars.
+TEST(Report, SweepOverSeedsGivesMeansAndSeedToSeedScatter) {
+  const testing::TempDir tmp("report_seeds");
+  const fs::path run = tmp.path() / "sweep";
+  fs::create_directories(run);
+  std::ofstream(run / "summary.csv")
+      << "case,status,w,pipeline.seed,aor.angle_of_repose_deg [1],aor.pile_radius [m],"
+         "wall_time [s],commit\n"
+      << "case_000,ok,0 %,1,20,0.0003,10,abc\n"
+      << "case_001,ok,0 %,2,22,0.0004,10,abc\n"
+      << "case_002,ok,0 %,3,27,0.0005,10,abc\n"
+      << "case_003,ok,10 %,1,30,0.0004,10,abc\n"
+      << "case_004,failed,10 %,2,,,10,abc\n"
+      << "case_005,ok,10 %,3,34,0.0006,10,abc\n"
+      << "case_006,ok,20 %,1,40,0.0005,10,abc\n";
+  const SummaryTable t = readSummary((run / "summary.csv").string());
+  const auto seed = seedColumn(t);
+  ASSERT_TRUE(seed.has_value());
+  EXPECT_EQ(t.header[*seed], "pipeline.seed");
+  const auto groups = groupOverSeeds(t, *seed);
+  ASSERT_EQ(groups.size(), 3U);
+  EXPECT_EQ(groups[0].setting, std::vector<std::string>{"0 %"});
+  EXPECT_EQ(groups[1].rows, (std::vector<std::size_t>{3, 5}));  // the failed case left out
+  const SeedStats s0 = seedStats(groupValues(t, groups[0], 4));
+  EXPECT_EQ(s0.n, 3U);
+  EXPECT_DOUBLE_EQ(s0.mean, 23.0);
+  EXPECT_DOUBLE_EQ(s0.sd, std::sqrt(13.0));  // ((-3)^2 + (-1)^2 + 4^2) / 2 = 13
+  EXPECT_DOUBLE_EQ(s0.sem, std::sqrt(13.0 / 3.0));
+  EXPECT_DOUBLE_EQ(s0.min, 20.0);
+  EXPECT_DOUBLE_EQ(s0.max, 27.0);
+  const SeedStats s1 = seedStats(groupValues(t, groups[1], 4));
+  EXPECT_DOUBLE_EQ(s1.mean, 32.0);
+  EXPECT_DOUBLE_EQ(s1.sd, std::sqrt(8.0));
+  const SeedStats s2 = seedStats(groupValues(t, groups[2], 4));
+  EXPECT_EQ(s2.n, 1U);
+  EXPECT_TRUE(std::isnan(s2.sd));
+
+  const std::string page = testing::readFile(writeSweepReport(run));
+  const std::string stats = testing::readFile(run / "report" / "seed_statistics.csv");
+  EXPECT_EQ(stats.substr(0, stats.find('\n')), "w,metric,unit,n,mean,sd,sem,min,max");
+  EXPECT_NE(stats.find("\n0 %,aor.angle_of_repose_deg,1,3,23,3.605551275,2.081665999,20,27\n"),
+            std::string::npos)
+      << stats;
+  EXPECT_NE(stats.find("\n20 %,aor.angle_of_repose_deg,1,1,40,,,40,40\n"), std::string::npos)
+      << stats;
+  // Only the charted metric (the angle), against w over the seeds; none against the seed.
+  EXPECT_TRUE(fs::exists(run / "report" / "aor.angle_of_repose_deg_vs_w_over_seeds.png"));
+  EXPECT_FALSE(fs::exists(run / "report" / "aor.angle_of_repose_deg_vs_pipeline.seed.png"));
+  EXPECT_FALSE(fs::exists(run / "report" / "aor.angle_of_repose_deg_vs_w.png"));
+  EXPECT_NE(page.find("seed_statistics.csv"), std::string::npos);
+  EXPECT_NE(page.find("sample standard deviation"), std::string::npos);
+}
+
+// An error bar per point or none: a chart with bars for some of its points is refused.
+TEST(Charts, ErrorBarsMustMatchThePoints) {
+  ChartSpec s{"t", "x", "y", {{"a", {0, 1, 2}, {0, 1, 2}, false, {0.1, 0.2}}}};
+  EXPECT_THROW(makeChart(s), std::invalid_argument);
+  s.series[0].err = {0.1, std::nan(""), 0.3};
+  EXPECT_NO_THROW(makeChart(s));
 }
 
 // Images are embedded as RFC 4648 base64 (its test vectors): at most two '=' of padding,
