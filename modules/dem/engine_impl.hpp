@@ -264,6 +264,21 @@ struct Engine::Impl {
     }
   }
 
+  // Runs f(begin, end) over [0, n) in blocks of `block` indices, the blocks shared out as
+  // forEach shares out indices (static halves: each thread gets nearly the same bodies).
+  template <class F>
+  void forEachBlock(std::size_t n, std::size_t block, F&& f) const {
+    const std::size_t blocks = (n + block - 1) / block;
+    if (parallel) {
+#pragma omp parallel for schedule(static) num_threads(threads)
+      for (std::size_t k = 0; k < blocks; ++k)
+        f(k * block, std::min(n, (k + 1) * block));
+    } else {
+      for (std::size_t k = 0; k < blocks; ++k)
+        f(k * block, std::min(n, (k + 1) * block));
+    }
+  }
+
   double wrap(double x, int axis, int& image) const {
     const double lo = s.periodic_lo[axis], L = box_len[axis];
     const double k = std::floor((x - lo) / L);

@@ -58,6 +58,48 @@ inline void freeRotation(double q[4], double pi[3], const double inv_i[3], doubl
     q[k] /= norm;
 }
 
+/// The same rotation for `m` bodies at once (m <= B), stage by stage: every body's
+/// sub-rotation about x, then every body's about y, and so on. The arithmetic of each
+/// body is freeRotation's, operation for operation (the same bits); what changes is the
+/// order across bodies, so that the m dependency chains (each sub-rotation needs the one
+/// before) overlap in the core instead of running one after another. q[k][j], pi[k][j]
+/// and inv_i[k][j] hold component k of body j.
+template <int B>
+inline void freeRotations(double (&q)[4][B], double (&pi)[3][B], const double (&inv_i)[3][B], int m,
+                          double dt) {
+  auto stage = [&](int axis, double h) {
+    const int a = (axis + 1) % 3, bb = (axis + 2) % 3;
+    for (int j = 0; j < m; ++j) {
+      const double phi = h * pi[axis][j] * inv_i[axis][j];
+      double c, s, ch, sh;
+      sinCos(phi, s, c);
+      sinCos(0.5 * phi, sh, ch);
+      const double pa = pi[a][j], pb = pi[bb][j];
+      pi[a][j] = c * pa + s * pb;
+      pi[bb][j] = -s * pa + c * pb;
+      // q <- q * r with r = (ch, sh e_axis): freeRotation's products with r's zero terms.
+      double r[4] = {ch, 0, 0, 0};
+      r[1 + axis] = sh;
+      const double q0 = q[0][j], q1 = q[1][j], q2 = q[2][j], q3 = q[3][j];
+      q[0][j] = q0 * r[0] - q1 * r[1] - q2 * r[2] - q3 * r[3];
+      q[1][j] = q0 * r[1] + q1 * r[0] + q2 * r[3] - q3 * r[2];
+      q[2][j] = q0 * r[2] - q1 * r[3] + q2 * r[0] + q3 * r[1];
+      q[3][j] = q0 * r[3] + q1 * r[2] - q2 * r[1] + q3 * r[0];
+    }
+  };
+  stage(0, 0.5 * dt);
+  stage(1, 0.5 * dt);
+  stage(2, dt);
+  stage(1, 0.5 * dt);
+  stage(0, 0.5 * dt);
+  for (int j = 0; j < m; ++j) {
+    const double norm =
+        std::sqrt(q[0][j] * q[0][j] + q[1][j] * q[1][j] + q[2][j] * q[2][j] + q[3][j] * q[3][j]);
+    for (int k = 0; k < 4; ++k)
+      q[k][j] /= norm;
+  }
+}
+
 /// v_world = R(q) v_body.
 inline void toWorld(const double q[4], const double v[3], double out[3]) {
   const double w = q[0], x = q[1], y = q[2], z = q[3];

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 
 #include "dem/rigid_rotation.hpp"
 
@@ -64,4 +65,46 @@ TEST(FreeRotation, SymmetricTopPrecessesAtTheEulerRate) {
   EXPECT_NEAR(Lw[1], 0.0, 1e-9 * p0[0]);
   EXPECT_NEAR(Lw[2], p0[2], 1e-9 * p0[2]);
   EXPECT_NEAR(std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]), 1.0, 1e-14);
+}
+
+// The integrator turns the clumps of a block together (freeRotations); each body must come
+// out bit for bit as freeRotation alone gives it, for small angles (the series) and large
+// ones (libm), for a full block and a partial one.
+TEST(FreeRotation, ABlockOfBodiesTurnsExactlyAsEachAlone) {
+  constexpr int B = 8;
+  std::uint64_t state = 0x9e3779b97f4a7c15ULL;
+  auto uniform = [&] {  // splitmix64 in [-1, 1)
+    state += 0x9e3779b97f4a7c15ULL;
+    std::uint64_t z = state;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    z ^= z >> 31;
+    return static_cast<double>(z >> 11) * 0x1.0p-52 - 1.0;
+  };
+  for (int trial = 0; trial < 200; ++trial) {
+    const int m = trial % 3 == 0 ? 3 + trial % 5 : B;
+    const double dt = trial % 2 ? 5e-9 : 2e-3;  // spins give 1e-6 rad or ~1 rad a step
+    double q[4][B], pi[3][B], inv[3][B], ref_q[B][4], ref_pi[B][3];
+    for (int j = 0; j < m; ++j) {
+      double qq[4] = {1.0 + 0.1 * uniform(), uniform(), uniform(), uniform()};
+      const double n = std::sqrt(qq[0] * qq[0] + qq[1] * qq[1] + qq[2] * qq[2] + qq[3] * qq[3]);
+      double ii[3];
+      for (int k = 0; k < 3; ++k)
+        ii[k] = 1.0 / (1e-15 * (1.5 + uniform()));
+      for (int k = 0; k < 4; ++k)
+        q[k][j] = ref_q[j][k] = qq[k] / n;
+      for (int k = 0; k < 3; ++k) {
+        pi[k][j] = ref_pi[j][k] = 1e-12 * uniform();
+        inv[k][j] = ii[k];
+      }
+      freeRotation(ref_q[j], ref_pi[j], ii, dt);
+    }
+    freeRotations(q, pi, inv, m, dt);
+    for (int j = 0; j < m; ++j) {
+      for (int k = 0; k < 4; ++k)
+        ASSERT_EQ(q[k][j], ref_q[j][k]) << "trial " << trial << " body " << j << " q" << k;
+      for (int k = 0; k < 3; ++k)
+        ASSERT_EQ(pi[k][j], ref_pi[j][k]) << "trial " << trial << " body " << j << " pi" << k;
+    }
+  }
 }
