@@ -1,6 +1,6 @@
 # Off-screen VTK rendering, charts and HTML reports.
 add_library(powderbed_render display.cpp bed_view.cpp charts.cpp report.cpp report_html.cpp
-  seed_statistics.cpp
+  seed_statistics.cpp sweep_series.cpp
   calibration_report.cpp web_view.cpp animation.cpp render_module.cpp)
 add_library(powderbed::render ALIAS powderbed_render)
 target_include_directories(powderbed_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

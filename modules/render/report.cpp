@@ -17,6 +17,7 @@
 #include "charts.hpp"
 #include "report_html.hpp"
 #include "seed_statistics.hpp"
+#include "sweep_series.hpp"
 #include "web_view.hpp"
 
 #include "powderbed/module.hpp"
@@ -327,6 +328,9 @@ std::string writeSweepReport(const fs::path& dir) {
     for (std::size_t pc : t.params)
       if (pc != *seed_col) seedCharts(t, *seed_col, pc, rep, charts);
   }
+  // The roller force and coordination number against travel, a line per setting.
+  const auto series_charts = writeSeriesBySetting(t, dir, rep);
+  charts.insert(charts.end(), series_charts.begin(), series_charts.end());
   std::vector<std::size_t> every_row(rows.size());
   for (std::size_t i = 0; i < rows.size(); ++i)
     every_row[i] = i;

@@ -14,6 +14,8 @@
 
 namespace powderbed::render {
 
+using html_parts::csvField;
+using html_parts::csvNumber;
 using html_parts::leadingNumber;
 using html_parts::splitCsvLine;
 
@@ -95,22 +97,6 @@ std::vector<double> groupValues(const SummaryTable& t, const SeedGroup& g, std::
   return out;
 }
 
-namespace {
-std::string csvField(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string q = "\"";
-  for (char c : s)
-    q += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return q + "\"";
-}
-std::string number(double v) {
-  if (std::isnan(v)) return "";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
-}  // namespace
-
 std::size_t writeSeedStatistics(const SummaryTable& t, std::size_t seed_col,
                                 const std::string& csv) {
   std::ostringstream o;
@@ -129,8 +115,8 @@ std::size_t writeSeedStatistics(const SummaryTable& t, std::size_t seed_col,
         o << csvField(v) << ",";
       o << csvField(h.substr(0, bracket)) << ","
         << csvField(h.substr(bracket + 2, h.size() - bracket - 3)) << "," << s.n << ","
-        << number(s.mean) << "," << number(s.sd) << "," << number(s.sem) << "," << number(s.min)
-        << "," << number(s.max) << "\n";
+        << csvNumber(s.mean) << "," << csvNumber(s.sd) << "," << csvNumber(s.sem) << ","
+        << csvNumber(s.min) << "," << csvNumber(s.max) << "\n";
       ++n;
     }
   writeFileAtomically(csv, o.str());

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include <vtkImageData.h>
 #include <vtkNew.h>
@@ -26,6 +27,7 @@
 #include "render/display.hpp"
 #include "render/report.hpp"
 #include "render/seed_statistics.hpp"
+#include "render/sweep_series.hpp"
 #include "run_node.hpp"
 #include "test_util.hpp"
 
@@ -384,6 +386,68 @@ TEST(Report, SweepOverSeedsGivesMeansAndSeedToSeedScatter) {
   EXPECT_FALSE(fs::exists(run / "report" / "aor.angle_of_repose_deg_vs_w.png"));
   EXPECT_NE(page.find("seed_statistics.csv"), std::string::npos);
   EXPECT_NE(page.find("sample standard deviation"), std::string::npos);
+}
+
+// The roller force against travel per setting, the seeds averaged (Figures 11(c), 13(c),
+// 15(c)): only the spreading rows (phase 1) count; seed 2's series starts 0.5 mm later, so
+// the mean is taken on seed 1's points where both have data (1-4 mm), seed 2 interpolated
+// there. Seed 1's force is 1 N + travel/mm, seed 2's 3 N + travel/mm: mean 2 N + travel/mm,
+// sample sd sqrt(2) N, whatever the interpolation (both are linear in the travel).
+TEST(Report, SweepChartsTheRollerForcePerSettingOverTheSeeds) {
+  const testing::TempDir tmp("report_series");
+  const fs::path run = tmp.path() / "sweep";
+  const char* cases[] = {"case_000", "case_001", "case_002", "case_003"};
+  for (int k = 0; k < 4; ++k) {
+    const int seed = k % 2 + 1, h = k < 2 ? 100 : 150;
+    fs::create_directories(run / cases[k] / "spread");
+    std::ofstream ts(run / cases[k] / "spread" / "timeseries.csv");
+    ts << "# phase: 0 settling the pile, 1 spreading, 2 settling the layer\n"
+       << "time [s],phase [1],recoater_travel [m],force [N],coordination_number [1]\n"
+       << "0.0,0,0,99,1\n";  // settling: left out
+    for (int i = 0; i <= 4; ++i) {
+      const double mm = i + (seed == 2 ? 0.5 : 0.0);
+      ts << 0.001 * (i + 1) << ",1," << mm * 1e-3 << "," << (seed == 1 ? 1 : 3) + mm + h / 1000.0
+         << "," << 4 + 0.1 * mm << "\n";
+    }
+    ts << "0.01,2,0.0045,77,5\n";  // the layer's settle: left out
+  }
+  std::ofstream(run / "summary.csv") << "case,status,H,pipeline.seed,analyse.packing_density [1]\n"
+                                     << "case_000,ok,100 um,1,0.4\ncase_001,ok,100 um,2,0.42\n"
+                                     << "case_002,ok,150 um,1,0.45\ncase_003,ok,150 um,2,0.47\n";
+  const auto s1 =
+      readCaseSeries(run / "case_000" / "spread" / "timeseries.csv", "recoater_travel", "force", 1);
+  ASSERT_TRUE(s1.has_value());
+  EXPECT_EQ(s1->x.size(), 5U);
+  EXPECT_FALSE(readCaseSeries(run / "case_000" / "spread" / "timeseries.csv", "recoater_travel",
+                              "torque", 1));
+
+  const std::string page = testing::readFile(writeSweepReport(run));
+  EXPECT_TRUE(fs::exists(run / "report" / "spread.force_vs_travel.png"));
+  EXPECT_TRUE(fs::exists(run / "report" / "spread.coordination_number_vs_travel.png"));
+  EXPECT_NE(page.find("spread.force_vs_travel.png"), std::string::npos);
+  std::ifstream table(run / "report" / "spread.force_vs_travel.csv");
+  std::string line;
+  std::getline(table, line);
+  EXPECT_EQ(line, "H,recoater_travel [m],n,force mean,force sd");
+  int rows = 0;
+  while (std::getline(table, line)) {
+    const auto f = [&] {
+      std::vector<std::string> out;
+      std::stringstream ss(line);
+      for (std::string x; std::getline(ss, x, ',');)
+        out.push_back(x);
+      return out;
+    }();
+    ASSERT_EQ(f.size(), 5U) << line;
+    const double mm = std::stod(f[1]) * 1e3, h = std::stod(f[0]);
+    EXPECT_GE(mm, 1.0 - 1e-9);
+    EXPECT_LE(mm, 4.0 + 1e-9);
+    EXPECT_EQ(f[2], "2");
+    EXPECT_NEAR(std::stod(f[3]), 2.0 + mm + h / 1000.0, 1e-8) << line;
+    EXPECT_NEAR(std::stod(f[4]), std::sqrt(2.0), 1e-8) << line;
+    ++rows;
+  }
+  EXPECT_EQ(rows, 8);  // 1, 2, 3, 4 mm for each H
 }
 
 // An error bar per point or none: a chart with bars for some of its points is refused.
