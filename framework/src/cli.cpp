@@ -185,6 +185,7 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
     return kExitBadInput;
   }
   Invocation invocation;
+  std::string resumed_from_copy;  // the pipeline file that is gone, if the copy is read
   if (resuming) {
     try {
       invocation = readInvocation(resume_dir);
@@ -194,6 +195,15 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
     }
     file = invocation.file;
     sets = invocation.sets;
+    // A moved run folder (another disk, another machine) resumes from its own copy of the
+    // pipeline, which has the overrides applied already; the hash below still checks it.
+    std::error_code ec;
+    const auto copy = pipelineCopyPath(resume_dir, file);
+    if (!std::filesystem::exists(file, ec) && std::filesystem::is_regular_file(copy, ec)) {
+      resumed_from_copy = file;
+      file = copy.string();
+      sets.clear();
+    }
   }
   if (file.empty()) {
     err << "powderbed run: missing the pipeline FILE\n" << opts << "\n";
@@ -268,6 +278,7 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
       std::error_code ec;
       writeInvocation(dir,
                       {std::filesystem::absolute(file, ec).string(), sets, seed_opt, config_hash});
+      writePipelineCopy(dir, std::filesystem::absolute(file, ec).string(), emitYaml(l.spec.root));
     } catch (const std::exception& e) {
       folder_error = e.what();
     }
@@ -299,6 +310,9 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
                                  cores.describe() + " this process may use; running " +
                                  std::to_string(threads));
   if (resuming) logger.info("powderbed", "resuming the run in " + dir.string());
+  if (!resumed_from_copy.empty())
+    logger.info("powderbed",
+                resumed_from_copy + " is gone; the pipeline is the run's own copy, " + file);
   RunOptions o{dir, threads, &logger, &progress, {}, resuming, vm.count("restart-unfinished") > 0};
   const NodeSpec* apart = world.active() && l.cases.empty() && !l.spec.calibrate
                               ? firstIndependentRepeat(l.spec, registry)

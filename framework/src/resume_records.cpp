@@ -233,6 +233,22 @@ void writeInvocation(const std::filesystem::path& run_dir, const Invocation& inv
   resume_detail::writeFileAtomically(run_dir / "resume" / "invocation.txt", t + "# end\n");
 }
 
+std::filesystem::path pipelineCopyPath(const std::filesystem::path& run_dir,
+                                       const std::string& pipeline_file) {
+  return run_dir / "resume" / "pipeline" / std::filesystem::path(pipeline_file).filename();
+}
+
+void writePipelineCopy(const std::filesystem::path& run_dir, const std::string& pipeline_file,
+                       const std::string& yaml) {
+  const auto p = pipelineCopyPath(run_dir, pipeline_file);
+  std::filesystem::create_directories(p.parent_path());
+  resume_detail::writeFileAtomically(
+      p,
+      "# The pipeline as this run loaded it (--set and --seed applied, materials includes\n"
+      "# expanded). `powderbed run --resume` reads it when " +
+          pipeline_file + "\n# is gone, so that the run folder can be moved.\n" + yaml);
+}
+
 namespace {
 // Opens <dir>/resume/lock and tries the lock; the fd (>= 0) on success, -1 when another
 // process holds it (`holder` then says which).

@@ -259,6 +259,41 @@ TEST_F(Cli, ResumeRefusesOtherSettingsAChangedPipelineAndDamagedRecords) {
   EXPECT_NE(err.str().find("has changed since the run"), std::string::npos) << err.str();
 }
 
+// A run folder can be moved (to another disk or machine) and resumed there when the
+// pipeline file it was started with is gone: the run keeps its own copy of the pipeline as
+// loaded (the --set override applied), and the resume reads it, says so, and finishes as
+// the unmoved run would. A file that is there but edited is still refused.
+TEST_F(Cli, AMovedRunFolderResumesFromItsOwnCopyOfThePipeline) {
+  registry.addProductCodec(product::kParticles, powderbed::testing::sphereTextCodec());
+  const std::string file = tmp.write("stopping.yaml", kStopping);
+  const fs::path dir = tmp.path() / "run";
+  EXPECT_EQ(cli({"run", file, "--out", dir.string(), "--set", "src.count=6", "--log-level", "off"}),
+            kExitRunFailed);
+  const fs::path copy = dir / "resume" / "pipeline" / "stopping.yaml";
+  ASSERT_TRUE(fs::exists(copy));
+  EXPECT_NE(slurp(copy).find("count: 6"), std::string::npos) << slurp(copy);
+  const fs::path moved = tmp.path() / "elsewhere" / "run";
+  fs::create_directories(moved.parent_path());
+  fs::rename(dir, moved);
+  fs::remove(file);
+  clearStopRequest();
+  powderbed::testing::executionLog().clear();
+  EXPECT_EQ(cli({"run", "--resume", moved.string(), "--log-level", "info"}), kExitOk) << err.str();
+  EXPECT_EQ(powderbed::testing::executionLog(), std::vector<std::string>{"sink"});
+  const std::string log = slurp(moved / "run.log");
+  EXPECT_NE(log.find("stopping.yaml is gone; the pipeline is the run's own copy"),
+            std::string::npos)
+      << log;
+  const std::string metrics = slurp(moved / "metrics.json");
+  EXPECT_NE(metrics.find("\"status\": \"ok\""), std::string::npos);
+  const auto count = metrics.find("\"count\": {");
+  ASSERT_NE(count, std::string::npos) << metrics;
+  const auto value = metrics.find("\"value\":", count);
+  ASSERT_NE(value, std::string::npos);
+  EXPECT_EQ(std::stod(metrics.substr(value + 8)), 6.0);  // the override, from the copy
+  EXPECT_NE(metrics.find("\"pipeline\": \"stopping\""), std::string::npos) << metrics;
+}
+
 // A sweep stopped in its first case goes on case by case: cases that finished are kept
 // (not run again), and summary.csv ends with every case.
 TEST_F(Cli, ResumedSweepKeepsFinishedCasesAndEndsWithEveryCase) {

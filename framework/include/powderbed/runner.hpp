@@ -94,6 +94,14 @@ struct Invocation {
   std::string config_hash;  // of the pipeline as loaded, overrides applied
 };
 void writeInvocation(const std::filesystem::path& run_dir, const Invocation& inv);
+/// The run's own copy of its pipeline as loaded (overrides applied, includes expanded),
+/// under <run>/resume/pipeline/ with the pipeline file's name (which names the pipeline
+/// when it sets no `pipeline.name`): what a resume reads when the file it was started
+/// with is gone, so that a run folder can be moved to another disk or machine.
+std::filesystem::path pipelineCopyPath(const std::filesystem::path& run_dir,
+                                       const std::string& pipeline_file);
+void writePipelineCopy(const std::filesystem::path& run_dir, const std::string& pipeline_file,
+                       const std::string& yaml);
 /// Throws RunFolderError when the folder holds no run that can be resumed.
 Invocation readInvocation(const std::filesystem::path& run_dir);
 /// <run>/resume/status: one word, ok, failed or interrupted, for batch scripts that
