@@ -1,14 +1,15 @@
 # Issue 15, item 5: does a larger time step change the spec's results? The Figure 7 case
-# (pipelines/spread_single_layer.yaml) reduced to a 0.34 mm periodic width with the same
-# powder per width (4,500 x 0.34 / 0.65 = 2,354 PA12 clumps, fibres at w = 20 %: the same
+# (pipelines/spread_single_layer.yaml) reduced to a 0.27 mm periodic width with the same
+# powder per width (4,500 x 0.27 / 0.65 = 1,869 PA12 clumps, fibres at w = 20 %: the same
 # pile height), at the spec's step (Eqs. 15-16: 5.07e-9 s), 2x and 3x it, 3 seeds each
 # (the powder differs per seed; the pile cache cannot share piles across steps). The
-# issue asked for 0.2 mm: a periodic axis needs 3 neighbour cells of the largest contact
-# sphere's diameter plus the skin, and seed 3's cloud has a 111.5 um sphere (cell 112 um,
-# 0.337 mm); 0.2 mm failed at the spread's start. Uncut, seed 2's cloud has a 149 um
-# sphere and needs 0.449 mm, so the size table is cut at 105 um here, as in the reduced
-# studies (every contact sphere then fits 3 cells across 0.317 mm;
-# docs/paper-reproduction.md).
+# issue asked for 0.2 mm; the fibres do not allow it: a 120 um segment meets one image
+# of a neighbour only while the box is over two segments and twice the reach (about 258
+# um for two fibres, 120 um + 2 x (4 um + the sphere's radius + the skin) for a sphere;
+# docs/dem-engine.md), and a periodic axis needs 2 neighbour cells of the largest contact
+# sphere's diameter plus the skin. 0.27 mm with the size table cut at 125 um fits both
+# (2 cells of 125 um + skin; 253 um + twice the skin for a sphere on a segment). Until
+# 2026-12-17 (3 cells, cut at 105 um) it was 0.34 mm.
 # Compare packing density, roughness, coordination number and the roller force's peak
 # and mean against the seed-to-seed scatter (summary.csv). Started 2026-12-16 on this
 # machine in the background (one thread, one case at a time; resume with --resume):
@@ -19,7 +20,7 @@ pipeline:
 
 variables:
   H: 150 um
-  width: 340 um
+  width: 270 um
 
 sweep:
   mode: grid
@@ -33,8 +34,8 @@ nodes:
   cloud:
     module: powder_generator
     params:
-      polymer_count: 2354
-      size_max: 105 um
+      polymer_count: 1869
+      size_max: 125 um
       fibre_weight_fraction: 20 %
       fibre_diameter: 8 um
       fibre_length_min: 80 um

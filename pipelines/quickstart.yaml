@@ -28,7 +28,7 @@ pipeline:
 
 variables:
   H: 120 um        # layer thickness: the roller's gap above the substrate
-  width: 200 um    # periodic width (the spec: 650 um; 3 neighbour cells at least)
+  width: 200 um    # periodic width (the spec: 650 um; 2 neighbour cells at least)
 
 nodes:
   pile:

@@ -309,6 +309,20 @@ struct Engine::Impl {
       if (s.periodic[k] && std::abs(d[k]) > 0.25 * box_len[k])
         d[k] -= box_len[k] * std::nearbyint(d[k] / box_len[k]);
   }
+  // The image of offset x nearest to offset c (the offset of a segment's midpoint from its
+  // node a): the image of an element or segment nearest to the segment's midpoint, not to
+  // its node a. Two bodies in contact are within h + reach of the midpoint (h: half the
+  // segment), so this picks the touching image whenever h + reach < L / 2 on the axis
+  // (Engine checks that at every rebuild); from node a the bound was the whole segment,
+  // and a long segment across a narrow box met the other's wrong image. Where no shift is
+  // needed, or both references give the same one, x comes out exactly as before.
+  inline void minImageAbout(double x[3], const double c[3]) const {
+    for (int k = 0; k < 3; ++k)
+      if (s.periodic[k]) {
+        const double t = x[k] - c[k];
+        if (std::abs(t) > 0.25 * box_len[k]) x[k] -= box_len[k] * std::nearbyint(t / box_len[k]);
+      }
+  }
   // Segment k: node a's position and the vector to node b (minimum image).
   inline void segment(std::size_t k, double A[3], double d[3]) const {
     const int i = b.bond_a[k], j = b.bond_b[k];
@@ -341,7 +355,8 @@ struct Engine::Impl {
     G.index = fib.seg_index[k];
     return G;
   }
-  // Element e against segment G, in the frame of the segment's node a (minimum image):
+  // Element e against segment G, in the frame of the segment's node a (the image nearest
+  // to the segment's midpoint):
   // A, the axis d, the element's centre X, and the parameter of the closest axis point.
   inline double elementOnSegment(std::size_t e, const SegGeom& G, double A[3], double d[3],
                                  double X[3]) const {
@@ -349,18 +364,21 @@ struct Engine::Impl {
     // es[e] holds ex, ey, ez too, in the cache line that has the radius.
     const ElementState& E = el.es[e];
     X[0] = E.x - A[0], X[1] = E.y - A[1], X[2] = E.z - A[2];
-    minImage(X);
+    const double mid[3] = {0.5 * d[0], 0.5 * d[1], 0.5 * d[2]};
+    minImageAbout(X, mid);
     return closestParameterOnSegment({0, 0, 0}, {d[0], d[1], d[2]}, {X[0], X[1], X[2]});
   }
-  // Segments G1 and G2 in the frame of G1's node a: A1, d1, G2's start `off` (minimum
-  // image) and d2, and the closest points of the two axes.
+  // Segments G1 and G2 in the frame of G1's node a: A1, d1, G2's start `off` (the image
+  // whose midpoint is nearest to G1's) and d2, and the closest points of the two axes.
   inline SegmentClosest segmentsClosest(const SegGeom& G1, const SegGeom& G2, double A1[3],
                                         double d1[3], double off[3], double d2[3]) const {
     double A2[3];
     segmentOf(G1, A1, d1);
     segmentOf(G2, A2, d2);
     off[0] = A2[0] - A1[0], off[1] = A2[1] - A1[1], off[2] = A2[2] - A1[2];
-    minImage(off);
+    // G2's midpoint nearest to G1's: off + d2 / 2 - d1 / 2 in its minimum image.
+    const double mid[3] = {0.5 * (d1[0] - d2[0]), 0.5 * (d1[1] - d2[1]), 0.5 * (d1[2] - d2[2])};
+    minImageAbout(off, mid);
     return closestPointsOnSegments({0, 0, 0}, {d1[0], d1[1], d1[2]}, {off[0], off[1], off[2]},
                                    {off[0] + d2[0], off[1] + d2[1], off[2] + d2[2]});
   }

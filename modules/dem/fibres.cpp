@@ -50,10 +50,34 @@ void Engine::Impl::rebuildSegmentPairs() {
   for (std::size_t k = 0; k < nb; ++k)
     rseg = std::max(rseg, b.radius[b.bond_a[k]]);
   const double rmean = nr ? rsum / static_cast<double>(nr) : rseg;
-  double lsum = 0.0;
-  for (std::size_t k = 0; k < nb; ++k)
+  double lsum = 0.0, lmax = 0.0, remax = 0.0;
+  for (std::size_t k = 0; k < nb; ++k) {
     lsum += b.bond_rest_length[k];
+    double A[3], d[3];
+    segment(k, A, d);
+    lmax =
+        std::max({lmax, b.bond_rest_length[k], std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])});
+  }
+  for (std::size_t e = 0; e < ne; ++e)
+    if (!el.e_skip[e]) remax = std::max(remax, el.e_r[e]);
   const double lmean = lsum / static_cast<double>(nb);
+  // A segment meets an element or another segment in the image nearest to its midpoint
+  // (minImageAbout()): right, and the only touching image, while half of each segment plus
+  // the reach is under half the box.
+  for (int k = 0; k < 3; ++k) {
+    if (!s.periodic[k]) continue;
+    const double need =
+        std::max(lmax + 2.0 * (rseg + remax + skin), 2.0 * lmax + 2.0 * (2.0 * rseg + skin));
+    if (box_len[k] <= need)
+      throw PeriodicBoxError("periodic box along " + std::string(1, "xyz"[k]) + " (" +
+                             std::to_string(box_len[k] * 1e6) +
+                             " um) is too short for the fibres: a segment of " +
+                             std::to_string(lmax * 1e6) +
+                             " um could meet two images of a neighbour; it must be over " +
+                             std::to_string(need * 1e6) +
+                             " um (the two longest segments and twice the reach): make it wider or "
+                             "the fibres shorter");
+  }
   // Half a segment: measured on the 5,000-fibre benchmark bed, 0.5 l gave the fastest
   // rebuild (1.0 l and 2 r_mean were 1.4-1.6x slower).
   double cell = std::max({4.0 * rseg, 2.0 * rmean, 0.5 * lmean}) + skin;

@@ -226,10 +226,14 @@ void Engine::Impl::rebuildLists() {
     for (int k = 0; k < 3; ++k) {
       if (s.periodic[k]) {
         L.n[k] = static_cast<int>(std::floor(box_len[k] / want));
-        if (L.n[k] < 3)
+        // Two cells suffice: a cell holds the largest reach, so the box is at least two
+        // reaches long and a pair is within reach in one image at most; the stencil's
+        // -1 and +1 then name the same cell in two images, of which the distance test
+        // keeps the one (if any) in reach. One cell would let two images touch.
+        if (L.n[k] < 2)
           throw PeriodicBoxError("periodic box along " + std::string(1, "xyz"[k]) + " (" +
                                  std::to_string(box_len[k] * 1e6) +
-                                 " um) is under 3 neighbour cells of " +
+                                 " um) is under 2 neighbour cells of " +
                                  std::to_string(want * 1e6) + " um: make it wider");
         L.lo[k] = s.periodic_lo[k];
         L.cell[k] = box_len[k] / L.n[k];

@@ -316,15 +316,15 @@ void checkPeriodicLength(const ProductFacts& in, double length, char axis, doubl
   const auto r = in.find(facts::kMaxContactRadius);
   if (r == in.end()) return;
   const double cell = 2.0 * r->second + skin;
-  if (length >= 3.0 * cell) return;
+  if (length >= 2.0 * cell) return;
   throw ParamError(key, std::string("the periodic length along ") + axis + " (" +
                             formatQuantity(length, UnitKind::kLength) +
-                            ") is under the 3 neighbour cells the incoming powder needs: it may "
+                            ") is under the 2 neighbour cells the incoming powder needs: it may "
                             "hold contact spheres up to " +
                             formatQuantity(r->second, UnitKind::kLength) +
                             " in radius (half the largest size its generator can draw, or a "
                             "fibre), so at least " +
-                            formatQuantity(3.0 * cell, UnitKind::kLength) +
+                            formatQuantity(2.0 * cell, UnitKind::kLength) +
                             "; widen it, or cap the sizes (the generator's size_max)");
 }
 

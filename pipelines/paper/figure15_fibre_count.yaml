@@ -28,10 +28,11 @@ nodes:
     module: powder_generator
     params:
       polymer_count: polymers
-      # Reduced: the size table cut at 105 um, so that every contact sphere fits 3
-      # neighbour cells across 325 um (uncut, 2 of 3 seeds' clouds held a larger one
-      # and stopped at the spread's start); full: 200 um, above the table (no cut).
-      size_max: 200 um - 95 um * reduced
+      # Reduced: the size table cut at 150 um, so that every contact sphere fits 2
+      # neighbour cells across 325 um and a 120 um fibre segment meets one image of
+      # it only (uncut, the table's 190.55 um needs 382 um); full: 200 um, above the
+      # table (no cut). (Cut at 105 um until 2026-12-17, when the search needed 3 cells.)
+      size_max: 200 um - 50 um * reduced
       fibre_count: fibres * (1 - 0.5 * reduced)
       fibre_diameter: 8 um
       fibre_length_min: 80 um

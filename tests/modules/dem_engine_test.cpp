@@ -457,3 +457,44 @@ TEST(DemEngine, WallsThatMoveFromFarAwayStillMeetTheBodies) {
   eng.step(1);
   EXPECT_GT(eng.bodies().vz[1], 0.0);
 }
+
+// A periodic axis of 2 neighbour cells (the least the search takes): every touching pair
+// is found once, in the image in which it touches, as a brute-force count over all pairs
+// and their minimum images says (spheres of 20-30 um in a 135 um box periodic in x and y:
+// 2 cells of 2 x 30 um + the skin each way; 3 would need 192 um).
+TEST(DemEngine, TwoNeighbourCellsAlongAPeriodicAxisFindEveryContactOnce) {
+  MaterialTable mats;
+  const std::int32_t pa12 = mats.find("PA12");
+  const double L = 135e-6;
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  BodyStore b;
+  std::vector<std::array<double, 4>> s;
+  for (int i = 0; i < 60; ++i) {
+    s.push_back({L * u(rng), L * u(rng), 200e-6 * u(rng), 20e-6 + 10e-6 * u(rng)});
+    b.addSphere({s.back()[0], s.back()[1], s.back()[2]}, s.back()[3], pa12, 1020.0);
+  }
+  std::size_t expected = 0;
+  for (std::size_t i = 0; i < s.size(); ++i)
+    for (std::size_t j = i + 1; j < s.size(); ++j) {
+      double d2 = 0;
+      for (int k = 0; k < 3; ++k) {
+        double d = s[j][k] - s[i][k];
+        if (k < 2) d -= L * std::nearbyint(d / L);
+        d2 += d * d;
+      }
+      if (std::sqrt(d2) < s[i][3] + s[j][3]) ++expected;
+    }
+  ASSERT_GT(expected, 10u);
+  EngineSettings st;
+  st.gravity = {0, 0, 0};
+  st.cohesion = false;
+  st.periodic = {true, true, false};
+  st.periodic_lo = {0, 0, 0};
+  st.periodic_hi = {L, L, 0};
+  Engine eng(b, mats, st);
+  EXPECT_EQ(eng.contactCount(), expected);
+  // One cell is refused: two images of a neighbour could both touch.
+  st.periodic_hi = {L, 0.9 * 61e-6 * 2, 0};
+  EXPECT_THROW(Engine(b, mats, st), PeriodicBoxError);
+}

@@ -405,3 +405,62 @@ TEST(DemFibre, OneAndTwoThreadsGiveBitIdenticalStatesWithFibres) {
   EXPECT_EQ(one.bodies.wx, switched.bodies.wx);
   EXPECT_EQ(one.contacts.size(), switched.contacts.size());
 }
+
+// Across a narrow periodic box (y, 300 um) a fibre meets its neighbours in the image
+// nearest to its midpoint, the one in which they touch: a second fibre whose node a lies
+// 195 um along y from the first's (over half the box: the image nearest to node a is the
+// wrong one), and a sphere 164 um from a third fibre's node a, on that fibre's far end.
+// The same bodies in a box open along y are the reference: the same contacts, the same
+// forces. 300 um is 2 neighbour cells of the 60 um sphere (a periodic axis needs 2).
+TEST(DemFibre, AFibreAcrossANarrowPeriodicBoxMeetsTheTouchingImage) {
+  Fibre f;
+  const double L = 300e-6, rs = 60e-6, z = 200e-6;
+  auto bodies = [&] {
+    BodyStore b;
+    f.add(b, {0, 0, z}, {0, 1, 0}, 1);                      // y in [0, 100] um
+    f.add(b, {2 * kR - 0.2e-6, 195e-6, z}, {0, -1, 0}, 1);  // y in [95, 195] um
+    f.add(b, {400e-6, 0, z}, {0, 1, 0}, 1);                 // a third, far along x (open)
+    b.addSphere({400e-6, 100e-6 + kR + rs - 0.3e-6, z}, rs, f.pa12, 1020.0);  // y = 163.7 um
+    return b;
+  };
+  EngineSettings periodic = quiet();
+  periodic.periodic = {false, true, false};
+  periodic.periodic_lo = {0, 0, 0};
+  periodic.periodic_hi = {0, L, 0};
+  Engine wrapped(bodies(), f.mats, periodic);
+  Engine open(bodies(), f.mats, quiet());
+  ASSERT_EQ(open.contactCount(), 2u);
+  EXPECT_EQ(wrapped.contactCount(), 2u);
+  for (int step = 0; step < 20; ++step)
+    wrapped.step(), open.step();
+  const BodyStore &w = wrapped.bodies(), &o = open.bodies();
+  double vmax = 0;
+  for (std::size_t i = 0; i < o.size(); ++i)
+    vmax = std::max({vmax, std::abs(o.vx[i]), std::abs(o.vy[i]), std::abs(o.vz[i])});
+  ASSERT_GT(vmax, 0.0);
+  for (std::int64_t id = 0; id < static_cast<std::int64_t>(o.size()); ++id) {
+    const std::size_t i = o.indexOf(id), j = w.indexOf(id);
+    EXPECT_NEAR(w.vx[j], o.vx[i], 1e-9 * vmax) << "body " << id;
+    EXPECT_NEAR(w.vy[j], o.vy[i], 1e-9 * vmax) << "body " << id;
+    EXPECT_NEAR(w.vz[j], o.vz[i], 1e-9 * vmax) << "body " << id;
+  }
+}
+
+// A periodic box too short for its fibres, where a segment could meet two images of a
+// neighbour, is refused with a sentence that says why and what it must be over.
+TEST(DemFibre, APeriodicBoxTooShortForTheFibresIsRefused) {
+  Fibre f;
+  BodyStore b;
+  f.add(b, {0, 10e-6, 0}, {0, 1, 0}, 1);  // 100 um along y
+  EngineSettings s = quiet();
+  s.periodic = {false, true, false};
+  s.periodic_lo = {0, 0, 0};
+  s.periodic_hi = {0, 210e-6, 0};  // under 2 x 100 um + twice the reach of two segments
+  try {
+    Engine eng(b, f.mats, s);
+    FAIL() << "a 210 um box with 100 um segments was taken";
+  } catch (const PeriodicBoxError& e) {
+    EXPECT_NE(std::string(e.what()).find("too short for the fibres"), std::string::npos)
+        << e.what();
+  }
+}

@@ -388,7 +388,7 @@ nodes:
     params:
       duration: 0.1 ms
       periodic_x: true
-      domain_max: [150 um, 0 um, 0 um]
+      domain_max: [110 um, 0 um, 0 um]
 )");
   const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
   const std::string out = (tmp.path() / "run").string();
@@ -400,7 +400,7 @@ nodes:
   EXPECT_EQ(WEXITSTATUS(rc), 2);
   const std::string said = powderbed::testing::readFile(err);
   EXPECT_NE(said.find(pipeline + ":10:19: node 'settle', key 'domain_max': periodic box along x "
-                                 "(150.000000 um) is under 3 neighbour cells"),
+                                 "(110.000000 um) is under 2 neighbour cells"),
             std::string::npos)
       << said;
   const std::string metrics = powderbed::testing::readFile(out + "/metrics.json");

@@ -260,7 +260,7 @@ TEST(PaperPipelines, SweepCasesAreHandedOutLongestFirst) {
   EXPECT_EQ(firstIndependentRepeat(load("../multilayer.yaml", {}), reg), nullptr);
 }
 
-// A periodic axis narrower than 3 neighbour cells of the largest contact sphere the
+// A periodic axis narrower than 2 neighbour cells of the largest contact sphere the
 // incoming powder may hold (and powder wholly beside the substrate) is refused by `validate`,
 // naming the consumer's key, across nodes and into a repeat (it used to pass validate and stop
 // every case 15 s into the run). The bound is half the largest size the generator can draw (the
@@ -274,15 +274,15 @@ TEST(PaperPipelines, ValidateRefusesAPeriodicWidthTheIncomingPowderCannotFit) {
       all += d.str() + "\n";
     return all;
   };
-  // The default table reaches 190.55 um: r = 95.275 um, 3 cells of 190.55 um = 571.65 um.
-  EXPECT_EQ(problems(load("../multilayer.yaml", {"width=572 um"})), "");
-  const std::string narrow = problems(load("../multilayer.yaml", {"width=560 um"}));
-  EXPECT_NE(narrow.find("node 'spread', key 'width': the periodic length along y (560 um) is "
-                        "under the 3 neighbour cells"),
+  // The default table reaches 190.55 um: r = 95.275 um, 2 cells of 190.55 um = 381.1 um.
+  EXPECT_EQ(problems(load("../multilayer.yaml", {"width=382 um"})), "");
+  const std::string narrow = problems(load("../multilayer.yaml", {"width=370 um"}));
+  EXPECT_NE(narrow.find("node 'spread', key 'width': the periodic length along y (370 um) is "
+                        "under the 2 neighbour cells"),
             std::string::npos)
       << narrow;
   EXPECT_NE(narrow.find("contact spheres up to 95.275 um in radius"), std::string::npos) << narrow;
-  EXPECT_NE(narrow.find("so at least 571.65 um"), std::string::npos) << narrow;
+  EXPECT_NE(narrow.find("so at least 381.1 um"), std::string::npos) << narrow;
   // Powder that lies wholly beside the substrate (it would fall past it) is refused too,
   // in every layer of the stack; over it, or reaching onto it, passes.
   const std::string beside = problems(load("../multilayer.yaml", {"first.region_x=[5 mm, 6 mm]"}));
@@ -291,7 +291,7 @@ TEST(PaperPipelines, ValidateRefusesAPeriodicWidthTheIncomingPowderCannotFit) {
             std::string::npos)
       << beside;
   EXPECT_EQ(problems(load("../multilayer.yaml", {"first.region_x=[1.5 mm, 2.5 mm]"})), "");
-  // The reduced studies cut the table at 105 um to fit their 325 um.
+  // The reduced studies cut the table at 150 um to fit their 325 um.
   EXPECT_EQ(problems(load("figure11_layer_thickness.yaml", {"reduced=1"})), "");
   EXPECT_NE(problems(load("figure11_layer_thickness.yaml", {"reduced=1", "cloud.size_max=200 um"}))
                 .find("key 'width'"),
@@ -316,9 +316,9 @@ nodes:
     s.replace(s.find("WIDTH"), 5, w);
     return text(s);
   };
-  EXPECT_EQ(problems(withWidth("126 um")), "");  // 3 x (40 + 2) um
-  EXPECT_NE(problems(withWidth("125 um")).find("node 'drop', key 'domain_max'"), std::string::npos)
-      << problems(withWidth("125 um"));
+  EXPECT_EQ(problems(withWidth("84 um")), "");  // 2 x (40 + 2) um
+  EXPECT_NE(problems(withWidth("83 um")).find("node 'drop', key 'domain_max'"), std::string::npos)
+      << problems(withWidth("83 um"));
   // Own shape templates: the generator does not bound them, and nothing is refused.
   tmp.write("blob.csv", "x, y, z, r\n0, 0, 0, 1\n1, 0, 0, 1\n");
   EXPECT_EQ(problems(text(R"(

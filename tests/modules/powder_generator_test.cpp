@@ -453,8 +453,8 @@ TEST(PowderGenerator, AStopRequestIsHeardWhileSampling) {
   clearStopRequest();
 }
 
-// The default table cut at 105 um (the reduced spreading studies: every contact sphere
-// then fits 3 neighbour cells across 325 um): no particle wider, the sizes still pass
+// The default table cut at 105 um (as the reduced spreading studies were until 2026-12-17;
+// they now cut at 150 um): no particle wider, the sizes still pass
 // the KS test against the cut table; a cut that leaves nothing, or a fixed size above
 // the bound, is refused by key.
 TEST(PowderGenerator, SizeMaxCutsTheTable) {

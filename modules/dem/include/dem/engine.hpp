@@ -73,8 +73,9 @@ inline double fallWaitTime(double height, const std::array<double, 3>& gravity) 
 }
 
 /// The engine stopped because the state went bad; `body_id` names the body.
-/// A periodic box narrower than the neighbour search takes (3 cells of the coarsest
-/// level along each periodic axis): the input's fault, so the modules name their key.
+/// A periodic box narrower than the neighbour search takes (2 cells of the coarsest
+/// level along each periodic axis, and room for the longest fibre segments to meet one
+/// image of a neighbour only): the input's fault, so the modules name their key.
 class PeriodicBoxError : public std::invalid_argument {
  public:
   using std::invalid_argument::invalid_argument;

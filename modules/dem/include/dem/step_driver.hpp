@@ -144,7 +144,7 @@ std::vector<std::vector<double>> seriesRows(const TimeSeriesProduct& series);
 ParamSpec checkpointIntervalParam();
 
 /// What `validate` can check of a periodic axis (ModuleInfo::facts): the neighbour search
-/// needs 3 cells of the coarsest level across it, each the largest contact sphere's
+/// needs 2 cells of the coarsest level across it, each the largest contact sphere's
 /// diameter plus the skin. Throws ParamError on `key` when `length` along `axis` is
 /// under that for the largest contact sphere the incoming powder may hold
 /// (facts::kMaxContactRadius of `in`; nothing when it is unknown). `skin`: the set skin,
