@@ -144,14 +144,6 @@ bool leadingNumber(const std::string& s, double& v) {
   return end != s.c_str();
 }
 
-std::string csvField(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string q = "\"";
-  for (char c : s)
-    q += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return q + "\"";
-}
-
 std::string csvNumber(double v) {
   if (std::isnan(v)) return "";
   char buf[32];

@@ -31,8 +31,6 @@ std::string link(const std::filesystem::path& file, const std::filesystem::path&
 std::vector<std::string> splitCsvLine(const std::string& line);
 /// The number `s` starts with, if any.
 bool leadingNumber(const std::string& s, double& v);
-/// A CSV field: `s`, quoted (RFC 4180) if it holds a comma, a quote or a line break.
-std::string csvField(const std::string& s);
 /// A number for a CSV table, to 10 significant digits; empty for NaN.
 std::string csvNumber(double v);
 

@@ -11,10 +11,10 @@
 #include "report_html.hpp"
 
 #include "powderbed/output_file.hpp"
+#include "powderbed/runner.hpp"
 
 namespace powderbed::render {
 
-using html_parts::csvField;
 using html_parts::csvNumber;
 using html_parts::leadingNumber;
 using html_parts::splitCsvLine;
