@@ -310,6 +310,39 @@ void seedCharts(const SummaryTable& t, std::size_t seed_col, std::size_t pc, con
   }
 }
 
+// The beds side by side (as the spec's Figures 10, 12 and 14): per setting of the swept
+// parameters other than the seed, the first finished seed's view, the top view where its
+// render node made one. Empty when no case has a rendered view.
+std::string bedGallery(const SummaryTable& t, const fs::path& dir) {
+  const std::size_t seed_col = seedColumn(t).value_or(static_cast<std::size_t>(-1));
+  std::ostringstream o;
+  int shown = 0;
+  for (const auto& g : groupOverSeeds(t, seed_col)) {
+    const fs::path c = dir / t.rows[g.rows.front()][0];
+    std::vector<fs::path> views = filesUnder(c, ".png");
+    views.erase(std::remove_if(
+                    views.begin(), views.end(),
+                    [](const fs::path& p) { return p.filename().string().rfind("view_", 0) != 0; }),
+                views.end());
+    if (views.empty()) continue;
+    const auto top = std::find_if(views.begin(), views.end(),
+                                  [](const fs::path& p) { return p.filename() == "view_top.png"; });
+    std::string label;
+    std::size_t i = 0;
+    for (std::size_t col : t.params)
+      if (col != seed_col)
+        label += (label.empty() ? "" : ", ") + t.header[col] + " = " + g.setting[i++];
+    o << "<h3>" << html(label.empty() ? c.filename().string() : label) << " ("
+      << html(c.filename().string()) << ")</h3>\n"
+      << figure(top != views.end() ? *top : views.front(), dir);
+    ++shown;
+  }
+  if (shown == 0) return "";
+  return "<h2>Beds</h2>\n<p>Per setting, the first seed's bed as its render node drew it (the "
+         "top view where there is one; every view is in the case's report).</p>\n" +
+         o.str();
+}
+
 }  // namespace
 
 std::string writeSweepReport(const fs::path& dir) {
@@ -377,6 +410,7 @@ std::string writeSweepReport(const fs::path& dir) {
   if (charts.empty()) o << "<p>No numeric parameter with bed-quality metrics to plot.</p>\n";
   for (const auto& c : charts)
     o << figure(c, dir);
+  o << bedGallery(t, dir);
   o << "<h2>Cases</h2>\n<table><tr>";
   for (const auto& h : header)
     o << "<th>" << html(h) << "</th>";

@@ -330,6 +330,22 @@ TEST(Report, RunAndSweepPagesReferenceOnlyFilesThatExist) {
   EXPECT_TRUE(fs::exists(run / "report" / "analyse.packing_density_vs_H.png"));
   EXPECT_TRUE(fs::exists(run / "report" / "analyse.surface_roughness_um_vs_H.png"));
   EXPECT_NE(all.find("case_002/report.html"), std::string::npos);
+  // No case drew a view: no gallery.
+  EXPECT_EQ(all.find("<h2>Beds</h2>"), std::string::npos);
+  // With views, one bed per setting (Figures 10, 12, 14), the top view where there is one.
+  for (const char* c : {"case_000", "case_001", "case_002"}) {
+    ChartSpec v{"t", "x", "y", {{"a", {0, 1}, {0, 1}}}};
+    writeChartPng(makeChart(v), 120, 80, (run / c / "render" / "view_3d.png").string());
+    if (std::string(c) != "case_001")
+      writeChartPng(makeChart(v), 120, 80, (run / c / "render" / "view_top.png").string());
+  }
+  const std::string beds = check(writeSweepReport(run));
+  const auto gallery = beds.find("<h2>Beds</h2>");
+  ASSERT_NE(gallery, std::string::npos);
+  EXPECT_NE(beds.find("<h3>H = 100 um (case_000)</h3>", gallery), std::string::npos);
+  EXPECT_NE(beds.find("case_000/render/view_top.png", gallery), std::string::npos);
+  EXPECT_NE(beds.find("case_001/render/view_3d.png", gallery), std::string::npos);
+  EXPECT_NE(beds.find("case_002/render/view_top.png", gallery), std::string::npos);
 }
 
 // A sweep with a seed axis (issue 17: seed-to-seed error bars): the cases that differ only in
