@@ -40,7 +40,12 @@ nodes:
       region_x: [500 um, 1500 um]
       region_y: [0 um, width]
       region_z_min: 0 um
-      solid_fraction: 45 %
+      # 30 %, not the 45 % of the other studies: a cloud with many fibres cannot be
+      # packed that densely (at 45 % the w = 40 % clouds of seeds 1 and 2 jammed in the
+      # generator's compression, reduced variant; at 35 % the spec's 12,164 fibres,
+      # reduced to 6,082, did too; 30 % holds both; 2026-12-17). The same for every w,
+      # so that only w changes: the cloud starts taller and falls further into its pile.
+      solid_fraction: 30 %
 
   spread:
     module: spread
