@@ -19,17 +19,6 @@ namespace powderbed::render {
 namespace fs = std::filesystem;
 using namespace html_parts;
 
-namespace {
-
-std::string fileName(std::string s) {
-  for (auto& ch : s)
-    if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '.' && ch != '_' && ch != '-')
-      ch = '_';
-  return s;
-}
-
-}  // namespace
-
 std::string writeCalibrationReport(const fs::path& dir) {
   const fs::path csv_path = dir / "calibration.csv";
   std::ifstream in(csv_path);
@@ -118,7 +107,7 @@ std::string writeCalibrationReport(const fs::path& dir) {
       spec.x_label = header[pc];
       spec.y_label = t + " (mean over the replicates)";
       spec.series = {ev, mid, up, down};
-      const fs::path png = rep / (fileName(t + "_vs_" + header[pc]) + ".png");
+      const fs::path png = rep / (safeFileName(t + "_vs_" + header[pc]) + ".png");
       writeChartPng(makeChart(spec), 900, 560, png.string());
       charts.push_back(png);
     }

@@ -192,11 +192,7 @@ bool chartedMetric(const std::string& key) {
 }
 
 std::string chartFile(const std::string& stem) {
-  std::string file = stem + ".png";
-  for (auto& ch : file)
-    if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '.' && ch != '_' && ch != '-')
-      ch = '_';
-  return file;
+  return safeFileName(stem + ".png");
 }
 
 // The numbers of column `c` in `rows` (of the table's rows), or nothing if one is not a number.

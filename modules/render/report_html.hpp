@@ -31,6 +31,8 @@ std::string link(const std::filesystem::path& file, const std::filesystem::path&
 std::vector<std::string> splitCsvLine(const std::string& line);
 /// The number `s` starts with, if any.
 bool leadingNumber(const std::string& s, double& v);
+/// `s` with every character but letters, digits, '.', '_' and '-' made '_' (a file name).
+std::string safeFileName(std::string s);
 /// A number for a CSV table, to 10 significant digits; empty for NaN.
 std::string csvNumber(double v);
 

@@ -160,10 +160,7 @@ std::vector<fs::path> writeSeriesBySetting(const SummaryTable& t, const fs::path
         spec.series.push_back(std::move(line));
       }
       if (spec.series.empty()) continue;
-      std::string stem = node + "." + q.column + "_vs_travel";
-      for (auto& ch : stem)
-        if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '.' && ch != '_' && ch != '-')
-          ch = '_';
+      const std::string stem = html_parts::safeFileName(node + "." + q.column + "_vs_travel");
       writeFileAtomically(rep / (stem + ".csv"), csv.str());
       writeChartPng(makeChart(spec), 900, 560, (rep / (stem + ".png")).string());
       charts.push_back(rep / (stem + ".png"));
