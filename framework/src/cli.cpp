@@ -300,6 +300,11 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
       tty ? ProgressReporter::Mode::kTerminal : ProgressReporter::Mode::kPlain, &logger);
   logger.setStderrHook([](void* p) { static_cast<ProgressReporter*>(p)->clearLine(); }, &progress);
   installInterruptHandlers();
+  // The status says interrupted from the signal on, whatever cuts the flush after it short.
+  struct StatusOnSignal {
+    explicit StatusOnSignal(const std::string& path) { setInterruptStatusFile(path); }
+    ~StatusOnSignal() { setInterruptStatusFile(""); }
+  } status_on_signal(world.rank == 0 ? runStatusPath(dir).string() : std::string());
   logger.info("powderbed", std::string("version ") + versionString() + " (" + commitString() +
                                "), pipeline " + l.spec.name + ", seed " +
                                std::to_string(l.spec.seed) + ", " + std::to_string(threads) +
@@ -354,6 +359,10 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
       logger.warn("powderbed", e.what());
     }
   }
+  // mpirun ends the whole job as soon as one rank exits with a non-zero code (an
+  // interrupted or failed run), so no rank may exit before rank 0 has written the status.
+  // (Without a sweep, a calibration or an independent repeat the other ranks have gone.)
+  if (world.active() && (apart || !l.cases.empty() || l.spec.calibrate)) mpiBarrier();
   switch (r.status) {
     case RunResult::Status::kOk:
       logger.info("powderbed", "finished; results in " + dir.string());

@@ -1,10 +1,13 @@
 #include "powderbed/interrupt.hpp"
 
+#include <fcntl.h>
+#include <stdio.h>
 #include <time.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <csignal>
+#include <cstring>
 #include <initializer_list>
 
 namespace powderbed {
@@ -12,6 +15,23 @@ namespace {
 std::atomic<int> g_signals{0};
 std::atomic<bool> g_stop{false};
 std::atomic<long long> g_first_ns{0};
+
+// The status file and its temporary as C strings the handler can use; g_status_set says
+// they are complete (it is cleared before and set after they change).
+constexpr std::size_t kPathMax = 4096;
+char g_status_path[kPathMax];
+char g_status_tmp[kPathMax];
+std::atomic<bool> g_status_set{false};
+
+// Only async-signal-safe calls (POSIX: open, write, close, rename).
+void writeStatusFromHandler() {
+  if (!g_status_set.load()) return;
+  const int fd = open(g_status_tmp, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (fd < 0) return;
+  const char word[] = "interrupted\n";
+  const bool written = write(fd, word, sizeof word - 1) == static_cast<ssize_t>(sizeof word - 1);
+  if (close(fd) == 0 && written) rename(g_status_tmp, g_status_path);
+}
 
 long long monotonicNs() {
   timespec ts{};
@@ -32,8 +52,18 @@ extern "C" void onSignal(int) {
     _exit(130);
   }
   g_stop.store(true);
+  writeStatusFromHandler();
 }
 }  // namespace
+
+void setInterruptStatusFile(const std::string& path) {
+  g_status_set.store(false);
+  const std::string tmp = path + ".signal.tmp";
+  if (path.empty() || tmp.size() >= kPathMax) return;
+  std::memcpy(g_status_path, path.c_str(), path.size() + 1);
+  std::memcpy(g_status_tmp, tmp.c_str(), tmp.size() + 1);
+  g_status_set.store(true);
+}
 
 void installInterruptHandlers() {
   static bool installed = false;

@@ -179,7 +179,16 @@ MpiWorld mpiWorld() {
 }
 
 void mpiBarrier() {
-  if (mpiWorld().active()) MPI_Barrier(MPI_COMM_WORLD);
+  if (!mpiWorld().active()) return;
+  // MPI_Barrier polls a core for as long as the slowest rank takes (rank 0 writing the
+  // sweep's report); a non-blocking barrier tested every 20 ms does not.
+  MPI_Request request;
+  MPI_Ibarrier(MPI_COMM_WORLD, &request);
+  for (int done = 0;;) {
+    MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+    if (done) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
 }
 
 std::string mpiBroadcast(const std::string& text) {

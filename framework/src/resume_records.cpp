@@ -300,7 +300,11 @@ void writeRunStatus(const std::filesystem::path& run_dir, RunResult::Status stat
   const char* word = status == RunResult::Status::kOk       ? "ok\n"
                      : status == RunResult::Status::kFailed ? "failed\n"
                                                             : "interrupted\n";
-  resume_detail::writeFileAtomically(run_dir / "resume" / "status", word);
+  resume_detail::writeFileAtomically(runStatusPath(run_dir), word);
+}
+
+std::filesystem::path runStatusPath(const std::filesystem::path& run_dir) {
+  return run_dir / "resume" / "status";
 }
 
 Invocation readInvocation(const std::filesystem::path& run_dir) {

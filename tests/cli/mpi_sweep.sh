@@ -8,7 +8,8 @@ mpirun=$1
 bin=$2
 pipe=$3/tests/data/mpi_sweep.yaml
 work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+# KEEP=1 keeps the work folder for a look after a failure.
+trap '[ -n "${KEEP:-}" ] || rm -rf "$work"' EXIT
 # CI runs as root; Open MPI refuses that unless told.
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 # stop_and_resume PID RUN FIRST_LOG: SIGINT to mpirun PID (it passes it to the ranks),

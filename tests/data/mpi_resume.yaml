@@ -1,6 +1,8 @@
 # Four dem cases of a few seconds each for the MPI resume test (tests/cli/mpi_sweep.sh):
 # stopped with SIGINT to mpirun while cases are running, then `mpirun -n 2 powderbed run
-# --resume`, the run must end as the serial run does, byte for byte.
+# --resume`, the run must end as the serial run does, byte for byte. Each case runs about
+# 2 s here, so that the cases after the first are still running when mpirun has passed
+# the signal on (it takes some 0.5 s).
 pipeline: {name: mpi_resume, seed: 7}
 nodes:
   cloud:
@@ -18,7 +20,7 @@ nodes:
     module: dem
     inputs: {particles: cloud.particles}
     params:
-      duration: 6 ms
+      duration: 12 ms
       output_interval: 0.5 ms
       periodic_x: true
       periodic_y: true

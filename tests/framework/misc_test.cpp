@@ -2,6 +2,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <csignal>
+#include <filesystem>
 
 #include "powderbed/interrupt.hpp"
 #include "powderbed/json.hpp"
@@ -44,6 +46,28 @@ TEST(Interrupt, RequestAndClear) {
   EXPECT_TRUE(stopRequested());
   clearStopRequest();
   EXPECT_FALSE(stopRequested());
+}
+
+// mpirun sends SIGKILL 1 s after it passes SIGTERM on, so the status a batch script reads
+// must be on disk when the handler returns, not when the run has flushed.
+TEST(Interrupt, TheFirstSignalWritesTheStatusFileBeforeTheRunFlushes) {
+  powderbed::testing::TempDir dir("interrupt_status");
+  const auto status = dir.path() / "status";
+  installInterruptHandlers();
+  clearStopRequest();
+  setInterruptStatusFile(status.string());
+  std::raise(SIGINT);
+  EXPECT_TRUE(stopRequested());
+  EXPECT_EQ(powderbed::testing::readFile(status), "interrupted\n");
+  EXPECT_FALSE(std::filesystem::exists(status.string() + ".signal.tmp"));
+  // Without a file (setInterruptStatusFile("")), a signal writes nothing.
+  std::filesystem::remove(status);
+  clearStopRequest();
+  setInterruptStatusFile("");
+  std::raise(SIGINT);
+  EXPECT_TRUE(stopRequested());
+  EXPECT_FALSE(std::filesystem::exists(status));
+  clearStopRequest();
 }
 
 TEST(Log, LevelsAndFile) {

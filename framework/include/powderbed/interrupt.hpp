@@ -3,10 +3,17 @@
 // as `timeout` and batch schedulers deliver one request, counts as the same one).
 #pragma once
 
+#include <string>
+
 namespace powderbed {
 
 /// Installs the SIGINT/SIGTERM handlers (idempotent).
 void installInterruptHandlers();
+/// From the first stop signal on, `path` holds the line `interrupted` (written by the
+/// signal handler itself, through a temporary beside it renamed over it), so that a process
+/// killed while it flushes after the signal (mpirun sends SIGKILL 1 s after SIGTERM) still
+/// leaves that word. An empty path stops it. Paths of 4,000 characters or more are ignored.
+void setInterruptStatusFile(const std::string& path);
 /// True once a stop was requested (by a signal or requestStop()).
 bool stopRequested();
 void requestStop();

@@ -107,6 +107,7 @@ Invocation readInvocation(const std::filesystem::path& run_dir);
 /// <run>/resume/status: one word, ok, failed or interrupted, for batch scripts that
 /// resubmit an interrupted run (docs/cluster.md).
 void writeRunStatus(const std::filesystem::path& run_dir, RunResult::Status status);
+std::filesystem::path runStatusPath(const std::filesystem::path& run_dir);
 
 /// Runs a pipeline that passed validatePipeline(). Writes config.resolved.yaml and
 /// metrics.json (also when a node fails or the run is interrupted).
