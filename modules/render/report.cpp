@@ -254,16 +254,7 @@ void seedCharts(const SummaryTable& t, std::size_t seed_col, std::size_t pc, con
   std::size_t at = 0;
   for (std::size_t c : t.params)
     if (c != seed_col && c < pc) ++at;
-  auto others = [&](const SeedGroup& g) {
-    std::string label;
-    std::size_t i = 0;
-    for (std::size_t c : t.params) {
-      if (c == seed_col) continue;
-      if (c != pc) label += (label.empty() ? "" : ", ") + t.header[c] + " = " + g.setting[i];
-      ++i;
-    }
-    return label;
-  };
+  auto others = [&](const SeedGroup& g) { return settingLabel(t, seed_col, g, pc); };
   for (std::size_t mc : t.metrics) {
     const std::string key = t.header[mc].substr(0, t.header[mc].find(" ["));
     if (!chartedMetric(key)) continue;
@@ -323,11 +314,7 @@ std::string bedGallery(const SummaryTable& t, const fs::path& dir) {
     if (views.empty()) continue;
     const auto top = std::find_if(views.begin(), views.end(),
                                   [](const fs::path& p) { return p.filename() == "view_top.png"; });
-    std::string label;
-    std::size_t i = 0;
-    for (std::size_t col : t.params)
-      if (col != seed_col)
-        label += (label.empty() ? "" : ", ") + t.header[col] + " = " + g.setting[i++];
+    const std::string label = settingLabel(t, seed_col, g);
     o << "<h3>" << html(label.empty() ? c.filename().string() : label) << " ("
       << html(c.filename().string()) << ")</h3>\n"
       << figure(top != views.end() ? *top : views.front(), dir);

@@ -50,6 +50,18 @@ std::optional<std::size_t> seedColumn(const SummaryTable& t) {
   return std::nullopt;
 }
 
+std::string settingLabel(const SummaryTable& t, std::size_t seed_col, const SeedGroup& g,
+                         std::optional<std::size_t> leave_out) {
+  std::string label;
+  std::size_t i = 0;
+  for (std::size_t c : t.params) {
+    if (c == seed_col) continue;
+    if (c != leave_out) label += (label.empty() ? "" : ", ") + t.header[c] + " = " + g.setting[i];
+    ++i;
+  }
+  return label;
+}
+
 std::vector<SeedGroup> groupOverSeeds(const SummaryTable& t, std::size_t seed_col) {
   std::vector<SeedGroup> groups;
   for (std::size_t r = 0; r < t.rows.size(); ++r) {

@@ -32,6 +32,11 @@ struct SeedGroup {
   std::vector<std::size_t> rows;
 };
 
+/// A group's setting as `name = value, name = value` (the swept parameters but the seed,
+/// and but `leave_out` where given: the chart's x axis); empty when nothing is left.
+std::string settingLabel(const SummaryTable& t, std::size_t seed_col, const SeedGroup& g,
+                         std::optional<std::size_t> leave_out = std::nullopt);
+
 /// The rows with status `ok`, grouped by every swept parameter but `seed_col`, groups in
 /// the order of their first row.
 std::vector<SeedGroup> groupOverSeeds(const SummaryTable& t, std::size_t seed_col);

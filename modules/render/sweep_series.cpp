@@ -115,9 +115,7 @@ std::vector<fs::path> writeSeriesBySetting(const SummaryTable& t, const fs::path
   for (std::size_t c : t.params)
     if (c != seed_col) swept.push_back(c);
   auto label = [&](const SeedGroup& g) {
-    std::string s;
-    for (std::size_t i = 0; i < swept.size(); ++i)
-      s += (i ? ", " : "") + t.header[swept[i]] + " = " + g.setting[i];
+    const std::string s = settingLabel(t, seed_col, g);
     return s.empty() ? std::string("all cases") : s;
   };
   struct Quantity {

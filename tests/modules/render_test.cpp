@@ -352,6 +352,21 @@ TEST(Report, RunAndSweepPagesReferenceOnlyFilesThatExist) {
 // the seed are grouped, and each setting's statistics are the textbook ones of its values
 // (here 20, 22, 27: mean 23, sample sd sqrt(13), sem sqrt(13/3)); a failed case is left
 // out; a setting with one seed has no sd; the report charts the means with error bars.
+TEST(Report, ASettingIsLabelledByItsParametersButTheSeed) {
+  const testing::TempDir tmp("report_setting_label");
+  std::ofstream(tmp.path() / "summary.csv")
+      << "case,status,H,pipeline.seed,v,spread.packing_density [1],wall_time [s],commit\n"
+      << "case_000,ok,100 um,1,0.1 m/s,0.4,10,abc\n"
+      << "case_001,ok,100 um,2,0.1 m/s,0.5,10,abc\n";
+  const SummaryTable t = readSummary((tmp.path() / "summary.csv").string());
+  const std::size_t seed = *seedColumn(t);
+  const auto groups = groupOverSeeds(t, seed);
+  ASSERT_EQ(groups.size(), 1U);
+  EXPECT_EQ(settingLabel(t, seed, groups[0]), "H = 100 um, v = 0.1 m/s");
+  EXPECT_EQ(settingLabel(t, seed, groups[0], 2), "v = 0.1 m/s");  // H on the chart's x axis
+  EXPECT_EQ(settingLabel(t, seed, groups[0], 4), "H = 100 um");
+}
+
 TEST(Report, SweepOverSeedsGivesMeansAndSeedToSeedScatter) {
   const testing::TempDir tmp("report_seeds");
   const fs::path run = tmp.path() / "sweep";
