@@ -35,6 +35,7 @@
 #include <vector>
 
 #include "bed_io/bed_io.hpp"
+#include "core_probe.hpp"
 #include "dem/engine.hpp"
 #include "particle_io/particle_file.hpp"
 #include "powderbed/builtin_modules.hpp"
@@ -75,6 +76,17 @@ class CoreBurner {
 
 const char* contendedField() {
   return g_contended ? " contended=1" : "";
+}
+
+// On a two-thread line (not contended): core_probe.hpp's L1 streaming speedup of the two
+// cores, measured when the line is printed, right after the runs. About 2 where the two
+// threads had two cores; about 1 where they shared one (a hypervisor's SMT siblings), and
+// then no code scales.
+std::string coresField(int threads) {
+  if (threads < 2 || g_contended) return "";
+  char buf[48];
+  std::snprintf(buf, sizeof buf, " l1_pair_speedup=%.2f", bench::l1PairSpeedup());
+  return buf;
 }
 
 // The bed as x y z r rows (particle_io reads the file; bad rows by file:line).
@@ -272,12 +284,12 @@ void runComposite(long long steps) {
     std::printf(
         "composite threads=%d steps=%lld dt=%.3g wall_s=%.3f element_steps_per_s=%.3g "
         "body_steps_per_s=%.3g contacts=%zu segment_pairs=%zu verlet_pairs=%zu "
-        "rebuilds=%lld rebuild_ms_each=%.1f threads_at_end=%d contended_windows=%lld/%lld%s%s\n",
+        "rebuilds=%lld rebuild_ms_each=%.1f threads_at_end=%d contended_windows=%lld/%lld%s%s%s\n",
         threads, steps, eng.dt(), wall, static_cast<double>(elements) * steps / wall,
         static_cast<double>(bodies.size()) * steps / wall, eng.contactCount(), st.segment_pairs,
         st.pairs, st.rebuilds, 1e3 * st.rebuild_seconds / std::max<long long>(1, st.rebuilds),
         team.in_use, team.contended_windows, team.windows, contendedField(),
-        g_fixed_team ? " fixed_team=1" : "");
+        g_fixed_team ? " fixed_team=1" : "", coresField(threads).c_str());
     std::fflush(stdout);
   }
 }
@@ -439,11 +451,11 @@ void runFigure7(const std::string& file, long long steps, int repeat, bool check
         phases.walls * per, phases.kick * per, phases.check * per);
     std::printf(
         "case=figure7 threads=%d elements=%zu steps=%lld wall_s=%.3f element_steps_per_s=%.3g "
-        "contacts=%zu roller_force_n=%.3g state=%016llx%s%s%s\n",
+        "contacts=%zu roller_force_n=%.3g state=%016llx%s%s%s%s\n",
         threads, elements, steps, best, static_cast<double>(elements) * steps / best, contacts,
         force, static_cast<unsigned long long>(fingerprint),
         threads == 2 ? (px == px1 ? " identical_to_1_thread=1" : " identical_to_1_thread=0") : "",
-        contendedField(), g_fixed_team ? " fixed_team=1" : "");
+        contendedField(), g_fixed_team ? " fixed_team=1" : "", coresField(threads).c_str());
     std::fflush(stdout);
   }
 }
@@ -529,7 +541,7 @@ int main(int argc, char** argv) {
       if (!got || !WIFEXITED(status) || WEXITSTATUS(status) != 0) return 1;
       if (k == 0 || r.wall_s < best.wall_s) best = r;
     }
-    std::printf("%s\n", best.line);
+    std::printf("%s%s\n", best.line, coresField(c[0]).c_str());
     std::fflush(stdout);
   }
   return 0;
