@@ -13,7 +13,6 @@
 #include <omp.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -85,34 +84,6 @@ double bestWallInRegions(long iterations, long regions, int threads, int repeat)
   return best;
 }
 
-// One cache line handed back and forth between the two threads: the one-way latency, in
-// ns, of the transfers every parallel loop makes where a thread reads what the other wrote
-// (two cores sharing a last-level cache hand over in tens of ns, cores on different
-// dies of a chip in over a hundred).
-double handoffNs(long round_trips, int repeat) {
-  double best = 1e300;
-  for (int r = 0; r < repeat; ++r) {
-    alignas(64) std::atomic<long> turn{0};
-    double wall = 0.0;
-#pragma omp parallel num_threads(2)
-    {
-      const long me = omp_get_thread_num();
-#pragma omp barrier
-      const double t0 = omp_get_wtime();
-      for (long k = me; k < 2 * round_trips; k += 2) {
-        while (turn.load(std::memory_order_acquire) != k) {
-        }
-        turn.store(k + 1, std::memory_order_release);
-      }
-#pragma omp barrier
-#pragma omp master
-      wall = omp_get_wtime() - t0;
-    }
-    best = std::min(best, wall);
-  }
-  return best / (2.0 * static_cast<double>(round_trips)) * 1e9;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -165,6 +136,6 @@ int main(int argc, char** argv) {
     std::fflush(stdout);
   }
   std::printf("case=core_handoff threads=2 rate=%.4g unit=ns_one_way\n",
-              handoffNs(1000000, repeat));
+              bench::handoffNs(1000000, repeat));
   return 0;
 }

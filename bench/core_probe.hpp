@@ -1,14 +1,18 @@
-// Whether the two cores a benchmark runs on are two cores right now: the same streaming
-// through L1-sized arrays on one thread and on two at once. Two cores give 2x; two
-// hardware threads of one core (a hypervisor may put the two vCPUs of a guest there, and
-// move them between minutes) share its L1 and give 1x or less. core_bench prints it, and
-// dem_bench puts it on each two-thread line (`l1_pair_speedup=`), so that a figure
-// carries the state of the machine it was measured on.
+// What the two cores a benchmark runs on are right now, in two probes of about 0.1 s:
+// - the same streaming through L1-sized arrays on one thread and on two at once: two
+//   cores give 2x, two hardware threads of one core (a hypervisor may put a guest's two
+//   vCPUs there) share its L1 and give about 1x;
+// - the one-way latency of a cache line handed between the two threads: tens of ns
+//   between cores that share a last-level cache, about 250 ns between dies.
+// A hypervisor moves vCPUs between minutes, and the DEM engine's two-thread speed-up on
+// this project's machine followed the handoff (bench/README.md), so core_bench prints
+// both and dem_bench puts them on each two-thread line (`l1_pair_speedup=`, `handoff_ns=`).
 #pragma once
 
 #include <omp.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstddef>
 #include <vector>
 
@@ -67,6 +71,39 @@ inline StreamRates streamRates(std::size_t bytes_per_array, double bytes_per_thr
 /// The L1 probe dem_bench runs beside its figures (about 0.1 s).
 inline double l1PairSpeedup() {
   return streamRates(8 * 1024, 4e8, 3).speedup();
+}
+
+// One cache line handed back and forth between the two threads: the one-way latency, in
+// ns, of the transfers every parallel loop makes where a thread reads what the other wrote
+// (two cores sharing a last-level cache hand over in tens of ns, cores on different
+// dies of a chip in over a hundred).
+inline double handoffNs(long round_trips, int repeat) {
+  double best = 1e300;
+  for (int r = 0; r < repeat; ++r) {
+    alignas(64) std::atomic<long> turn{0};
+    double wall = 0.0;
+#pragma omp parallel num_threads(2)
+    {
+      const long me = omp_get_thread_num();
+#pragma omp barrier
+      const double t0 = omp_get_wtime();
+      for (long k = me; k < 2 * round_trips; k += 2) {
+        while (turn.load(std::memory_order_acquire) != k) {
+        }
+        turn.store(k + 1, std::memory_order_release);
+      }
+#pragma omp barrier
+#pragma omp master
+      wall = omp_get_wtime() - t0;
+    }
+    best = std::min(best, wall);
+  }
+  return best / (2.0 * static_cast<double>(round_trips)) * 1e9;
+}
+
+/// The handoff probe dem_bench runs beside its figures (about 0.1 s).
+inline double handoffNsNow() {
+  return handoffNs(100000, 3);
 }
 
 }  // namespace powderbed::bench

@@ -78,14 +78,15 @@ const char* contendedField() {
   return g_contended ? " contended=1" : "";
 }
 
-// On a two-thread line (not contended): core_probe.hpp's L1 streaming speedup of the two
-// cores, measured when the line is printed, right after the runs. About 2 where the two
-// threads had two cores; about 1 where they shared one (a hypervisor's SMT siblings), and
-// then no code scales.
+// On a two-thread line (not contended): core_probe.hpp's L1 streaming speed-up of the two
+// cores and the cache-line handoff between them, measured when the line is printed, right
+// after the runs: which machine the figure had (bench/README.md).
 std::string coresField(int threads) {
   if (threads < 2 || g_contended) return "";
-  char buf[48];
-  std::snprintf(buf, sizeof buf, " l1_pair_speedup=%.2f", bench::l1PairSpeedup());
+  char buf[64];
+  const double l1 = bench::l1PairSpeedup();
+  std::snprintf(buf, sizeof buf, " l1_pair_speedup=%.2f handoff_ns=%.0f", l1,
+                bench::handoffNsNow());
   return buf;
 }
 
