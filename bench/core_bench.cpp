@@ -44,25 +44,7 @@ double fmaWork(long iterations) {
 
 // Wall time of `threads` threads each doing fmaWork(iterations) at once, best of `repeat`.
 double bestFmaWall(long iterations, int threads, int repeat) {
-  double best = 1e300;
-  for (int r = 0; r < repeat; ++r) {
-    double wall = 0.0;
-#pragma omp parallel num_threads(threads)
-    {
-#pragma omp barrier
-      const double t0 = omp_get_wtime();
-      const double v = fmaWork(iterations);
-#pragma omp barrier
-      const double t1 = omp_get_wtime();
-#pragma omp master
-      {
-        wall = t1 - t0;
-        g_sink = g_sink + v;
-      }
-    }
-    best = std::min(best, wall);
-  }
-  return best;
+  return bench::bestWallOnThreads(threads, repeat, [&] { return fmaWork(iterations); });
 }
 
 // The FMA work cut into `regions` parallel regions (a fork and a join each, as a DEM step

@@ -30,6 +30,31 @@ inline double triadWork(std::size_t n, long passes) {
   return a[n / 2];
 }
 
+/// The wall time of `threads` threads each running work() at once (a double it returns
+/// is kept, so that the work is not optimised away), best of `repeat`.
+template <class Work>
+double bestWallOnThreads(int threads, int repeat, Work&& work) {
+  static volatile double sink = 0.0;
+  double best = 1e300;
+  for (int r = 0; r < repeat; ++r) {
+    double wall = 0.0;
+#pragma omp parallel num_threads(threads)
+    {
+#pragma omp barrier
+      const double t0 = omp_get_wtime();
+      const double v = work();
+#pragma omp barrier
+#pragma omp master
+      {
+        wall = omp_get_wtime() - t0;
+        sink = sink + v;
+      }
+    }
+    best = std::min(best, wall);
+  }
+  return best;
+}
+
 struct StreamRates {
   double one = 0, two = 0;  ///< GB/s: one thread alone, and both threads together
   double speedup() const { return one > 0 ? two / one : 0.0; }
@@ -41,26 +66,8 @@ inline StreamRates streamRates(std::size_t bytes_per_array, double bytes_per_thr
   const std::size_t n = std::max<std::size_t>(1, bytes_per_array / sizeof(double));
   const long passes = std::max(1L, static_cast<long>(bytes_per_thread / (24.0 * n)));
   const double bytes = 24.0 * static_cast<double>(n) * static_cast<double>(passes);
-  static volatile double sink = 0.0;
   auto best = [&](int threads) {
-    double w = 1e300;
-    for (int r = 0; r < repeat; ++r) {
-      double wall = 0.0;
-#pragma omp parallel num_threads(threads)
-      {
-#pragma omp barrier
-        const double t0 = omp_get_wtime();
-        const double v = triadWork(n, passes);
-#pragma omp barrier
-#pragma omp master
-        {
-          wall = omp_get_wtime() - t0;
-          sink = sink + v;
-        }
-      }
-      w = std::min(w, wall);
-    }
-    return w;
+    return bestWallOnThreads(threads, repeat, [&] { return triadWork(n, passes); });
   };
   StreamRates r;
   r.one = bytes / best(1) / 1e9;
