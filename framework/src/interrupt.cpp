@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <csignal>
 #include <cstring>
 #include <initializer_list>
@@ -23,14 +24,18 @@ char g_status_path[kPathMax];
 char g_status_tmp[kPathMax];
 std::atomic<bool> g_status_set{false};
 
-// Only async-signal-safe calls (POSIX: open, write, close, rename).
+// Only async-signal-safe calls (POSIX: open, write, close, rename), and errno as the
+// interrupted code left it.
 void writeStatusFromHandler() {
   if (!g_status_set.load()) return;
+  const int saved_errno = errno;
   const int fd = open(g_status_tmp, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  if (fd < 0) return;
-  const char word[] = "interrupted\n";
-  const bool written = write(fd, word, sizeof word - 1) == static_cast<ssize_t>(sizeof word - 1);
-  if (close(fd) == 0 && written) rename(g_status_tmp, g_status_path);
+  if (fd >= 0) {
+    const char word[] = "interrupted\n";
+    const bool written = write(fd, word, sizeof word - 1) == static_cast<ssize_t>(sizeof word - 1);
+    if (close(fd) == 0 && written) rename(g_status_tmp, g_status_path);
+  }
+  errno = saved_errno;
 }
 
 long long monotonicNs() {
