@@ -12,7 +12,8 @@ void installInterruptHandlers();
 /// From the first stop signal on, `path` holds the line `interrupted` (written by the
 /// signal handler itself, through a temporary beside it renamed over it), so that a process
 /// killed while it flushes after the signal (mpirun sends SIGKILL 1 s after SIGTERM) still
-/// leaves that word. An empty path stops it. Paths of 4,000 characters or more are ignored.
+/// leaves that word. An empty path stops it, as does a path that reaches 4,096 characters
+/// with `.signal.tmp` added (the handler's fixed buffers).
 void setInterruptStatusFile(const std::string& path);
 /// True once a stop was requested (by a signal or requestStop()).
 bool stopRequested();
