@@ -47,12 +47,11 @@ double bestFmaWall(long iterations, int threads, int repeat) {
   return bench::bestWallOnThreads(threads, repeat, [&] { return fmaWork(iterations); });
 }
 
-// The FMA work cut into `regions` parallel regions (a fork and a join each, as a DEM step
-// has about a dozen): what the team's start and end cost, and how evenly the two threads
+// The FMA work in `regions` parallel regions of `per` iterations each (a fork and a join each, as a
+// DEM step has about a dozen): what the team's start and end cost, and how evenly the two threads
 // run over tens of microseconds, which the long runs above average out.
-double bestWallInRegions(long iterations, long regions, int threads, int repeat) {
+double bestWallInRegions(long per, long regions, int threads, int repeat) {
   double best = 1e300;
-  const long per = iterations / regions;
   for (int r = 0; r < repeat; ++r) {
     const double t0 = omp_get_wtime();
     double v = 0.0;
@@ -107,8 +106,8 @@ int main(int argc, char** argv) {
     const long per = std::max(1L, static_cast<long>(us * 1e3 / ns_per_iteration));
     const long regions = std::max(1L, fma_it / 4 / per);  // a quarter of the long run's work
     const double work = 2.0 * 32.0 * static_cast<double>(per * regions) / 1e9;
-    const double r1 = work / bestWallInRegions(per * regions, regions, 1, repeat);
-    const double r2 = 2.0 * work / bestWallInRegions(per * regions, regions, 2, repeat);
+    const double r1 = work / bestWallInRegions(per, regions, 1, repeat);
+    const double r2 = 2.0 * work / bestWallInRegions(per, regions, 2, repeat);
     std::printf("case=core_fma_regions_%gus threads=1 rate=%.4g unit=gflop_per_s regions=%ld\n", us,
                 r1, regions);
     std::printf(
