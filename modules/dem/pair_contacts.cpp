@@ -1,6 +1,8 @@
-// Pair contacts: Hertz-Mindlin-DMT forces per Verlet pair (hertz_mindlin.hpp) and the
-// per-body gather in pair order that makes every thread count give the same bits.
+// Pair contacts: Hertz-Mindlin-DMT forces per Verlet pair (hertz_mindlin_batch.hpp, several
+// contacts per instruction) and the per-body gather in pair order that makes every thread
+// count give the same bits.
 #include "engine_impl.hpp"
+#include "hertz_mindlin_batch.hpp"
 
 namespace powderbed::dem {
 
@@ -12,81 +14,110 @@ void Engine::Impl::pairForces() {
   const double h = dt;
   const ElementState* E = el.es.data();
   const double Lx = box_len[0], Ly = box_len[1], Lz = box_len[2];
-  auto one = [&](std::size_t p) {
-    Pair& P = pl.pairs[p];
-    const ElementState& A = E[P.a];
-    const ElementState& B = E[P.b];
-    const double dx = B.x + P.ix * Lx - A.x;
-    const double dy = B.y + P.iy * Ly - A.y;
-    const double dz = B.z + P.iz * Lz - A.z;
-    const double d2 = dx * dx + dy * dy + dz * dz;
-    const double reach = A.r + B.r;
-    // Squared distance first: many Verlet pairs do not touch.
-    if (d2 >= reach * reach) {
-      if (P.touch) {
-        P.touch = 0;
-        P.ux = P.uy = P.uz = 0.0;
-        if (parallel && (P.shared_a || P.shared_b)) pl.pforce[p].touch = 0;
+  // The touching pairs of a chunk, kLanes at a time: the contact law on a batch
+  // (hertz_mindlin_batch.hpp), then each pair's results added in pair order.
+  auto forces = [&](std::size_t c0, const std::uint32_t* hit, const double* hx, const double* hy,
+                    const double* hz, const double* h2, std::size_t m) {
+    constexpr int L = ContactBatch::kLanes;
+    ContactBatch cb;
+    for (std::size_t g = 0; g < m; g += L) {
+      const int lanes = static_cast<int>(std::min<std::size_t>(L, m - g));
+      for (int k = 0; k < L; ++k) {
+        const std::size_t j = g + static_cast<std::size_t>(k < lanes ? k : 0);
+        const Pair& P = pl.pairs[c0 + hit[j]];
+        const ElementState& A = E[P.a];
+        const ElementState& B = E[P.b];
+        cb.dx[k] = hx[j], cb.dy[k] = hy[j], cb.dz[k] = hz[j], cb.d2[k] = h2[j];
+        cb.ra[k] = A.r, cb.rb[k] = B.r;
+        cb.oax[k] = A.ox, cb.oay[k] = A.oy, cb.oaz[k] = A.oz;
+        cb.obx[k] = B.ox, cb.oby[k] = B.oy, cb.obz[k] = B.oz;
+        cb.vax[k] = A.vx, cb.vay[k] = A.vy, cb.vaz[k] = A.vz;
+        cb.wax[k] = A.wx, cb.way[k] = A.wy, cb.waz[k] = A.wz;
+        cb.vbx[k] = B.vx, cb.vby[k] = B.vy, cb.vbz[k] = B.vz;
+        cb.wbx[k] = B.wx, cb.wby[k] = B.wy, cb.wbz[k] = B.wz;
+        cb.r_eff[k] = P.r_eff, cb.m_eff[k] = P.m_eff;
+        const MaterialPair& mp = *P.mp;
+        cb.modulus[k] = mp.effective_modulus, cb.shear_modulus[k] = mp.effective_shear;
+        cb.damping[k] = mp.damping_ratio, cb.friction[k] = mp.friction;
+        cb.surface_energy[k] = mp.surface_energy, cb.rolling[k] = mp.rolling_friction;
+        const bool was = P.touch != 0;
+        cb.ux[k] = was ? P.ux : 0.0, cb.uy[k] = was ? P.uy : 0.0, cb.uz[k] = was ? P.uz : 0.0;
       }
-      return;
-    }
-    const double dist = std::sqrt(d2);
-    const double inv = 1.0 / dist;
-    const double n[3] = {dx * inv, dy * inv, dz * inv};
-    const double overlap = reach - dist;
-    // Lever arms from each body's centre of mass to the contact point.
-    const double ca = A.r - 0.5 * overlap, cb = B.r - 0.5 * overlap;
-    const double arm_a[3] = {A.ox + n[0] * ca, A.oy + n[1] * ca, A.oz + n[2] * ca};
-    const double arm_b[3] = {B.ox - n[0] * cb, B.oy - n[1] * cb, B.oz - n[2] * cb};
-    const double va[3] = {A.vx, A.vy, A.vz}, wa[3] = {A.wx, A.wy, A.wz};
-    const double vb[3] = {B.vx, B.vy, B.vz}, wb[3] = {B.wx, B.wy, B.wz};
-    double pa[3], pb[3];
-    pointVelocity(va, wa, arm_a, pa);
-    pointVelocity(vb, wb, arm_b, pb);
-    const double vrel[3] = {pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]};
-    double u[3] = {P.ux, P.uy, P.uz};
-    if (!P.touch) u[0] = u[1] = u[2] = 0.0;
-    const ContactForce f =
-        hertzMindlinForce(n, overlap, vrel, P.r_eff, P.m_eff, *P.mp, h, cohesion, u);
-    P.ux = u[0], P.uy = u[1], P.uz = u[2];
-    P.touch = 1;
-    PairForce F;
-    F.f[0] = f.f[0], F.f[1] = f.f[1], F.f[2] = f.f[2];
-    momentOf(arm_a, f.f, F.ta);
-    reactionMomentOf(arm_b, f.f, F.tb);
-    if (P.mp->rolling_friction > 0.0) {
-      addRollingTorque(P.mp->rolling_friction, P.r_eff, f.elastic, n, wa, wb, F.ta, F.tb);
-    }
-    if (pl.record_pair_forces) pl.pair_f[p] = {F.f[0], F.f[1], F.f[2]};
-    if (P.shared_a || P.shared_b) {
-      F.touch = 1;
-      pl.pforce[p] = F;  // summed for the shared side by gatherShared()
-    }
-    // The sides this thread owns: add in pair order straight away.
-    const std::int32_t ia = el.e_body[P.a], ib = el.e_body[P.b];
-    if (!P.shared_a) {
-      acc[ia].fx += F.f[0], acc[ia].fy += F.f[1], acc[ia].fz += F.f[2];
-      acc[ia].tx += F.ta[0], acc[ia].ty += F.ta[1], acc[ia].tz += F.ta[2];
-    }
-    if (!P.shared_b) {
-      acc[ib].fx -= F.f[0], acc[ib].fy -= F.f[1], acc[ib].fz -= F.f[2];
-      acc[ib].tx += F.tb[0], acc[ib].ty += F.tb[1], acc[ib].tz += F.tb[2];
+      hertzMindlinBatch(cb, h, cohesion);
+      for (int k = 0; k < lanes; ++k) {
+        const std::size_t p = c0 + hit[g + static_cast<std::size_t>(k)];
+        Pair& P = pl.pairs[p];
+        P.ux = cb.ux[k], P.uy = cb.uy[k], P.uz = cb.uz[k];
+        P.touch = 1;
+        PairForce F;
+        F.f[0] = cb.fx[k], F.f[1] = cb.fy[k], F.f[2] = cb.fz[k];
+        F.ta[0] = cb.tax[k], F.ta[1] = cb.tay[k], F.ta[2] = cb.taz[k];
+        F.tb[0] = cb.tbx[k], F.tb[1] = cb.tby[k], F.tb[2] = cb.tbz[k];
+        if (pl.record_pair_forces) pl.pair_f[p] = {F.f[0], F.f[1], F.f[2]};
+        if (P.shared_a || P.shared_b) {
+          F.touch = 1;
+          pl.pforce[p] = F;  // summed for the shared side by gatherShared()
+        }
+        // The sides this thread owns: add in pair order straight away.
+        const std::int32_t ia = el.e_body[P.a], ib = el.e_body[P.b];
+        if (!P.shared_a) {
+          acc[ia].fx += F.f[0], acc[ia].fy += F.f[1], acc[ia].fz += F.f[2];
+          acc[ia].tx += F.ta[0], acc[ia].ty += F.ta[1], acc[ia].tz += F.ta[2];
+        }
+        if (!P.shared_b) {
+          acc[ib].fx -= F.f[0], acc[ib].fy -= F.f[1], acc[ib].fz -= F.f[2];
+          acc[ib].tx += F.tb[0], acc[ib].ty += F.tb[1], acc[ib].tz += F.tb[2];
+        }
+      }
     }
   };
+  // Chunk by chunk: a distance pass over the chunk's pairs (squared distance first: many
+  // Verlet pairs do not touch) that lists the touching ones, then the forces of those in
+  // pair order. The force pass then has no branch on touching to mispredict, and the
+  // long dependency chains of consecutive contacts overlap in the core. Each pair's
+  // arithmetic, and the order in which the bodies add their forces, are as one pair at a
+  // time: the same bits.
   // The pairs come in the order of side a, so a's state streams from memory while b's is
   // read at random: its two cache lines are asked for a few pairs ahead (perf put a
-  // quarter of this loop's time on that load).
+  // quarter of this loop's time on that load), and the sums of the bodies that touch are
+  // asked for before the force pass.
   auto run = [&](std::size_t lo, std::size_t hi) {
-    constexpr std::size_t kAhead = 8;
-    for (std::size_t p = lo; p < hi; ++p) {
-      if (p + kAhead < hi) {
-        const std::int32_t nb = pl.pairs[p + kAhead].b;
-        const char* q = reinterpret_cast<const char*>(&E[nb]);
-        __builtin_prefetch(q);
-        __builtin_prefetch(q + 64);
-        __builtin_prefetch(&acc[el.e_body[nb]], 1);
+    constexpr std::size_t kAhead = 8, kChunk = 32;
+    std::uint32_t hit[kChunk];
+    double hx[kChunk], hy[kChunk], hz[kChunk], h2[kChunk];
+    for (std::size_t c0 = lo; c0 < hi; c0 += kChunk) {
+      const std::size_t c1 = std::min(hi, c0 + kChunk);
+      std::size_t m = 0;
+      for (std::size_t p = c0; p < c1; ++p) {
+        if (p + kAhead < hi) {
+          const std::int32_t nb = pl.pairs[p + kAhead].b;
+          const char* q = reinterpret_cast<const char*>(&E[nb]);
+          __builtin_prefetch(q);
+          __builtin_prefetch(q + 64);
+        }
+        Pair& P = pl.pairs[p];
+        const ElementState& A = E[P.a];
+        const ElementState& B = E[P.b];
+        const double dx = B.x + P.ix * Lx - A.x;
+        const double dy = B.y + P.iy * Ly - A.y;
+        const double dz = B.z + P.iz * Lz - A.z;
+        const double d2 = dx * dx + dy * dy + dz * dz;
+        const double reach = A.r + B.r;
+        const bool apart = d2 >= reach * reach;
+        // Listed without a branch (whether a pair touches is a coin toss for the branch
+        // predictor): every pair is written at the end of the list, and only the touching
+        // ones move the end on.
+        hit[m] = static_cast<std::uint32_t>(p - c0);
+        hx[m] = dx, hy[m] = dy, hz[m] = dz, h2[m] = d2;
+        m += apart ? 0 : 1;
+        __builtin_prefetch(&acc[el.e_body[P.b]], 1);
+        if (apart && P.touch) {  // rare: a contact that has just come apart
+          P.touch = 0;
+          P.ux = P.uy = P.uz = 0.0;
+          if (parallel && (P.shared_a || P.shared_b)) pl.pforce[p].touch = 0;
+        }
       }
-      one(p);
+      forces(c0, hit, hx, hy, hz, h2, m);
     }
   };
   if (parallel) {
