@@ -41,7 +41,7 @@ double caseCost(const SweepCase& c, const ModuleRegistry& registry) {
   std::vector<Diagnostic> errors;
   const VariableScope scope = pipelineVariables(c.spec, errors);
   if (!errors.empty()) return 0.0;
-  double bodies = 0.0, time = 0.0;
+  double bodies = 0.0, steps = 0.0;
   for (const NodeSpec& n : c.spec.nodes) {
     if (n.is_repeat) {
       // The iterations' cost is the first iteration's times the count.
@@ -51,31 +51,31 @@ double caseCost(const SweepCase& c, const ModuleRegistry& registry) {
       for (const NodeSpec& ch : n.children) {
         const CostHint h = nodeCost(ch, registry, first);
         bodies += h.bodies * static_cast<double>(count);
-        time += h.simulated_time * static_cast<double>(count);
+        steps += h.steps() * static_cast<double>(count);
       }
       continue;
     }
     const CostHint h = nodeCost(n, registry, scope);
     bodies += h.bodies;
-    time += h.simulated_time;
+    steps += h.steps();
   }
-  return std::max(bodies, 1.0) * time;
+  return std::max(bodies, 1.0) * steps;
 }
 
-// Iteration k's cost hint (bodies x simulated time over the repeat's nodes), 0 where a
-// node gives none.
+// Iteration k's cost hint (bodies x steps over the repeat's nodes), 0 where a node gives
+// none.
 double iterationCost(const NodeSpec& repeat, long long k, long long count,
                      const ModuleRegistry& registry, const VariableScope& scope) {
   std::vector<Diagnostic> errors;
   const VariableScope is = repeatScope(repeat, k, count, scope, errors);
   if (!errors.empty()) return 0.0;
-  double bodies = 0.0, time = 0.0;
+  double bodies = 0.0, steps = 0.0;
   for (const NodeSpec& ch : repeat.children) {
     const CostHint h = nodeCost(ch, registry, is);
     bodies += h.bodies;
-    time += h.simulated_time;
+    steps += h.steps();
   }
-  return std::max(bodies, 1.0) * time;
+  return std::max(bodies, 1.0) * steps;
 }
 
 }  // namespace

@@ -383,7 +383,9 @@ void registerAorModule(ModuleRegistry& registry) {
   };
   m.cost = [t](const Params& p) {
     CostHint h;
-    h.simulated_time = 2.0 * t.read(p).settle.max_time;
+    const AorConfig c = t.read(p);
+    h.simulated_time = 2.0 * c.settle.max_time;
+    h.time_step = c.engine.dt;
     return h;
   };
   registry.add(std::move(m));

@@ -372,7 +372,9 @@ void registerDemModule(ModuleRegistry& registry) {
   };
   m.cost = [t](const Params& p) {
     CostHint h;
-    h.simulated_time = t.read(p).duration;
+    const DemConfig c = t.read(p);
+    h.simulated_time = c.duration;
+    h.time_step = c.engine.dt;
     return h;
   };
   registry.add(std::move(m));

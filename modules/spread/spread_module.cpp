@@ -704,6 +704,7 @@ void registerSpreadModule(ModuleRegistry& registry) {
     CostHint h;
     const C c = t.read(p);
     h.simulated_time = (c.settle_before ? 2.0 : 1.0) * c.settle.max_time + (c.x1 - c.x0) / c.speed;
+    h.time_step = c.engine.dt;
     return h;
   };
   registry.add(std::move(m));

@@ -235,7 +235,7 @@ TEST(PaperPipelines, TinyAngleOfReposeCaseHasEveryColumn) {
 }
 
 // The order an MPI sweep hands its cases out in: longest first by the modules' cost hints
-// (bodies x simulated time), the case order where they tie.
+// (bodies x steps), the case order where they tie.
 TEST(PaperPipelines, SweepCasesAreHandedOutLongestFirst) {
   ModuleRegistry reg;
   initialize(reg);
@@ -250,6 +250,10 @@ TEST(PaperPipelines, SweepCasesAreHandedOutLongestFirst) {
   const std::vector<std::string> slowest_first = {"0.05 m/s", "0.1 m/s", "0.15 m/s", "0.3 m/s"};
   for (std::size_t k = 0; k < 12; ++k)
     EXPECT_EQ(speed[order[k]].values.front().second, slowest_first[k / 3]) << k;
+  // A swept time step: the smallest step makes the most steps over the same simulated
+  // time (seed outermost: cases 2, 5 and 8 are the spec's step, 0, 3 and 6 three times it).
+  const auto steps = expandSweep(load("../dt_convergence.yaml", {}));
+  EXPECT_EQ(caseOrder(steps, reg), (std::vector<std::size_t>{2, 5, 8, 1, 4, 7, 0, 3, 6}));
   // The iterations of an independent repeat, too: iteration k doses 30 + 10 k clumps.
   const std::string rep = POWDERBED_SOURCE_DIR "/tests/data/mpi_repeat.yaml";
   const PipelineSpec reps = parsePipeline(loadConfigFile(rep), rep);

@@ -233,11 +233,17 @@ class Module {
 using ModuleFactory = std::function<std::unique_ptr<Module>(const Params&)>;
 
 /// What a node will cost, roughly, for scheduling a sweep's cases longest first: the
-/// bodies it brings onto the graph and the simulated time it steps. A case costs the
-/// sum of its nodes' bodies times the sum of their simulated times.
+/// bodies it brings onto the graph, the simulated time it steps and its time step. A
+/// case costs the sum of its nodes' bodies times the sum of their steps (simulated time
+/// over time step; a node on an automatic step counts at kNominalTimeStep).
 struct CostHint {
   double bodies = 0.0;
   double simulated_time = 0.0;  // s
+  double time_step = 0.0;       // s; 0: automatic (not known before the bodies are)
+  /// The step a node on an automatic step is counted at: the spec's (Eqs. 15-16).
+  static constexpr double kNominalTimeStep = 5e-9;
+  /// simulated_time / time_step.
+  double steps() const { return simulated_time / (time_step > 0.0 ? time_step : kNominalTimeStep); }
 };
 
 /// What validation knows of a product before anything runs: bounds by name (see facts::;
