@@ -396,15 +396,21 @@ void runFigure7(const std::string& file, long long steps, int repeat, bool check
     std::filesystem::remove(path);
     return;
   }
-  std::vector<double> px1;
-  for (int threads : {1, 2}) {
-    double best = 1e300;
+  // The repeats alternate between the thread counts (1, 2, 1, 2, ...), so that the
+  // machine's drift from minute to minute falls on both alike; best of each.
+  struct Best {
+    double wall = 1e300;
     std::size_t contacts = 0;
     double force = 0;
     std::vector<double> px;
     std::uint64_t fingerprint = 0;
     dem::Engine::Stats::Phases phases;
-    for (int k = 0; k < repeat; ++k) {
+    dem::Engine::TeamReport team;
+  };
+  Best runs[2];
+  for (int k = 0; k < repeat; ++k) {
+    for (int threads : {1, 2}) {
+      Best& r = runs[threads - 1];
       dem::EngineSettings s;
       s.threads = threads;
       s.adaptive_threads = !g_fixed_team;
@@ -418,14 +424,17 @@ void runFigure7(const std::string& file, long long steps, int repeat, bool check
         eng.step(steps);
         wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       }
-      if (wall < best) {
-        best = wall;
-        phases = eng.stats().phases;
-        contacts = eng.contactCount();
+      std::fprintf(stderr, "  figure7 run %d threads=%d wall_s=%.3f threads_at_end=%d\n", k + 1,
+                   threads, wall, eng.teamReport().in_use);
+      if (wall < r.wall) {
+        r.wall = wall;
+        r.phases = eng.stats().phases;
+        r.team = eng.teamReport();
+        r.contacts = eng.contactCount();
         const auto f = eng.wallForce(2);
-        force = std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
+        r.force = std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
       }
-      px = eng.bodies().px;
+      r.px = eng.bodies().px;
       // A fingerprint of the end state, to show a change kept the bits.
       std::uint64_t h = 1469598103934665603ULL;
       for (const auto* arr : {&eng.bodies().px, &eng.bodies().py, &eng.bodies().pz,
@@ -435,13 +444,18 @@ void runFigure7(const std::string& file, long long steps, int repeat, bool check
           std::memcpy(&u, &x, sizeof u);
           h = (h ^ u) * 1099511628211ULL;
         }
-      fingerprint = h;
+      r.fingerprint = h;
       if (k == 0 && threads == 1)
         std::printf("figure7 dt=%.4g s rebuilds=%lld in %lld steps pairs=%zu segment_pairs=%zu\n",
                     eng.dt(), eng.stats().rebuilds, steps, eng.stats().pairs,
                     eng.stats().segment_pairs);
     }
-    if (threads == 1) px1 = px;
+  }
+  for (int threads : {1, 2}) {
+    const Best& r = runs[threads - 1];
+    const double best = r.wall;
+    const auto& phases = r.phases;
+    const auto& team = r.team;
     // Where the best run's time went, per step (what scales and what does not).
     const double per = 1e3 / static_cast<double>(steps);
     std::printf(
@@ -452,10 +466,14 @@ void runFigure7(const std::string& file, long long steps, int repeat, bool check
         phases.walls * per, phases.kick * per, phases.check * per);
     std::printf(
         "case=figure7 threads=%d elements=%zu steps=%lld wall_s=%.3f element_steps_per_s=%.3g "
-        "contacts=%zu roller_force_n=%.3g state=%016llx%s%s%s%s\n",
-        threads, elements, steps, best, static_cast<double>(elements) * steps / best, contacts,
-        force, static_cast<unsigned long long>(fingerprint),
-        threads == 2 ? (px == px1 ? " identical_to_1_thread=1" : " identical_to_1_thread=0") : "",
+        "contacts=%zu roller_force_n=%.3g state=%016llx threads_at_end=%d "
+        "contended_windows=%lld/%lld%s%s%s%s\n",
+        threads, elements, steps, best, static_cast<double>(elements) * steps / best, r.contacts,
+        r.force, static_cast<unsigned long long>(r.fingerprint), team.in_use,
+        team.contended_windows, team.windows,
+        threads == 2
+            ? (r.px == runs[0].px ? " identical_to_1_thread=1" : " identical_to_1_thread=0")
+            : "",
         contendedField(), g_fixed_team ? " fixed_team=1" : "", coresField(threads).c_str());
     std::fflush(stdout);
   }

@@ -73,18 +73,22 @@ void ThreadTeam::judge(double rate, double share) {
       if (--hold_ <= 0) set(requested_, State::kProbe);
       return;
     case State::kProbe:
+      // Judged by its rate first: while its partner waits for a core, the stepping thread
+      // spins at the barriers, and a spin counts as CPU time, so a probe's share alone can
+      // look like a free core (measured on the Figure 7 benchmark: 2 of 180 windows; each
+      // sent the team back to the slow full team and reset the hold).
       last_share_ = share;
-      if (!short_of_cores) {
-        next_hold_ = std::max(1, opt_.first_hold);  // the cores are back
-        set(requested_, State::kFull);
-        return;
-      }
-      ++contended_windows_;
       rate_full_ = rate;
       if (opt_.margin * rate_full_ > rate_one_) {  // not clearly slower: the full team
-        cooldown_ = next_hold_;
+        if (short_of_cores) {
+          ++contended_windows_;
+          cooldown_ = next_hold_;
+        } else {
+          next_hold_ = std::max(1, opt_.first_hold);  // the cores are back
+        }
         set(requested_, State::kFull);
       } else {
+        ++contended_windows_;
         next_hold_ = std::min(2 * next_hold_, max_hold);
         hold_ = next_hold_;
         set(1, State::kOne);

@@ -22,12 +22,19 @@ struct Machine {
   double full_step_s = 1e-3, one_step_s = 1.6e-3;  // idle: two threads 1.6x one
   double contended_full_step_s = 4e-3;             // two threads behind a busy core
   bool busy = false;
+  // The stepping thread's share on the full team beside a busy core: drawn from
+  // [busy_share_lo, busy_share_hi] every 10 steps (it spins at the barriers while its
+  // partner waits for the core, and a spin counts as CPU time).
+  double busy_share_lo = 0.55, busy_share_hi = 0.55, busy_share = 0.55;
+  std::mt19937 rng{5};
   long long full_steps = 0, steps = 0;
 
   void step(ThreadTeam& team) {
     const bool full = team.size() > 1;
     const double dt = !full ? one_step_s : busy ? contended_full_step_s : full_step_s;
-    const double share = full && busy ? 0.55 : 1.0;
+    if (steps % 10 == 0)
+      busy_share = std::uniform_real_distribution<double>(busy_share_lo, busy_share_hi)(rng);
+    const double share = full && busy ? busy_share : 1.0;
     wall += dt;
     cpu += share * dt;
     full_steps += full;
@@ -68,6 +75,34 @@ TEST(ThreadTeam, DropsToOneThreadWhileACoreIsBusyAndProbesRarely) {
   EXPECT_LT(probe_wall / m.wall, 0.03) << m.full_steps << " full-team steps of " << m.steps;
   // So the run is never slower than one thread would be, within the probes' cost.
   EXPECT_LT(m.wall, 1.03 * static_cast<double>(m.steps) * m.one_step_s);
+}
+
+// Measured on the Figure 7 benchmark with a core busy: the stepping thread's share on the
+// full team was below 0.75 in most windows and above it in some probes (its spin at the
+// barriers counts as CPU time). Such a probe must not be taken for a free core: it is
+// judged by its rate, so the hold still doubles and the probes stay rare.
+TEST(ThreadTeam, AProbeWhoseThreadSpinsAtTheBarriersIsJudgedByItsRate) {
+  // As the benchmark: two threads 3.6x slower than one beside the busy core (26.9 s
+  // against 7.5 s with a fixed team), the share on the full team anywhere in 0.55-0.95.
+  auto contended = [](int steps) {
+    Machine m;
+    m.busy = true;
+    m.contended_full_step_s = 3.6 * m.one_step_s;
+    m.busy_share_lo = 0.55, m.busy_share_hi = 0.95;
+    ThreadTeam team(2);
+    m.run(team, steps);
+    EXPECT_EQ(team.size(), 1);
+    EXPECT_TRUE(team.contended());
+    return m;
+  };
+  // A run as long as the benchmark's (about 9 s, 180 windows): within 3 % of one thread
+  // (9.3 % when such probes reset the hold).
+  const Machine brief = contended(5600);
+  EXPECT_LT(brief.wall, 1.03 * static_cast<double>(brief.steps) * brief.one_step_s);
+  // A long one: the probes cost under 1 %.
+  const Machine m = contended(200000);
+  const double probe_wall = static_cast<double>(m.full_steps) * m.contended_full_step_s;
+  EXPECT_LT(probe_wall / m.wall, 0.01) << m.full_steps << " full-team steps of " << m.steps;
 }
 
 TEST(ThreadTeam, ReturnsToTheFullTeamWhenTheCoreIsFreeAgain) {
