@@ -238,10 +238,37 @@ double threadCpuSeconds() {
 
 }  // namespace
 
+// The team's quick check (ThreadTeam::checkPending): empty parallel regions on the full
+// team, a fork and a join each. With every thread on a core they take microseconds (on
+// this project's VM the first, which wakes a sleeping thread, about 0.1 ms); while a thread
+// waits in the run queue behind another process, a region waits for it a time slice.
+// Stops as soon as the budget is spent.
+bool Engine::Impl::coresAnswer() const {
+  constexpr int kRegions = 64;
+  constexpr double kBudget = 2e-3;  // s: 31 us a region
+  const int size = s.threads;
+  const double t0 = wallSeconds();
+  for (int k = 0; k < kRegions; ++k) {
+#pragma omp parallel num_threads(size)
+    {
+#pragma omp barrier
+    }
+    if (wallSeconds() - t0 > kBudget) return false;
+  }
+  return true;
+}
+
 void Engine::step(long long n) {
   Impl& m = *impl_;
   const bool adapt = m.team.requested() > 1;
-  if (adapt) m.team.restart(wallSeconds(), threadCpuSeconds());
+  auto check = [&m] {
+    m.team.checked(m.coresAnswer());
+    if (m.team.size() != m.threads) m.setTeam(m.team.size());
+  };
+  if (adapt) {
+    if (m.team.checkPending()) check();  // the start
+    m.team.restart(wallSeconds(), threadCpuSeconds());
+  }
   for (long long k = 0; k < n; ++k) {
     // Per-pair forces are kept only for the step a snapshot can see.
     m.pl.record_pair_forces = k + 1 == n;
@@ -261,8 +288,13 @@ void Engine::step(long long n) {
     lap(t, m.phases.check);
     if (adapt) {
       const double now = wallSeconds();
-      if (m.team.windowDone(now) && m.team.closeWindow(now, threadCpuSeconds()))
-        m.setTeam(m.team.size());
+      if (m.team.windowDone(now) && m.team.closeWindow(now, threadCpuSeconds())) {
+        if (m.team.checkPending()) {
+          check();  // before a probe of the full team
+        } else {
+          m.setTeam(m.team.size());
+        }
+      }
     }
   }
 }
@@ -301,6 +333,7 @@ Engine::TeamReport Engine::teamReport() const {
   r.core_share = t.lastShare();
   r.windows = t.windows();
   r.contended_windows = t.contendedWindows();
+  r.refused_probes = t.refusedProbes();
   return r;
 }
 

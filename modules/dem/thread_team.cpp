@@ -7,6 +7,23 @@ namespace powderbed::dem {
 ThreadTeam::ThreadTeam(int threads, Options options)
     : opt_(options), requested_(std::max(1, threads)), size_(requested_) {
   next_hold_ = std::max(1, opt_.first_hold);
+  check_pending_ = requested_ > 1;  // the start
+}
+
+bool ThreadTeam::checked(bool cores_answer) {
+  if (!check_pending_) return false;
+  check_pending_ = false;
+  if (cores_answer) return false;
+  ++refused_probes_;
+  const int before = size_;
+  if (state_ == State::kProbe) {
+    // As a probe that measured the full team slower.
+    next_hold_ = std::min(2 * next_hold_, std::max(1, opt_.max_hold));
+  }
+  // At the start: one thread, probed after the first hold (its rate is measured meanwhile).
+  hold_ = next_hold_;
+  set(1, State::kOne);
+  return size_ != before;
 }
 
 void ThreadTeam::restart(double wall_s, double cpu_s) {
@@ -70,7 +87,10 @@ void ThreadTeam::judge(double rate, double share) {
     case State::kOne:
       ++contended_windows_;
       rate_one_ = rate;
-      if (--hold_ <= 0) set(requested_, State::kProbe);
+      if (--hold_ <= 0) {
+        set(requested_, State::kProbe);
+        check_pending_ = true;
+      }
       return;
     case State::kProbe:
       // Judged by its rate first: while its partner waits for a core, the stepping thread

@@ -14,7 +14,8 @@
 // it waits in the run queue. Below `contended_share` the team tries one thread for a
 // window and keeps it if its rate is clearly (`margin`) higher; on one thread it probes the
 // full team again after a hold that doubles while the contention lasts (so a probe costs
-// at most a few per cent), and returns to it as soon as the share is back.
+// at most a few per cent), and returns to it as soon as the share is back. Each probe, and
+// the start, is first checked cheaply (checkPending()).
 //
 // The engine gives the same bits on any thread count, so the team size changes only the
 // speed, never the result; the decisions may depend on timing.
@@ -59,6 +60,19 @@ class ThreadTeam {
   /// ...then judges it and starts the next one; true when size() changed.
   bool closeWindow(double wall_s, double cpu_s);
 
+  /// Before the first window and before every probe of the full team, the team asks the
+  /// engine for a quick check that the full team's threads get their cores (a few empty
+  /// parallel regions: microseconds each with the cores free, milliseconds while a thread
+  /// waits behind another process). A step on two threads behind a busy core took 30x
+  /// one thread's on the Figure 7 benchmark, so a probe that fails costs a step of 0.1 s;
+  /// the check costs under 2 ms.
+  bool checkPending() const { return check_pending_; }
+  /// The check's answer. false: no probe (the team stays on one thread and doubles its
+  /// hold; at the start, it begins on one thread). Returns true when size() changed.
+  bool checked(bool cores_answer);
+  /// Probes (and the start) that the quick check turned down.
+  long long refusedProbes() const { return refused_probes_; }
+
   /// Windows judged, and those in which the team was short of cores (share below
   /// contended_share, or running on fewer threads because of it).
   long long windows() const { return windows_; }
@@ -82,6 +96,8 @@ class ThreadTeam {
   double rate_full_ = 0.0, rate_one_ = 0.0, last_share_ = 1.0;
   int hold_ = 0, next_hold_ = 0, cooldown_ = 0;
   long long windows_ = 0, contended_windows_ = 0;
+  bool check_pending_ = false;
+  long long refused_probes_ = 0;
 };
 
 }  // namespace powderbed::dem

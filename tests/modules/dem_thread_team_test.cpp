@@ -41,9 +41,12 @@ struct Machine {
     ++steps;
     team.afterStep(wall, cpu);
   }
+  void restartIfFirst(ThreadTeam& team) {
+    if (steps == 0) team.restart(wall, cpu);
+  }
   // n steps; the team's first window starts with the machine's first step.
   void run(ThreadTeam& team, int n) {
-    if (steps == 0) team.restart(wall, cpu);
+    restartIfFirst(team);
     for (int k = 0; k < n; ++k)
       step(team);
   }
@@ -103,6 +106,58 @@ TEST(ThreadTeam, AProbeWhoseThreadSpinsAtTheBarriersIsJudgedByItsRate) {
   const Machine m = contended(200000);
   const double probe_wall = static_cast<double>(m.full_steps) * m.contended_full_step_s;
   EXPECT_LT(probe_wall / m.wall, 0.01) << m.full_steps << " full-team steps of " << m.steps;
+}
+
+// The quick check before the start and before each probe (ThreadTeam::checkPending): a
+// simulated machine answers it as the engine's empty parallel regions do, no while a core
+// is busy, yes when free. A refused probe costs no window on the slow full team.
+TEST(ThreadTeam, AQuickCheckSparesTheProbesOfABusyMachine) {
+  Machine m;
+  m.busy = true;
+  m.contended_full_step_s = 30.0 * m.one_step_s;  // as measured on the Figure 7 benchmark
+  ThreadTeam team(2);
+  ASSERT_TRUE(team.checkPending());  // the start
+  EXPECT_TRUE(team.checked(false));
+  EXPECT_EQ(team.size(), 1);
+  EXPECT_FALSE(team.checkPending());
+  long long checks = 0;
+  m.restartIfFirst(team);
+  for (int k = 0; k < 200000; ++k) {
+    m.step(team);
+    if (team.checkPending()) {
+      ++checks;
+      team.checked(!m.busy);
+    }
+  }
+  EXPECT_EQ(team.size(), 1);
+  EXPECT_EQ(m.full_steps, 0);  // not one step on the slow full team
+  EXPECT_EQ(team.refusedProbes(), checks + 1);
+  // The hold doubled up to 256 windows: about 6,250 windows of 50 ms, so some 30 checks.
+  EXPECT_GT(checks, 20);
+  EXPECT_LT(checks, 40);
+  // The core comes free: the next check passes, the probe measures the full team faster.
+  m.busy = false;
+  const double t_free = m.wall;
+  while (team.size() == 1 && m.wall < t_free + 20.0) {
+    m.step(team);
+    if (team.checkPending()) team.checked(!m.busy);
+  }
+  EXPECT_EQ(team.size(), 2);
+  EXPECT_LT(m.wall - t_free, 12.8 + 0.2);
+  m.run(team, 5000);
+  EXPECT_EQ(team.size(), 2);
+  EXPECT_FALSE(team.contended());
+}
+
+TEST(ThreadTeam, ACheckThatPassesLeavesTheTeamAsItWas) {
+  ThreadTeam team(2);
+  ASSERT_TRUE(team.checkPending());
+  EXPECT_FALSE(team.checked(true));
+  EXPECT_EQ(team.size(), 2);
+  EXPECT_FALSE(team.checked(false));  // nothing pending: no effect
+  EXPECT_EQ(team.size(), 2);
+  EXPECT_EQ(team.refusedProbes(), 0);
+  EXPECT_FALSE(ThreadTeam(1).checkPending());
 }
 
 TEST(ThreadTeam, ReturnsToTheFullTeamWhenTheCoreIsFreeAgain) {

@@ -253,6 +253,7 @@ class Engine {
     bool contended = false;   // the last windows said another process wants the cores
     double core_share = 1.0;  // the stepping thread's share of a core, last full-team window
     long long windows = 0, contended_windows = 0;
+    long long refused_probes = 0;  // full-team probes (and the start) the quick check refused
   };
   TeamReport teamReport() const;
 
