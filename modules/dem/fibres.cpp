@@ -2,6 +2,7 @@
 // fibre_bond.hpp) and segment contacts through virtual spheres (Eqs. 10-11), found on a
 // hash grid at every neighbour rebuild.
 #include "engine_impl.hpp"
+#include "hertz_mindlin_batch.hpp"
 
 namespace powderbed::dem {
 
@@ -285,47 +286,90 @@ void Engine::Impl::segmentForces() {
   // pairForces()).
   constexpr std::size_t kAhead = 8;
   const std::size_t nes = fib.es_pairs.size(), nss = fib.ss_pairs.size();
-  forEach(nes, [&](std::size_t p) {
-    if (p + kAhead < nes) {
-      const SegPair& Q = fib.es_pairs[p + kAhead];
-      __builtin_prefetch(&el.es[Q.a]);
-      __builtin_prefetch(&fib.sg[Q.s]);
+  // Element-segment pairs, in chunks of 32: a distance pass that lists the touching ones
+  // without a branch on touching, then their contact law four at a time
+  // (hertz_mindlin_batch.hpp, as the pair loop), each lane with contactPair's bits: the
+  // element is side a (arm from its body's centre), the virtual sphere side b, whose arm
+  // starts at its own centre (an offset of -0.0, so that -0.0 - x is -x bit for bit, as
+  // contactPair's -n lb).
+  constexpr std::size_t kChunk = 32;
+  constexpr int L = ContactBatch::kLanes;
+  forEachBlock(nes, kChunk, [&](std::size_t c0, std::size_t c1) {
+    std::uint32_t hit[kChunk];
+    double hxi[kChunk], hca[kChunk][3], hcb[kChunk][3];
+    std::size_t m = 0;
+    for (std::size_t p = c0; p < c1; ++p) {
+      if (p + kAhead < nes) {
+        const SegPair& Q = fib.es_pairs[p + kAhead];
+        __builtin_prefetch(&el.es[Q.a]);
+        __builtin_prefetch(&fib.sg[Q.s]);
+      }
+      SegPair& P = fib.es_pairs[p];
+      fib.es_res[p].touch = 0;
+      const SegGeom& G = fib.sg[static_cast<std::size_t>(P.s)];
+      double A[3], d[3], X[3];
+      const double xi = elementOnSegment(static_cast<std::size_t>(P.a), G, A, d, X);
+      const ElementState& E = el.es[P.a];
+      hit[m] = static_cast<std::uint32_t>(p - c0);
+      hxi[m] = xi;
+      for (int c = 0; c < 3; ++c)
+        hca[m][c] = A[c] + X[c], hcb[m][c] = A[c] + xi * d[c];
+      // A node shared by two segments of a fibre is the first one's end: the second does
+      // not take contacts there again. Most pairs of the list are apart.
+      const bool none = (G.index > 0 && xi <= 0.0) || apart(hca[m], hcb[m], E.r + G.r);
+      m += none ? 0 : 1;
+      if (none) P.touch = 0, P.ux = P.uy = P.uz = 0.0;
     }
-    SegPair& P = fib.es_pairs[p];
-    SegResult& R = fib.es_res[p];
-    R.touch = 0;
-    const std::size_t k = static_cast<std::size_t>(P.s);
-    const SegGeom& G = fib.sg[k];
-    double A[3], d[3], X[3];
-    const double xi = elementOnSegment(static_cast<std::size_t>(P.a), G, A, d, X);
-    bool touch = false;
-    // A node shared by two segments of a fibre is the first one's end: the second
-    // does not take contacts there again.
-    const ElementState& E = el.es[P.a];
-    const double ca[3] = {A[0] + X[0], A[1] + X[1], A[2] + X[2]};
-    const double cb[3] = {A[0] + xi * d[0], A[1] + xi * d[1], A[2] + xi * d[2]};
-    // Most pairs of the list are apart: they stop here, before the virtual sphere's
-    // motion and mass (contactPair's own test, the same arithmetic).
-    if (!(G.index > 0 && xi <= 0.0) && !apart(ca, cb, E.r + G.r)) {
-      const std::int32_t ia = el.e_body[P.a];
-      const double va[3] = {E.vx, E.vy, E.vz}, wa[3] = {E.wx, E.wy, E.wz},
-                   oa[3] = {E.ox, E.oy, E.oz};
-      double vb[3], wb[3];
-      virtualMotion(k, xi, vb, wb);
-      double u[3] = {P.ux, P.uy, P.uz};
-      if (!P.touch) u[0] = u[1] = u[2] = 0.0;
-      touch = contactPair(ca, E.r, va, wa, oa, b.mass[ia], b.material[ia], cb, G.r, vb, wb,
-                          virtualMass(k, xi), G.mat, u, R);
-      if (touch) P.ux = u[0], P.uy = u[1], P.uz = u[2];
+    ContactBatch cb;
+    for (std::size_t g = 0; g < m; g += L) {
+      const int lanes = static_cast<int>(std::min<std::size_t>(L, m - g));
+      for (int k = 0; k < L; ++k) {
+        const std::size_t j = g + static_cast<std::size_t>(k < lanes ? k : 0);
+        const SegPair& P = fib.es_pairs[c0 + hit[j]];
+        const std::size_t seg = static_cast<std::size_t>(P.s);
+        const SegGeom& G = fib.sg[seg];
+        const ElementState& E = el.es[P.a];
+        const std::int32_t ia = el.e_body[P.a];
+        const double xi = hxi[j];
+        const double dv[3] = {hcb[j][0] - hca[j][0], hcb[j][1] - hca[j][1], hcb[j][2] - hca[j][2]};
+        cb.dx[k] = dv[0], cb.dy[k] = dv[1], cb.dz[k] = dv[2];
+        cb.d2[k] = dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2];
+        cb.ra[k] = E.r, cb.rb[k] = G.r;
+        cb.oax[k] = E.ox, cb.oay[k] = E.oy, cb.oaz[k] = E.oz;
+        cb.obx[k] = cb.oby[k] = cb.obz[k] = -0.0;
+        cb.vax[k] = E.vx, cb.vay[k] = E.vy, cb.vaz[k] = E.vz;
+        cb.wax[k] = E.wx, cb.way[k] = E.wy, cb.waz[k] = E.wz;
+        double vb[3], wb[3];
+        virtualMotion(seg, xi, vb, wb);
+        cb.vbx[k] = vb[0], cb.vby[k] = vb[1], cb.vbz[k] = vb[2];
+        cb.wbx[k] = wb[0], cb.wby[k] = wb[1], cb.wbz[k] = wb[2];
+        const double ma = b.mass[ia], mb = virtualMass(seg, xi);
+        cb.r_eff[k] = E.r * G.r / (E.r + G.r), cb.m_eff[k] = ma * mb / (ma + mb);
+        const MaterialPair& mp = mats.pair(b.material[ia], G.mat);
+        cb.modulus[k] = mp.effective_modulus, cb.shear_modulus[k] = mp.effective_shear;
+        cb.damping[k] = mp.damping_ratio, cb.friction[k] = mp.friction;
+        cb.surface_energy[k] = mp.surface_energy, cb.rolling[k] = mp.rolling_friction;
+        const bool was = P.touch != 0;
+        cb.ux[k] = was ? P.ux : 0.0, cb.uy[k] = was ? P.uy : 0.0, cb.uz[k] = was ? P.uz : 0.0;
+      }
+      hertzMindlinBatch<true>(cb, dt, s.cohesion);
+      for (int k = 0; k < lanes; ++k) {
+        const std::size_t j = g + static_cast<std::size_t>(k);
+        const std::size_t p = c0 + hit[j];
+        SegPair& P = fib.es_pairs[p];
+        SegResult& R = fib.es_res[p];
+        P.ux = cb.ux[k], P.uy = cb.uy[k], P.uz = cb.uz[k];
+        P.touch = 1;
+        R.f[0] = cb.fx[k], R.f[1] = cb.fy[k], R.f[2] = cb.fz[k];
+        R.ta[0] = cb.tax[k], R.ta[1] = cb.tay[k], R.ta[2] = cb.taz[k];
+        R.tb[0] = cb.tbx[k], R.tb[1] = cb.tby[k], R.tb[2] = cb.tbz[k];
+        const double n[3] = {cb.nx[k], cb.ny[k], cb.nz[k]};
+        for (int c = 0; c < 3; ++c)
+          R.point[c] = hca[j][c] + n[c] * cb.la[k], R.n[c] = n[c];
+        R.touch = 1;
+        R.xb = hxi[j];
+      }
     }
-    if (!touch) {
-      P.touch = 0;
-      P.ux = P.uy = P.uz = 0.0;
-      return;
-    }
-    P.touch = 1;
-    R.touch = 1;
-    R.xb = xi;
   });
   forEach(nss, [&](std::size_t p) {
     if (p + kAhead < nss) {

@@ -33,9 +33,11 @@ struct alignas(32) ContactBatch {
   double modulus[kLanes], shear_modulus[kLanes], damping[kLanes], friction[kLanes];
   double surface_energy[kLanes], rolling[kLanes];
   double ux[kLanes], uy[kLanes], uz[kLanes];  // in: history; out: updated history
-  // Out: the force on a, the torques on a's body and on b's.
+  // Out: the force on a, the torques on a's body and on b's; the unit normal from a to b
+  // and the distance from a's centre to the contact point (ra - overlap / 2).
   double fx[kLanes], fy[kLanes], fz[kLanes];
   double tax[kLanes], tay[kLanes], taz[kLanes], tbx[kLanes], tby[kLanes], tbz[kLanes];
+  double nx[kLanes], ny[kLanes], nz[kLanes], la[kLanes];
 };
 
 namespace batch_detail {
@@ -63,6 +65,9 @@ inline Vec sqrtOf(Vec x) {
 
 /// Fills the outputs of every lane of `c` (all kLanes of them: pad unused lanes with a
 /// copy of a used one). `cohesion`: DMT on (hertzMindlinForce's flag); `dt` the step.
+/// kDivide: the normal as d / |d| (the fibre contacts' contactPair) instead of d times
+/// 1 / |d| (the pair loop); the two differ in the last bit.
+template <bool kDivide = false>
 inline void hertzMindlinBatch(ContactBatch& c, double dt, bool cohesion) {
   using namespace batch_detail;
   const Vec dx = load(c.dx), dy = load(c.dy), dz = load(c.dz), d2 = load(c.d2);
@@ -71,10 +76,16 @@ inline void hertzMindlinBatch(ContactBatch& c, double dt, bool cohesion) {
   // Geometry (the pair loop).
   const Vec reach = ra + rb;
   const Vec dist = sqrtOf(d2);
-  const Vec inv = splat(1.0) / dist;
-  const Vec nx = dx * inv, ny = dy * inv, nz = dz * inv;
+  Vec nx, ny, nz;
+  if constexpr (kDivide) {
+    nx = dx / dist, ny = dy / dist, nz = dz / dist;
+  } else {
+    const Vec inv = splat(1.0) / dist;
+    nx = dx * inv, ny = dy * inv, nz = dz * inv;
+  }
   const Vec overlap = reach - dist;
   const Vec ca = ra - splat(0.5) * overlap, cb = rb - splat(0.5) * overlap;
+  store(c.nx, nx), store(c.ny, ny), store(c.nz, nz), store(c.la, ca);
   const Vec aax = load(c.oax) + nx * ca, aay = load(c.oay) + ny * ca, aaz = load(c.oaz) + nz * ca;
   const Vec abx = load(c.obx) - nx * cb, aby = load(c.oby) - ny * cb, abz = load(c.obz) - nz * cb;
   const Vec wax = load(c.wax), way = load(c.way), waz = load(c.waz);

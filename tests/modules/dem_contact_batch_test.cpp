@@ -31,17 +31,25 @@ struct Out {
 };
 
 // One contact as the pair loop computed it before the batch: the same geometry, then
-// pointVelocity, hertzMindlinForce, momentOf and addRollingTorque.
-Out reference(const Contact& c, double dt, bool cohesion) {
+// pointVelocity, hertzMindlinForce, momentOf and addRollingTorque. `fibre`: as the fibre
+// contacts' contactPair does it instead, the normal d / |d| and side b's arm -n lb from
+// the virtual sphere's centre.
+Out reference(const Contact& c, double dt, bool cohesion, bool fibre = false) {
   const double d2 = c.d[0] * c.d[0] + c.d[1] * c.d[1] + c.d[2] * c.d[2];
   const double reach = c.ra + c.rb;
   const double dist = std::sqrt(d2);
   const double inv = 1.0 / dist;
-  const double n[3] = {c.d[0] * inv, c.d[1] * inv, c.d[2] * inv};
+  double n[3] = {c.d[0] * inv, c.d[1] * inv, c.d[2] * inv};
+  if (fibre)
+    for (int k = 0; k < 3; ++k)
+      n[k] = c.d[k] / dist;
   const double overlap = reach - dist;
   const double ca = c.ra - 0.5 * overlap, cb = c.rb - 0.5 * overlap;
   const double arm_a[3] = {c.oa[0] + n[0] * ca, c.oa[1] + n[1] * ca, c.oa[2] + n[2] * ca};
-  const double arm_b[3] = {c.ob[0] - n[0] * cb, c.ob[1] - n[1] * cb, c.ob[2] - n[2] * cb};
+  double arm_b[3] = {c.ob[0] - n[0] * cb, c.ob[1] - n[1] * cb, c.ob[2] - n[2] * cb};
+  if (fibre)
+    for (int k = 0; k < 3; ++k)
+      arm_b[k] = -n[k] * cb;
   double pa[3], pb[3];
   pointVelocity(c.va, c.wa, arm_a, pa);
   pointVelocity(c.vb, c.wb, arm_b, pb);
@@ -123,6 +131,18 @@ void expectSameBits(double got, double want, const char* what, int contact) {
       << what << " of contact " << contact << ": " << got << " against " << want;
 }
 
+// Every output of lane k against the one-contact law's.
+void expectLaneMatches(const ContactBatch& b, int k, const Out& want, int contact) {
+  const double got[12] = {b.fx[k],  b.fy[k],  b.fz[k],  b.tax[k], b.tay[k], b.taz[k],
+                          b.tbx[k], b.tby[k], b.tbz[k], b.ux[k],  b.uy[k],  b.uz[k]};
+  const double ref[12] = {want.f[0],  want.f[1],  want.f[2],  want.ta[0], want.ta[1], want.ta[2],
+                          want.tb[0], want.tb[1], want.tb[2], want.u[0],  want.u[1],  want.u[2]};
+  const char* names[12] = {"fx",  "fy",  "fz",  "tax", "tay", "taz",
+                           "tbx", "tby", "tbz", "ux",  "uy",  "uz"};
+  for (int q = 0; q < 12; ++q)
+    expectSameBits(got[q], ref[q], names[q], contact);
+}
+
 }  // namespace
 
 TEST(ContactBatch, EveryLaneHasTheBitsOfTheOneContactLaw) {
@@ -142,18 +162,7 @@ TEST(ContactBatch, EveryLaneHasTheBitsOfTheOneContactLaw) {
     for (int k = 0; k < L; ++k) {
       const Out want = reference(c[k], dt, cohesion);
       const int id = round * L + k;
-      expectSameBits(b.fx[k], want.f[0], "fx", id);
-      expectSameBits(b.fy[k], want.f[1], "fy", id);
-      expectSameBits(b.fz[k], want.f[2], "fz", id);
-      expectSameBits(b.tax[k], want.ta[0], "tax", id);
-      expectSameBits(b.tay[k], want.ta[1], "tay", id);
-      expectSameBits(b.taz[k], want.ta[2], "taz", id);
-      expectSameBits(b.tbx[k], want.tb[0], "tbx", id);
-      expectSameBits(b.tby[k], want.tb[1], "tby", id);
-      expectSameBits(b.tbz[k], want.tb[2], "tbz", id);
-      expectSameBits(b.ux[k], want.u[0], "ux", id);
-      expectSameBits(b.uy[k], want.u[1], "uy", id);
-      expectSameBits(b.uz[k], want.u[2], "uz", id);
+      expectLaneMatches(b, k, want, id);
       if (HasFailure()) return;
       // What the cases covered.
       sliding += want.slid ? 1 : 0;
@@ -182,15 +191,31 @@ TEST(ContactBatch, AnAllStickingBatchAndAnAllSlidingBatchAgreeWithTheOneContactL
         fill(b, k, c[k]);
       }
       hertzMindlinBatch(b, 1e-7, false);
-      for (int k = 0; k < L; ++k) {
-        const Out want = reference(c[k], 1e-7, false);
-        expectSameBits(b.fx[k], want.f[0], "fx", k);
-        expectSameBits(b.fz[k], want.f[2], "fz", k);
-        expectSameBits(b.tax[k], want.ta[0], "tax", k);
-        expectSameBits(b.tbz[k], want.tb[2], "tbz", k);
-        expectSameBits(b.ux[k], want.u[0], "ux", k);
-        expectSameBits(b.uz[k], want.u[2], "uz", k);
-      }
+      for (int k = 0; k < L; ++k)
+        expectLaneMatches(b, k, reference(c[k], 1e-7, false), k);
+    }
+  }
+}
+
+TEST(ContactBatch, TheFibreVariantHasTheBitsOfTheFibreContacts) {
+  // The element-segment contacts: the normal by division, side b's arm from the virtual
+  // sphere's centre given as an offset of -0.0 (so that -0.0 - x is -x, zeros included).
+  // Some normals along an axis, whose other components are exact zeros.
+  constexpr int L = ContactBatch::kLanes;
+  Maker make(99);
+  for (int round = 0; round < 2000; ++round) {
+    Contact c[L];
+    ContactBatch b;
+    for (int k = 0; k < L; ++k) {
+      c[k] = make.contact();
+      if (round % 4 == 0) c[k].d[1] = c[k].d[2] = 0.0;
+      fill(b, k, c[k]);
+      b.obx[k] = b.oby[k] = b.obz[k] = -0.0;
+    }
+    hertzMindlinBatch<true>(b, 5.07e-9, round % 2 == 1);
+    for (int k = 0; k < L; ++k) {
+      expectLaneMatches(b, k, reference(c[k], 5.07e-9, round % 2 == 1, true), round * L + k);
+      if (HasFailure()) return;
     }
   }
 }

@@ -52,6 +52,23 @@ struct Machine {
   }
 };
 
+// The busy core comes free: the next probe (its check answered yes, where the team asks)
+// comes within the longest hold (256 windows of 50 ms: 12.8 s) and measures the full team
+// faster, and the team stays full.
+void expectTheFullTeamOnceTheCoreIsFree(ThreadTeam& team, Machine& m) {
+  m.busy = false;
+  const double t_free = m.wall;
+  while (team.size() == 1 && m.wall < t_free + 20.0) {
+    m.step(team);
+    if (team.checkPending()) team.checked(true);
+  }
+  EXPECT_EQ(team.size(), 2);
+  EXPECT_LT(m.wall - t_free, 12.8 + 0.2);
+  m.run(team, 5000);
+  EXPECT_EQ(team.size(), 2);
+  EXPECT_FALSE(team.contended());
+}
+
 }  // namespace
 
 TEST(ThreadTeam, KeepsEveryThreadOnAnIdleMachine) {
@@ -135,18 +152,7 @@ TEST(ThreadTeam, AQuickCheckSparesTheProbesOfABusyMachine) {
   // The hold doubled up to 256 windows: about 6,250 windows of 50 ms, so some 30 checks.
   EXPECT_GT(checks, 20);
   EXPECT_LT(checks, 40);
-  // The core comes free: the next check passes, the probe measures the full team faster.
-  m.busy = false;
-  const double t_free = m.wall;
-  while (team.size() == 1 && m.wall < t_free + 20.0) {
-    m.step(team);
-    if (team.checkPending()) team.checked(!m.busy);
-  }
-  EXPECT_EQ(team.size(), 2);
-  EXPECT_LT(m.wall - t_free, 12.8 + 0.2);
-  m.run(team, 5000);
-  EXPECT_EQ(team.size(), 2);
-  EXPECT_FALSE(team.contended());
+  expectTheFullTeamOnceTheCoreIsFree(team, m);
 }
 
 TEST(ThreadTeam, ACheckThatPassesLeavesTheTeamAsItWas) {
@@ -166,16 +172,7 @@ TEST(ThreadTeam, ReturnsToTheFullTeamWhenTheCoreIsFreeAgain) {
   m.busy = true;
   m.run(team, 50000);
   ASSERT_EQ(team.size(), 1);
-  m.busy = false;
-  // The next probe comes within the longest hold (256 windows of 50 ms: 12.8 s).
-  const double t_free = m.wall;
-  while (team.size() == 1 && m.wall < t_free + 20.0)
-    m.step(team);
-  EXPECT_EQ(team.size(), 2);
-  EXPECT_LT(m.wall - t_free, 12.8 + 0.2);
-  m.run(team, 5000);
-  EXPECT_EQ(team.size(), 2);
-  EXPECT_FALSE(team.contended());
+  expectTheFullTeamOnceTheCoreIsFree(team, m);
 }
 
 TEST(ThreadTeam, KeepsTheFullTeamWhenItIsFasterEvenWhenContended) {
