@@ -23,7 +23,7 @@ target_compile_options(powderbed_dem_engine PRIVATE -O3 -fno-math-errno)
 # (hertz_mindlin_batch.hpp). POWDERBED_SIMD: AUTO (AVX where the building machine has it,
 # as GROMACS picks its SIMD level), AVX, or OFF (the baseline x86-64, for a binary that must
 # run on older CPUs). Only AVX: no FMA (-ffp-contract=off as well), so every choice gives the
-# same bits, on any machine.
+# same bits.
 set(POWDERBED_SIMD AUTO CACHE STRING "SIMD for the DEM engine: AUTO, AVX or OFF")
 set_property(CACHE POWDERBED_SIMD PROPERTY STRINGS AUTO AVX OFF)
 set(powderbed_avx OFF)
