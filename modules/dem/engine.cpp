@@ -239,21 +239,22 @@ double threadCpuSeconds() {
 }  // namespace
 
 // The team's quick check (ThreadTeam::checkPending): empty parallel regions on the full
-// team, a fork and a join each. With every thread on a core they take microseconds (on
-// this project's VM the first, which wakes a sleeping thread, about 0.1 ms); while a thread
-// waits in the run queue behind another process, a region waits for it a time slice.
-// Stops as soon as the budget is spent.
+// team, a fork and a join each. With every thread on a core one takes microseconds (on
+// this project's VM the first, which wakes the sleeping threads, about 0.1 ms; some tens
+// of microseconds for dozens of threads); while a thread waits in the run queue behind
+// another process, a region waits for it a time slice (5-17 ms measured here). So a
+// region over 2 ms fails the check at once, whatever the team's size.
 bool Engine::Impl::coresAnswer() const {
-  constexpr int kRegions = 64;
-  constexpr double kBudget = 2e-3;  // s: 31 us a region
+  constexpr int kRegions = 16;
+  constexpr double kSlow = 2e-3;  // s
   const int size = s.threads;
-  const double t0 = wallSeconds();
   for (int k = 0; k < kRegions; ++k) {
+    const double t0 = wallSeconds();
 #pragma omp parallel num_threads(size)
     {
 #pragma omp barrier
     }
-    if (wallSeconds() - t0 > kBudget) return false;
+    if (wallSeconds() - t0 > kSlow) return false;
   }
   return true;
 }

@@ -61,11 +61,11 @@ class ThreadTeam {
   bool closeWindow(double wall_s, double cpu_s);
 
   /// Before the first window and before every probe of the full team, the team asks the
-  /// engine for a quick check that the full team's threads get their cores (a few empty
-  /// parallel regions: microseconds each with the cores free, milliseconds while a thread
-  /// waits behind another process). A step on two threads behind a busy core took 30x
-  /// one thread's on the Figure 7 benchmark, so a probe that fails costs a step of 0.1 s;
-  /// the check costs under 2 ms.
+  /// engine for a quick check that the full team's threads get their cores (up to 16
+  /// empty parallel regions: microseconds each with the cores free, milliseconds while a
+  /// thread waits behind another process). A step on two threads behind a busy core took
+  /// 30x one thread's on the Figure 7 benchmark, so a probe that fails costs a step of
+  /// 0.1 s; a failed check costs one region (5-17 ms there).
   bool checkPending() const { return check_pending_; }
   /// The check's answer. false: no probe (the team stays on one thread and doubles its
   /// hold; at the start, it begins on one thread). Returns true when size() changed.
