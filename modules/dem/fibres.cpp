@@ -346,11 +346,8 @@ void Engine::Impl::segmentForces() {
         const double ma = b.mass[ia], mb = virtualMass(seg, xi);
         cb.r_eff[k] = E.r * G.r / (E.r + G.r), cb.m_eff[k] = ma * mb / (ma + mb);
         const MaterialPair& mp = mats.pair(b.material[ia], G.mat);
-        cb.modulus[k] = mp.effective_modulus, cb.shear_modulus[k] = mp.effective_shear;
-        cb.damping[k] = mp.damping_ratio, cb.friction[k] = mp.friction;
-        cb.surface_energy[k] = mp.surface_energy, cb.rolling[k] = mp.rolling_friction;
-        const bool was = P.touch != 0;
-        cb.ux[k] = was ? P.ux : 0.0, cb.uy[k] = was ? P.uy : 0.0, cb.uz[k] = was ? P.uz : 0.0;
+        cb.setMaterial(k, mp);
+        cb.setHistory(k, P.touch != 0, P.ux, P.uy, P.uz);
       }
       hertzMindlinBatch<true>(cb, dt, s.cohesion);
       for (int k = 0; k < lanes; ++k) {

@@ -10,6 +10,8 @@
 #include <cmath>
 #include <cstring>
 
+#include "powderbed/materials.hpp"
+
 namespace powderbed::dem {
 
 /// The inputs and outputs of up to kLanes contacts, one array entry per contact (lane). The
@@ -38,6 +40,17 @@ struct alignas(32) ContactBatch {
   double fx[kLanes], fy[kLanes], fz[kLanes];
   double tax[kLanes], tay[kLanes], taz[kLanes], tbx[kLanes], tby[kLanes], tbz[kLanes];
   double nx[kLanes], ny[kLanes], nz[kLanes], la[kLanes];
+
+  /// Lane k's material pair coefficients.
+  void setMaterial(int k, const MaterialPair& mp) {
+    modulus[k] = mp.effective_modulus, shear_modulus[k] = mp.effective_shear;
+    damping[k] = mp.damping_ratio, friction[k] = mp.friction;
+    surface_energy[k] = mp.surface_energy, rolling[k] = mp.rolling_friction;
+  }
+  /// Lane k's tangential history: the contact's, or zero where it was not touching.
+  void setHistory(int k, bool touching, double hx, double hy, double hz) {
+    ux[k] = touching ? hx : 0.0, uy[k] = touching ? hy : 0.0, uz[k] = touching ? hz : 0.0;
+  }
 };
 
 namespace batch_detail {

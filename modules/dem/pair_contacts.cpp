@@ -36,12 +36,8 @@ void Engine::Impl::pairForces() {
         cb.vbx[k] = B.vx, cb.vby[k] = B.vy, cb.vbz[k] = B.vz;
         cb.wbx[k] = B.wx, cb.wby[k] = B.wy, cb.wbz[k] = B.wz;
         cb.r_eff[k] = P.r_eff, cb.m_eff[k] = P.m_eff;
-        const MaterialPair& mp = *P.mp;
-        cb.modulus[k] = mp.effective_modulus, cb.shear_modulus[k] = mp.effective_shear;
-        cb.damping[k] = mp.damping_ratio, cb.friction[k] = mp.friction;
-        cb.surface_energy[k] = mp.surface_energy, cb.rolling[k] = mp.rolling_friction;
-        const bool was = P.touch != 0;
-        cb.ux[k] = was ? P.ux : 0.0, cb.uy[k] = was ? P.uy : 0.0, cb.uz[k] = was ? P.uz : 0.0;
+        cb.setMaterial(k, *P.mp);
+        cb.setHistory(k, P.touch != 0, P.ux, P.uy, P.uz);
       }
       hertzMindlinBatch(cb, h, cohesion);
       for (int k = 0; k < lanes; ++k) {

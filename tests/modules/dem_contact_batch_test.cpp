@@ -119,10 +119,8 @@ void fill(ContactBatch& b, int k, const Contact& c) {
   b.vbx[k] = c.vb[0], b.vby[k] = c.vb[1], b.vbz[k] = c.vb[2];
   b.wbx[k] = c.wb[0], b.wby[k] = c.wb[1], b.wbz[k] = c.wb[2];
   b.r_eff[k] = c.r_eff, b.m_eff[k] = c.m_eff;
-  b.modulus[k] = c.mp.effective_modulus, b.shear_modulus[k] = c.mp.effective_shear;
-  b.damping[k] = c.mp.damping_ratio, b.friction[k] = c.mp.friction;
-  b.surface_energy[k] = c.mp.surface_energy, b.rolling[k] = c.mp.rolling_friction;
-  b.ux[k] = c.u[0], b.uy[k] = c.u[1], b.uz[k] = c.u[2];
+  b.setMaterial(k, c.mp);
+  b.setHistory(k, true, c.u[0], c.u[1], c.u[2]);
 }
 
 // Bit for bit: the same double, not merely close.
