@@ -235,6 +235,28 @@ inline bool apart(const double ca[3], const double cb[3], double reach) {
   return d2 >= reach * reach || d2 <= 0.0;
 }
 
+// apart(), as a bit to combine without a branch.
+inline bool apartBits(const double ca[3], const double cb[3], double reach) {
+  const double dv[3] = {cb[0] - ca[0], cb[1] - ca[1], cb[2] - ca[2]};
+  const double d2 = dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2];
+  return (d2 >= reach * reach) | (d2 <= 0.0);
+}
+
+// If `clear`: the pair's touch flag to 0 and its history to +0.0, by masks (the same bits
+// as assigning them), else nothing.
+template <class Pair>
+inline void clearIf(bool clear, Pair& P) {
+  const std::uint64_t keep = clear ? 0 : ~std::uint64_t{0};
+  double* u[3] = {&P.ux, &P.uy, &P.uz};
+  for (double* x : u) {
+    std::uint64_t v;
+    std::memcpy(&v, x, sizeof v);
+    v &= keep;
+    std::memcpy(x, &v, sizeof v);
+  }
+  P.touch = static_cast<std::uint8_t>(P.touch & static_cast<std::uint8_t>(keep));
+}
+
 // Hertz-Mindlin-DMT between two spheres given by centre offsets from a common origin;
 // fills R (without touch bookkeeping). Returns false if apart.
 inline bool Engine::Impl::contactPair(const double ca[3], double ra, const double va[3],
@@ -305,7 +327,10 @@ void Engine::Impl::segmentForces() {
         __builtin_prefetch(&fib.sg[Q.s]);
       }
       SegPair& P = fib.es_pairs[p];
-      fib.es_res[p].touch = 0;
+      // A result's touch flag is never set where its pair's is not (a rebuild and a load
+      // clear both, or the results): only a pair that touched has one to clear. Most
+      // pairs of the list are apart, and each result is 152 bytes of its own.
+      if (P.touch) fib.es_res[p].touch = 0;
       const SegGeom& G = fib.sg[static_cast<std::size_t>(P.s)];
       double A[3], d[3], X[3];
       const double xi = elementOnSegment(static_cast<std::size_t>(P.a), G, A, d, X);
@@ -316,9 +341,11 @@ void Engine::Impl::segmentForces() {
         hca[m][c] = A[c] + X[c], hcb[m][c] = A[c] + xi * d[c];
       // A node shared by two segments of a fibre is the first one's end: the second does
       // not take contacts there again. Most pairs of the list are apart.
-      const bool none = (G.index > 0 && xi <= 0.0) || apart(hca[m], hcb[m], E.r + G.r);
+      // Without a branch on it (which way a pair goes is near random): a pair that is
+      // apart keeps 0 and +0.0 history, the bits of assigning them.
+      const bool none = ((G.index > 0) & (xi <= 0.0)) | apartBits(hca[m], hcb[m], E.r + G.r);
       m += none ? 0 : 1;
-      if (none) P.touch = 0, P.ux = P.uy = P.uz = 0.0;
+      clearIf(none, P);
     }
     ContactBatch cb;
     for (std::size_t g = 0; g < m; g += L) {
