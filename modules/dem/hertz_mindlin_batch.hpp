@@ -8,9 +8,9 @@
 #pragma once
 
 #include <cmath>
-#include <cstring>
 
 #include "powderbed/materials.hpp"
+#include "simd_lanes.hpp"
 
 namespace powderbed::dem {
 
@@ -20,12 +20,8 @@ namespace powderbed::dem {
 /// centre of mass, the bodies' velocities and spins, the pair's effective radius and mass,
 /// its material pair's coefficients, and the tangential history (zero for a new contact).
 struct alignas(32) ContactBatch {
-  // One vector register's worth: two on the baseline x86-64 (SSE2), four with AVX.
-#ifdef __AVX__
-  static constexpr int kLanes = 4;
-#else
-  static constexpr int kLanes = 2;
-#endif
+  // One vector register's worth (simd_lanes.hpp).
+  static constexpr int kLanes = lanes::kLanes;
   double dx[kLanes], dy[kLanes], dz[kLanes], d2[kLanes];
   double ra[kLanes], rb[kLanes];
   double oax[kLanes], oay[kLanes], oaz[kLanes], obx[kLanes], oby[kLanes], obz[kLanes];
@@ -55,24 +51,11 @@ struct alignas(32) ContactBatch {
 
 namespace batch_detail {
 
-using Vec = double __attribute__((vector_size(sizeof(double) * ContactBatch::kLanes)));
-
-inline Vec load(const double* p) {
-  Vec v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-inline void store(double* p, Vec v) {
-  std::memcpy(p, &v, sizeof v);
-}
-inline Vec splat(double x) {
-  return Vec{} + x;
-}
-inline Vec sqrtOf(Vec x) {
-  for (int k = 0; k < ContactBatch::kLanes; ++k)
-    x[k] = std::sqrt(x[k]);
-  return x;
-}
+using lanes::load;
+using lanes::splat;
+using lanes::sqrtOf;
+using lanes::store;
+using lanes::Vec;
 
 }  // namespace batch_detail
 

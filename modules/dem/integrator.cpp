@@ -6,6 +6,47 @@ namespace powderbed::dem {
 
 using engine_detail::elementKey;
 
+namespace {
+
+// Bodies a block holds, and so the clumps it turns together: on the Figure 7 bed about
+// half of a block's bodies are clumps, and they fill whole vector registers but the last.
+constexpr int kBlock = 32;
+
+// The clumps of a block, gathered for the lane rotations of rigid_rotation.hpp: their
+// orientation, world angular momentum and principal moments, with the entries past the
+// last clump, up to a whole register, holding a body at rest.
+struct ClumpBlock {
+  std::size_t body[kBlock];
+  int m = 0;
+  double q[4][kBlock], L[3][kBlock], I[3][kBlock];
+
+  void gather(const BodyStore& b, const std::vector<double>& lx, const std::vector<double>& ly,
+              const std::vector<double>& lz) {
+    for (int j = 0; j < m; ++j) {
+      const std::size_t i = body[j];
+      q[0][j] = b.qw[i], q[1][j] = b.qx[i], q[2][j] = b.qy[i], q[3][j] = b.qz[i];
+      L[0][j] = lx[i], L[1][j] = ly[i], L[2][j] = lz[i];
+      I[0][j] = b.ix[i], I[1][j] = b.iy[i], I[2][j] = b.iz[i];
+    }
+    for (int j = m; j < laneEntries(m); ++j) {
+      q[0][j] = 1.0, q[1][j] = q[2][j] = q[3][j] = 0.0;
+      for (int k = 0; k < 3; ++k)
+        L[k][j] = 0.0, I[k][j] = 1.0;
+    }
+  }
+  // The spins of the clumps (updateClumpSpin, on every lane) into b.
+  void putSpins(BodyStore& b) const {
+    double w[3][kBlock];
+    clumpSpins(q, L, I, w, m);
+    for (int j = 0; j < m; ++j) {
+      const std::size_t i = body[j];
+      b.wx[i] = w[0][j], b.wy[i] = w[1][j], b.wz[i] = w[2][j];
+    }
+  }
+};
+
+}  // namespace
+
 void Engine::Impl::kick() {
   forEach(b.size(), [&](std::size_t i) {
     if (b.flags[i] & kBodyFrozen) return;
@@ -15,45 +56,34 @@ void Engine::Impl::kick() {
 }
 
 // The first half kick and the drift, in one pass over the bodies, in blocks: the clumps of a
-// block then turn together (freeRotations), so that their rotations, each a chain of five
-// dependent sub-rotations, overlap in the core. Each body's arithmetic is the same as one
-// body at a time.
+// block then turn together (freeRotations), a vector register of clumps at a time, so that
+// their rotations, each a chain of five dependent sub-rotations, overlap in the core. Each
+// body's arithmetic is the same as one body at a time (halfKick, toBody, freeRotation,
+// toWorld, updateClumpSpin).
 void Engine::Impl::kickDrift() {
-  constexpr int kBlock = 8;
   forEachBlock(b.size(), kBlock, [&](std::size_t begin, std::size_t end) {
-    std::size_t clump[kBlock];
-    int m = 0;
+    ClumpBlock c;
     for (std::size_t i = begin; i < end; ++i) {
       if (b.flags[i] & kBodyFrozen) continue;
       halfKick(i, 0.5 * dt);
       b.px[i] += dt * b.vx[i], b.py[i] += dt * b.vy[i], b.pz[i] += dt * b.vz[i];
-      if (b.kind[i] == BodyKind::kClump) clump[m++] = i;
+      if (b.kind[i] == BodyKind::kClump) c.body[c.m++] = i;
     }
-    if (m == 0) return;
-    double q[4][kBlock], pi[3][kBlock], inv[3][kBlock];
-    for (int j = 0; j < m; ++j) {
-      const std::size_t i = clump[j];
-      const double qi[4] = {b.qw[i], b.qx[i], b.qy[i], b.qz[i]};
-      const double L[3] = {lx[i], ly[i], lz[i]};
-      double p[3];
-      toBody(qi, L, p);
-      for (int k = 0; k < 4; ++k)
-        q[k][j] = qi[k];
-      for (int k = 0; k < 3; ++k)
-        pi[k][j] = p[k];
-      inv[0][j] = 1.0 / b.ix[i], inv[1][j] = 1.0 / b.iy[i], inv[2][j] = 1.0 / b.iz[i];
+    if (c.m == 0) return;
+    c.gather(b, lx, ly, lz);
+    double pi[3][kBlock], inv[3][kBlock];
+    rotateLanes(c.q, c.L, pi, c.m, true);
+    for (int k = 0; k < 3; ++k)
+      for (int j = 0; j < c.m; j += lanes::kLanes)
+        lanes::store(&inv[k][j], lanes::splat(1.0) / lanes::load(&c.I[k][j]));
+    freeRotations(c.q, pi, inv, c.m, dt);
+    rotateLanes(c.q, pi, c.L, c.m, false);
+    for (int j = 0; j < c.m; ++j) {
+      const std::size_t i = c.body[j];
+      b.qw[i] = c.q[0][j], b.qx[i] = c.q[1][j], b.qy[i] = c.q[2][j], b.qz[i] = c.q[3][j];
+      lx[i] = c.L[0][j], ly[i] = c.L[1][j], lz[i] = c.L[2][j];
     }
-    freeRotations(q, pi, inv, m, dt);
-    for (int j = 0; j < m; ++j) {
-      const std::size_t i = clump[j];
-      const double qi[4] = {q[0][j], q[1][j], q[2][j], q[3][j]};
-      const double p[3] = {pi[0][j], pi[1][j], pi[2][j]};
-      double Lw[3];
-      b.qw[i] = qi[0], b.qx[i] = qi[1], b.qy[i] = qi[2], b.qz[i] = qi[3];
-      toWorld(qi, p, Lw);
-      lx[i] = Lw[0], ly[i] = Lw[1], lz[i] = Lw[2];
-      updateClumpSpin(i);
-    }
+    c.putSpins(b);
   });
 }
 

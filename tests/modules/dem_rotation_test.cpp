@@ -67,9 +67,11 @@ TEST(FreeRotation, SymmetricTopPrecessesAtTheEulerRate) {
   EXPECT_NEAR(std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]), 1.0, 1e-14);
 }
 
-// The integrator turns the clumps of a block together (freeRotations); each body must come
-// out bit for bit as freeRotation alone gives it, for small angles (the series) and large
-// ones (libm), for a full block and a partial one.
+// The integrator turns the clumps of a block together (freeRotations, a vector register
+// of bodies at a time), and takes their spins and their turns between frames a register at
+// a time (clumpSpins, rotateLanes); each body must come out bit for bit as freeRotation,
+// toBody, toWorld and the integrator's one-body spin (w = R (I^-1 (R^T L))) give it, for
+// small angles (the series) and large ones (libm), for a full block and partial ones.
 TEST(FreeRotation, ABlockOfBodiesTurnsExactlyAsEachAlone) {
   constexpr int B = 8;
   std::uint64_t state = 0x9e3779b97f4a7c15ULL;
@@ -82,23 +84,51 @@ TEST(FreeRotation, ABlockOfBodiesTurnsExactlyAsEachAlone) {
     return static_cast<double>(z >> 11) * 0x1.0p-52 - 1.0;
   };
   for (int trial = 0; trial < 200; ++trial) {
-    const int m = trial % 3 == 0 ? 3 + trial % 5 : B;
-    const double dt = trial % 2 ? 5e-9 : 2e-3;  // spins give 1e-6 rad or ~1 rad a step
-    double q[4][B], pi[3][B], inv[3][B], ref_q[B][4], ref_pi[B][3];
+    const int m = trial % 4 == 0 ? 1 + trial % 7 : B;
+    // Spins give 1e-6 rad a step, 0-0.02 rad (either side of the series' limit) or ~1 rad.
+    const double dt = trial % 3 == 1 ? 5e-9 : trial % 3 == 2 ? 2e-5 : 2e-3;
+    double q[4][B], pi[3][B], inv[3][B], L[3][B], I[3][B];
+    double ref_q[B][4], ref_pi[B][3], ref_body[B][3], ref_world[B][3], ref_w[B][3];
+    for (int j = 0; j < B; ++j) {  // the entries past m: a body at rest
+      q[0][j] = 1.0, q[1][j] = q[2][j] = q[3][j] = 0.0;
+      for (int k = 0; k < 3; ++k)
+        pi[k][j] = L[k][j] = 0.0, inv[k][j] = I[k][j] = 1.0;
+    }
     for (int j = 0; j < m; ++j) {
       double qq[4] = {1.0 + 0.1 * uniform(), uniform(), uniform(), uniform()};
       const double n = std::sqrt(qq[0] * qq[0] + qq[1] * qq[1] + qq[2] * qq[2] + qq[3] * qq[3]);
-      double ii[3];
-      for (int k = 0; k < 3; ++k)
-        ii[k] = 1.0 / (1e-15 * (1.5 + uniform()));
+      double ii[3], moment[3], Lw[3];
+      for (int k = 0; k < 3; ++k) {
+        moment[k] = 1e-15 * (1.5 + uniform());
+        ii[k] = 1.0 / moment[k];
+        Lw[k] = 1e-12 * uniform();
+      }
       for (int k = 0; k < 4; ++k)
         q[k][j] = ref_q[j][k] = qq[k] / n;
       for (int k = 0; k < 3; ++k) {
         pi[k][j] = ref_pi[j][k] = 1e-12 * uniform();
         inv[k][j] = ii[k];
+        L[k][j] = Lw[k];
+        I[k][j] = moment[k];
       }
+      toBody(ref_q[j], Lw, ref_body[j]);
+      toWorld(ref_q[j], Lw, ref_world[j]);
+      double wb[3];
+      for (int k = 0; k < 3; ++k)
+        wb[k] = ref_body[j][k] / moment[k];
+      toWorld(ref_q[j], wb, ref_w[j]);
       freeRotation(ref_q[j], ref_pi[j], ii, dt);
     }
+    double body[3][B], world[3][B], w[3][B];
+    rotateLanes(q, L, body, m, true);
+    rotateLanes(q, L, world, m, false);
+    clumpSpins(q, L, I, w, m);
+    for (int j = 0; j < m; ++j)
+      for (int k = 0; k < 3; ++k) {
+        ASSERT_EQ(body[k][j], ref_body[j][k]) << "trial " << trial << " body " << j << " toBody";
+        ASSERT_EQ(world[k][j], ref_world[j][k]) << "trial " << trial << " body " << j;
+        ASSERT_EQ(w[k][j], ref_w[j][k]) << "trial " << trial << " body " << j << " spin " << k;
+      }
     freeRotations(q, pi, inv, m, dt);
     for (int j = 0; j < m; ++j) {
       for (int k = 0; k < 4; ++k)
