@@ -322,8 +322,12 @@ void Engine::Impl::segmentForces() {
     std::size_t m = 0;
     for (std::size_t p = c0; p < c1; ++p) {
       if (p + kAhead < nes) {
+        // Both lines of the element's record: its motion and offset, on the second, are
+        // what the contact law of a touching pair reads first (as in pairForces()).
         const SegPair& Q = fib.es_pairs[p + kAhead];
-        __builtin_prefetch(&el.es[Q.a]);
+        const char* e = reinterpret_cast<const char*>(&el.es[Q.a]);
+        __builtin_prefetch(e);
+        __builtin_prefetch(e + 64);
         __builtin_prefetch(&fib.sg[Q.s]);
       }
       SegPair& P = fib.es_pairs[p];
