@@ -91,6 +91,7 @@ add_dependencies(module_tests powderbed)
 if(TARGET powderbed::bed_analyser)
   powderbed_add_test(bed_analyser_tests modules/bed_analyser_test.cpp)
   target_link_libraries(bed_analyser_tests PRIVATE powderbed::bed_analyser powderbed::lattice)
+  add_dependencies(bed_analyser_tests powderbed)  # an imported list through the real binary
 endif()
 if(TARGET powderbed::export)
   find_package(HDF5 COMPONENTS C)

@@ -10,6 +10,7 @@
 #include "bed_analyser/bed_analyser.hpp"
 #include "bed_analyser/bed_analysis.hpp"
 #include "bed_analyser/bed_grids.hpp"
+#include "bed_analyser/overlap_contacts.hpp"
 #include "powderbed/module.hpp"
 #include "powderbed/output_file.hpp"
 #include "powderbed/param_table.hpp"
@@ -36,6 +37,7 @@ struct AnalyserConfig {
   double void_min_volume = 0.0;
   bool voids = true;
   bool grid_all = false;
+  double contact_gap = 0.0;  // m: particles without a contact list touch within this gap
 };
 
 class BedAnalyserModule final : public Module {
@@ -50,8 +52,21 @@ class BedAnalyserModule final : public Module {
   }
 
   void runInArena(RunContext& ctx, PortData& io) {
-    // A bed, or particles straight from a generator (no contacts, not periodic, layer 0).
-    const auto bed = io.bedInput("bed");
+    // A bed, or particles (a generator's or a list's: layer 0, periodic where a list was
+    // wrapped into a box, no contact list: their contacts are their overlaps).
+    auto bed = io.bedInput("bed");
+    if (io.holdsParticles("bed")) {
+      auto with = std::make_shared<BedProduct>(*bed);
+      vdb::PeriodicFrame pf;
+      pf.periodic = with->periodic, pf.lo = with->domain_min, pf.hi = with->domain_max;
+      with->contacts = vdb::contactsByOverlap(with->bodies, pf, c_.contact_gap);
+      ctx.info("particles without a contact list: " + std::to_string(with->contacts.size()) +
+               " contacts from their overlaps (contact_gap " +
+               std::to_string(c_.contact_gap * kUm) + " um" +
+               (pf.periodic[0] || pf.periodic[1] || pf.periodic[2] ? ", periodic images" : "") +
+               ")");
+      bed = with;
+    }
     const BodyStore& b = bed->bodies;
     // A NaN or a negative radius stops here with the body's id, not deep in a grid.
     bed->bodies.validate();
@@ -348,7 +363,7 @@ void registerBedAnalyserModule(ModuleRegistry& registry) {
   m.inputs = {{"bed",
                {product::kBed, product::kParticles},
                true,
-               "the bed to measure (or particles: no contacts, not periodic)"}};
+               "the bed to measure (or particles: their overlaps are their contacts)"}};
   m.outputs = {
       {"metrics", {product::kMetrics}, true, "the bed-quality numbers"},
       {"grids",
@@ -409,6 +424,12 @@ void registerBedAnalyserModule(ModuleRegistry& registry) {
           .allowAuto()
           .positive(),
       &C::ray_spacing, 0.0);
+  t.add(param::real("contact_gap", UnitKind::kLength,
+                    "particles without a contact list (not a bed): surfaces within this gap "
+                    "touch (0: overlapping or touching)")
+            .def("0 um")
+            .nonNegative(),
+        &C::contact_gap);
   t.add(param::real("porosity_window", UnitKind::kLength,
                     "edge of the window the local porosity is averaged over (whole voxels)")
             .def("15 um")

@@ -77,6 +77,12 @@ class LoadParticlesModule final : public Module {
     ctx.info("read " + std::to_string(f.rows.size()) + " particles (" + formatName(f.format) +
              ") from " + c_.file +
              (c_.box ? ", " + std::to_string(outside) + " outside the box" : ""));
+    // The wrap's box, for the readers that measure the particles (the analyser's periodic
+    // images, its analysis box and contacts).
+    if (c_.box)
+      for (std::size_t a = 0; a < 3; ++a)
+        out->periodic[a] = c_.periodic[a], out->domain_min[a] = c_.lo[a],
+        out->domain_max[a] = c_.hi[a];
     ctx.metric("particles_read", static_cast<double>(f.rows.size()), "1");
     ctx.metric("body_count", static_cast<double>(out->bodies.size()), "1");
     io.setOutput("particles", out);

@@ -5,13 +5,18 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <numeric>
 
 #include <tbb/task_arena.h>
+#include <yaml-cpp/yaml.h>
 
 #include "bed_analyser/bed_analysis.hpp"
+#include "bed_analyser/overlap_contacts.hpp"
 #include "bed_analyser/voxel_bed.hpp"
 #include "lattice/lattice.hpp"
+#include "test_util.hpp"
 
 namespace powderbed::vdb {
 namespace {
@@ -319,4 +324,161 @@ TEST(VdbAnalysis, FibreOrientationOfKnownFibres) {
 }
 
 }  // namespace
+}  // namespace powderbed::vdb
+
+namespace powderbed::vdb {
+
+// Contacts of particles that came without a contact list (a list from another code): a
+// simple cubic lattice of 50 um spheres at 49.5 um, 6 x 6 in a periodic box of 6 spacings
+// and 4 layers high. Each sphere touches its 4 neighbours in its layer through the
+// periodic faces and the 1 or 2 above and below: C = 2 x 36 x 4 + 36 x 3 = 396 contacts,
+// Z = 2 C / N = 5.5 (without the periodic images: 348 and 4.83). At 50.4 um the spheres
+// stand 0.4 um apart: no contacts, unless the gap allowed is 0.5 um.
+namespace {
+
+BodyStore cubicLattice(double a, double r) {
+  BodyStore b;
+  for (int k = 0; k < 4; ++k)
+    for (int j = 0; j < 6; ++j)
+      for (int i = 0; i < 6; ++i)
+        b.addSphere({(i + 0.5) * a, (j + 0.5) * a, r + k * a}, r, 0, 1000);
+  return b;
+}
+
+// A particle list through load_particles, kept in a box from 0 to `side` in x and y
+// (periodic) and to `height` in z (um), then bed_analyser up to `top` (um) with the real
+// binary: the analyser's metrics.
+YAML::Node analyseList(const powderbed::testing::TempDir& tmp, const std::string& list, double side,
+                       double height, double top, double voxel) {
+  const auto um = [](double v) { return std::to_string(v) + " um"; };
+  const std::string pipeline = tmp.write("p.yaml", R"(
+nodes:
+  bed:
+    module: load_particles
+    params:
+      file: ')" + list + R"('
+      box_min: [0 um, 0 um, 0 um]
+      box_max: [)" + um(side) + ", " + um(side) + ", " +
+                                                       um(height) + R"(]
+      periodic_x: true
+      periodic_y: true
+  analyse:
+    module: bed_analyser
+    inputs: {bed: bed.particles}
+    params: {top: )" + um(top) + ", voxel_size: " + um(voxel) +
+                                                       R"(, voids: false}
+)");
+  const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
+  const std::string out = (tmp.path() / "run").string();
+  EXPECT_EQ(std::system((bin + " run " + pipeline + " --out " + out + " --log-level warn").c_str()),
+            0);
+  return YAML::LoadFile(out + "/metrics.json")["metrics"]["analyse"];
+}
+
+PeriodicFrame latticeFrame(double a, bool periodic) {
+  PeriodicFrame f;
+  f.periodic = {periodic, periodic, false};
+  f.lo = {0, 0, 0};
+  f.hi = {6 * a, 6 * a, 1e-3};
+  return f;
+}
+
+}  // namespace
+
+TEST(OverlapContacts, APeriodicCubicLatticeHasItsCoordinationNumber) {
+  const double r = 25e-6, a = 49.5e-6;
+  const BodyStore b = cubicLattice(a, r);
+  const ContactList c = contactsByOverlap(b, latticeFrame(a, true), 0.0);
+  EXPECT_EQ(c.size(), 396u);
+  const auto z = coordinationNumber(b, c);
+  EXPECT_EQ(z.particles, 144u);
+  EXPECT_DOUBLE_EQ(z.coordination_number, 5.5);
+  // Every contact point lies midway across the overlap: 0.25 um inside each sphere.
+  for (std::size_t k = 0; k < c.size(); ++k) {
+    const auto A = static_cast<std::size_t>(c.body_a[k]), B = static_cast<std::size_t>(c.body_b[k]);
+    for (std::size_t s : {A, B}) {
+      double d2 = 0.0;
+      const double p[3] = {b.px[s], b.py[s], b.pz[s]};
+      for (int q = 0; q < 3; ++q) {
+        double d = c.point[k][q] - p[q];
+        d -= q < 2 ? 6 * a * std::nearbyint(d / (6 * a)) : 0.0;  // nearest image
+        d2 += d * d;
+      }
+      EXPECT_NEAR(std::sqrt(d2), r - 0.25e-6, 1e-12) << "contact " << k;
+    }
+  }
+  EXPECT_EQ(contactsByOverlap(b, latticeFrame(a, false), 0.0).size(), 348u);
+  const BodyStore apart = cubicLattice(50.4e-6, r);
+  EXPECT_EQ(contactsByOverlap(apart, latticeFrame(50.4e-6, true), 0.0).size(), 0u);
+  EXPECT_EQ(contactsByOverlap(apart, latticeFrame(50.4e-6, true), 0.5e-6).size(), 396u);
+}
+
+// A fibre across the periodic face x = 0 meets a sphere on the other side only through
+// the image; clump members each make their own contact, as the engine lists them.
+TEST(OverlapContacts, FibresAndClumpsMeetThroughPeriodicImages) {
+  BodyStore b;
+  const auto f = b.addFibre({{190e-6, 50e-6, 50e-6}, {230e-6, 50e-6, 50e-6}}, 4e-6, 0,
+                            {1e-13, 1e-13}, {1e-25, 1e-25});
+  const auto node = static_cast<std::size_t>(b.bond_a[b.fibre_first_bond[f]]);
+  const auto s = b.addSphere({10e-6, 50e-6, 50e-6 + 4e-6 + 10e-6 - 0.2e-6}, 10e-6, 0, 1000);
+  MassProperties mp{1e-12, {1e-22, 1e-22, 1e-22}};
+  const std::vector<ClumpMember> two{{{-5e-6, 0, 0}, 6e-6}, {{5e-6, 0, 0}, 6e-6}};
+  b.addClump({100e-6, 150e-6, 50e-6}, {1, 0, 0, 0}, two, mp, 0);
+  b.addClump({100e-6, 150e-6 + 11.5e-6, 50e-6}, {1, 0, 0, 0}, two, mp, 0);
+  PeriodicFrame frame;
+  frame.periodic = {true, false, false};
+  frame.lo = {0, 0, 0};
+  frame.hi = {200e-6, 1e-3, 1e-3};
+  const ContactList c = contactsByOverlap(b, frame, 0.0);
+  ASSERT_EQ(c.size(), 3u);  // fibre-sphere, and member with member twice
+  std::size_t fibre_sphere = 0;
+  for (std::size_t k = 0; k < c.size(); ++k)
+    fibre_sphere += (static_cast<std::size_t>(c.body_a[k]) == node &&
+                     static_cast<std::size_t>(c.body_b[k]) == s) ||
+                    (static_cast<std::size_t>(c.body_b[k]) == node &&
+                     static_cast<std::size_t>(c.body_a[k]) == s);
+  EXPECT_EQ(fibre_sphere, 1u);
+  frame.periodic = {false, false, false};
+  EXPECT_EQ(contactsByOverlap(b, frame, 0.0).size(), 2u);
+}
+
+// The same lattice as a particle file through load_particles, wrapped into its periodic
+// box, then bed_analyser: the list's periodic box and its overlaps reach Eq. (19).
+TEST(OverlapContacts, AnImportedPeriodicListHasItsCoordinationNumber) {
+  powderbed::testing::TempDir tmp("imported");
+  const double r = 25.0, a = 49.5;  // um
+  std::string text;
+  for (int k = 0; k < 4; ++k)
+    for (int j = 0; j < 6; ++j)
+      for (int i = 0; i < 6; ++i) {
+        char row[128];
+        std::snprintf(row, sizeof row, "%.17g %.17g %.17g %.17g\n", (i + 0.5) * a * 1e-6,
+                      (j + 0.5) * a * 1e-6, (r + k * a) * 1e-6, r * 1e-6);
+        text += row;
+      }
+  const auto m = analyseList(tmp, tmp.write("lattice.txt", text), 6 * a, 1000.0, 200.0, 3.0);
+  EXPECT_DOUBLE_EQ(m["coordination_number_bed"]["value"].as<double>(), 5.5);
+  EXPECT_DOUBLE_EQ(m["coordination_number"]["value"].as<double>(), 5.5);
+  EXPECT_DOUBLE_EQ(m["particles_in_box"]["value"].as<double>(), 144.0);
+}
+
+// The settled 16,000-sphere bed of the engine benchmark (periodic in x and y over 1.2 mm)
+// read as a list, against LIGGGHTS 3.8's count of its pair contacts in the same file
+// (compute contact/atom after run 0; validation/liggghts/contacts_bed16k/run.sh, stored
+// in tests/data): the same contacts, so the same Eq. (19), to the last bit.
+TEST(OverlapContacts, ASettledBedHasTheContactsLiggghtsCounts) {
+  const std::string src = POWDERBED_SOURCE_DIR;
+  std::ifstream ref(src + "/tests/data/bed16k_liggghts_contacts.csv");
+  ASSERT_TRUE(ref);
+  double atoms = 0, sum = 0;
+  for (std::string line; std::getline(ref, line);) {
+    if (line.rfind("atoms,", 0) == 0) atoms = std::stod(line.substr(6));
+    if (line.rfind("contact_sum,", 0) == 0) sum = std::stod(line.substr(12));
+  }
+  ASSERT_EQ(atoms, 16000.0);
+  powderbed::testing::TempDir tmp("bed16k_contacts");
+  const auto m = analyseList(tmp, src + "/../shared/data/bed16k.xyz", 1200.0, 3600.0, 400.0, 6.0);
+  EXPECT_DOUBLE_EQ(m["coordination_number_bed"]["value"].as<double>(), sum / atoms);
+}
+
 }  // namespace powderbed::vdb

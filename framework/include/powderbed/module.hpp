@@ -65,15 +65,23 @@ class PortData {
     throw std::logic_error("input '" + port + "' holds a " + p->typeName() + ", not bodies");
   }
   /// The bed on a port that takes a bed or particles; particles come wrapped in a bed with
-  /// no contacts, no periodic axes and layer 0 (a copy of the bodies). nullptr if an
-  /// optional port is unconnected.
+  /// no contacts and layer 0 (a copy of the bodies), periodic where they were wrapped into
+  /// a periodic box. nullptr if an optional port is unconnected.
   std::shared_ptr<const BedProduct> bedInput(const std::string& port) const {
     const auto p = anyInput(port);
     if (!p) return nullptr;
     if (auto q = std::dynamic_pointer_cast<const BedProduct>(p)) return q;
     auto wrapped = std::make_shared<BedProduct>();
     wrapped->bodies = *bodiesInput(port);
+    if (auto q = dynamic_cast<const ParticlesProduct*>(p.get())) {
+      wrapped->periodic = q->periodic;
+      wrapped->domain_min = q->domain_min, wrapped->domain_max = q->domain_max;
+    }
     return wrapped;
+  }
+  /// True if the port holds particles (no contact list), not a bed.
+  bool holdsParticles(const std::string& port) const {
+    return dynamic_cast<const ParticlesProduct*>(anyInput(port).get()) != nullptr;
   }
   bool hasInput(const std::string& port) const {
     auto it = inputs_.find(port);

@@ -32,9 +32,13 @@ class Product {
   virtual const char* typeName() const = 0;
 };
 
-/// Bodies made by a generator, not yet simulated (no contacts).
+/// Bodies made by a generator, not yet simulated, or read from a list (no contacts).
 struct ParticlesProduct final : Product {
   BodyStore bodies;
+  /// The periodic box the bodies were wrapped into (load_particles' periodic_x/y/z with
+  /// box_min/box_max), for the readers that measure them; none for a generator's.
+  std::array<double, 3> domain_min{}, domain_max{};
+  std::array<bool, 3> periodic{};
   const char* typeName() const override { return product::kParticles; }
 };
 
