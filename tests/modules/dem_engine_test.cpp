@@ -128,6 +128,33 @@ TEST(DemEngine, OneAndTwoThreadsGiveBitIdenticalStates) {
   EXPECT_GT(one.contacts.size(), 3000u);
 }
 
+// The settled bed as read, before any step: the engine's pair contacts are the ones
+// LIGGGHTS 3.8 counts in the same file (compute contact/atom after run 0;
+// validation/liggghts/contacts_bed16k/run.sh, tests/data/bed16k_liggghts_contacts.csv),
+// periodic images across x and y included.
+TEST(DemEngine, ASettledBedHasTheContactsLiggghtsCounts) {
+  const auto rows = readBed(std::string(POWDERBED_SOURCE_DIR) + "/../shared/data/bed16k.xyz");
+  ASSERT_EQ(rows.size(), 16000u) << "needs ../shared/data/bed16k.xyz beside the checkout";
+  std::ifstream ref(std::string(POWDERBED_SOURCE_DIR) + "/tests/data/bed16k_liggghts_contacts.csv");
+  ASSERT_TRUE(ref);
+  std::size_t contacts = 0;
+  for (std::string line; std::getline(ref, line);)
+    if (line.rfind("contacts,", 0) == 0) contacts = std::stoul(line.substr(9));
+  ASSERT_GT(contacts, 0u);
+  MaterialTable t;
+  const auto mat = t.find("PA12");
+  BodyStore b;
+  for (const auto& r : rows)
+    b.addSphere({r[0], r[1], r[2]}, r[3], mat, 1020.0);
+  WallSpec floor;
+  floor.material = t.find("steel_316L");
+  EngineSettings s = settings(1e-7);
+  s.periodic = {true, true, false};
+  s.periodic_hi = {1.2e-3, 1.2e-3, 0};
+  const Engine eng(b, t, s, {floor});
+  EXPECT_EQ(eng.snapshot().contacts.size(), contacts);
+}
+
 TEST(DemEngine, TimeStepAboveTheStableLimitIsRefused) {
   MaterialTable t;
   const auto mat = t.find("PA12");

@@ -2,8 +2,9 @@
 # The pair contacts of ../shared/data/bed16k.xyz (16,000 settled spheres, periodic in x
 # and y over 1.2 mm) as LIGGGHTS 3.8 counts them (compute contact/atom, summed over the
 # atoms: each contact twice), into tests/data/bed16k_liggghts_contacts.csv, where the
-# test OverlapContacts.ASettledBedHasTheContactsLiggghtsCounts reads them and compares
-# the analyser's contacts by overlap of the same list (load_particles -> bed_analyser).
+# tests read them: OverlapContacts.ASettledBedHasTheContactsLiggghtsCounts compares the
+# analyser's contacts by overlap of the same list (load_particles -> bed_analyser), and
+# DemEngine.ASettledBedHasTheContactsLiggghtsCounts the engine's before its first step.
 # Needs `liggghts` (Debian, --no-install-recommends). From the repository root:
 #   validation/liggghts/contacts_bed16k/run.sh
 set -eu
