@@ -12,13 +12,19 @@
 
 namespace powderbed::dem {
 
+namespace rotation_detail {
+// The series of sinCos: sin to x^7, cos to x^8, below kSeriesLimit rad.
+inline constexpr double kSeriesLimit = 0.01;
+inline constexpr double s3 = -1.0 / 6.0, s5 = 1.0 / 120.0, s7 = -1.0 / 5040.0;
+inline constexpr double c2 = -0.5, c4 = 1.0 / 24.0, c6 = -1.0 / 720.0, c8 = 1.0 / 40320.0;
+}  // namespace rotation_detail
+
 /// sin and cos of x. A clump turns by |w| dt / 2, about 1e-5 rad a step, where libm's
 /// sincos is most of the integrator's time; below 0.01 rad the Taylor series to x^7 and
 /// x^8 is exact to well below an ulp (the next terms are under 1e-22 of the result).
 inline void sinCos(double x, double& s, double& c) {
-  if (std::abs(x) < 0.01) {
-    constexpr double s3 = -1.0 / 6.0, s5 = 1.0 / 120.0, s7 = -1.0 / 5040.0;
-    constexpr double c2 = -0.5, c4 = 1.0 / 24.0, c6 = -1.0 / 720.0, c8 = 1.0 / 40320.0;
+  using namespace rotation_detail;
+  if (std::abs(x) < kSeriesLimit) {
     const double x2 = x * x;
     s = x + x * x2 * (s3 + x2 * (s5 + x2 * s7));
     c = 1.0 + x2 * (c2 + x2 * (c4 + x2 * (c6 + x2 * c8)));
@@ -64,13 +70,12 @@ inline void freeRotation(double q[4], double pi[3], const double inv_i[3], doubl
 /// where it is not (the same bits as sinCos lane by lane).
 inline void sinCosLanes(lanes::Vec x, lanes::Vec& s, lanes::Vec& c) {
   using lanes::splat;
-  constexpr double s3 = -1.0 / 6.0, s5 = 1.0 / 120.0, s7 = -1.0 / 5040.0;
-  constexpr double c2 = -0.5, c4 = 1.0 / 24.0, c6 = -1.0 / 720.0, c8 = 1.0 / 40320.0;
+  using namespace rotation_detail;
   const lanes::Vec x2 = x * x;
   s = x + x * x2 * (splat(s3) + x2 * (splat(s5) + x2 * splat(s7)));
   c = splat(1.0) + x2 * (splat(c2) + x2 * (splat(c4) + x2 * (splat(c6) + x2 * splat(c8))));
   for (int k = 0; k < lanes::kLanes; ++k)
-    if (!(std::abs(x[k]) < 0.01)) s[k] = std::sin(x[k]), c[k] = std::cos(x[k]);
+    if (!(std::abs(x[k]) < kSeriesLimit)) s[k] = std::sin(x[k]), c[k] = std::cos(x[k]);
 }
 
 /// The number of entries of a block of m bodies that the lane functions below compute:
