@@ -25,8 +25,9 @@ variables:
 sweep:
   mode: grid
   parameters:
-    # Seed outermost, the largest step first: each seed's three steps finish together
-    # (a whole comparison per seed), the cheap ones first.
+    # Seed outermost, the largest step first in the case numbering (case_000: seed 1 at
+    # 3x). A run hands the cases out longest first by their cost hints (bodies x steps,
+    # since 2026-12-17): the three 1x cases, then the 2x, then the 3x.
     pipeline.seed: [1, 2, 3]
     spread.dt: {values: [1.521e-8, 1.014e-8, 5.07e-9], unit: s}
 
