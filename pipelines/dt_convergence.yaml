@@ -25,9 +25,10 @@ variables:
 sweep:
   mode: grid
   parameters:
-    # Seed outermost, the largest step first in the case numbering (case_000: seed 1 at
-    # 3x). A run hands the cases out longest first by their cost hints (bodies x steps,
-    # since 2026-12-17): the three 1x cases, then the 2x, then the 3x.
+    # Seed outermost, the largest step first (case_000: seed 1 at 3x): with -j the cases
+    # start in this order, and each seed's three steps finish near together. Under mpirun
+    # the cases go out longest first by their cost hints (bodies x steps): the three 1x
+    # cases first.
     pipeline.seed: [1, 2, 3]
     spread.dt: {values: [1.521e-8, 1.014e-8, 5.07e-9], unit: s}
 
