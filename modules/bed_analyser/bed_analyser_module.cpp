@@ -54,19 +54,7 @@ class BedAnalyserModule final : public Module {
   void runInArena(RunContext& ctx, PortData& io) {
     // A bed, or particles (a generator's or a list's: layer 0, periodic where a list was
     // wrapped into a box, no contact list: their contacts are their overlaps).
-    auto bed = io.bedInput("bed");
-    if (io.holdsParticles("bed")) {
-      auto with = std::make_shared<BedProduct>(*bed);
-      vdb::PeriodicFrame pf;
-      pf.periodic = with->periodic, pf.lo = with->domain_min, pf.hi = with->domain_max;
-      with->contacts = vdb::contactsByOverlap(with->bodies, pf, c_.contact_gap);
-      ctx.info("particles without a contact list: " + std::to_string(with->contacts.size()) +
-               " contacts from their overlaps (contact_gap " +
-               std::to_string(c_.contact_gap * kUm) + " um" +
-               (pf.periodic[0] || pf.periodic[1] || pf.periodic[2] ? ", periodic images" : "") +
-               ")");
-      bed = with;
-    }
+    const auto bed = io.bedInput("bed");
     const BodyStore& b = bed->bodies;
     // A NaN or a negative radius stops here with the body's id, not deep in a grid.
     bed->bodies.validate();
@@ -74,6 +62,18 @@ class BedAnalyserModule final : public Module {
     frame.periodic = bed->periodic;
     frame.lo = bed->domain_min;
     frame.hi = bed->domain_max;
+    ContactList overlaps;
+    const bool by_overlap = io.holdsParticles("bed");
+    if (by_overlap) {
+      overlaps = vdb::contactsByOverlap(b, frame, c_.contact_gap);
+      ctx.info(
+          "particles without a contact list: " + std::to_string(overlaps.size()) +
+          " contacts from their overlaps (contact_gap " + std::to_string(c_.contact_gap * kUm) +
+          " um" +
+          (frame.periodic[0] || frame.periodic[1] || frame.periodic[2] ? ", periodic images" : "") +
+          ")");
+    }
+    const ContactList& contacts = by_overlap ? overlaps : bed->contacts;
     const auto t0 = std::chrono::steady_clock::now();
 
     // The analysis box: x, y given or from the periodic domain / the bodies; z from the
@@ -179,9 +179,9 @@ class BedAnalyserModule final : public Module {
     t_rays = lap();
     // Eq. (19) over the particles whose centre is in the analysis box, as every other
     // metric of this node; the whole bed's as its own metric.
-    const auto coord = vdb::coordinationNumberInBox(b, bed->contacts, box, bed->periodic,
+    const auto coord = vdb::coordinationNumberInBox(b, contacts, box, bed->periodic,
                                                     bed->domain_min, bed->domain_max);
-    const auto coord_bed = vdb::coordinationNumber(b, bed->contacts);
+    const auto coord_bed = vdb::coordinationNumber(b, contacts);
 
     // Voids, on their own level set with an outer band reaching r_void.
     std::vector<vdb::Void> voids;
