@@ -25,10 +25,9 @@ variables:
 sweep:
   mode: grid
   parameters:
-    # Seed outermost, the largest step first (case_000: seed 1 at 3x): with -j the cases
-    # start in this order, and each seed's three steps finish near together. Under mpirun
-    # the cases go out longest first by their cost hints (bodies x steps): the three 1x
-    # cases first.
+    # Seed outermost, the largest step first (case_000: seed 1 at 3x). The cases start
+    # longest first by their cost hints (bodies x steps), with -j as under mpirun: the
+    # three 1x cases first. (Until 2026-12-17 a run with -j took them in index order.)
     pipeline.seed: [1, 2, 3]
     spread.dt: {values: [1.521e-8, 1.014e-8, 5.07e-9], unit: s}
 

@@ -16,6 +16,7 @@
 
 #include "powderbed/cli.hpp"
 #include "powderbed/interrupt.hpp"
+#include "powderbed/mpi_sweep.hpp"
 #include "powderbed/output_file.hpp"
 #include "resume_records.hpp"
 #include "sweep_parts.hpp"
@@ -760,13 +761,17 @@ std::vector<std::optional<RunResult>> runCasesOnThreads(const std::vector<SweepC
   const int threads = std::max(1, options.threads);
   const int workers = std::max(1, std::min<int>(threads, static_cast<int>(cases.size())));
   const int per_case = std::max(1, threads / workers);
+  // Longest first by the cost hints, as the MPI ranks take them: a sweep of mixed cost
+  // then ends on its short cases instead of waiting on a long one started last.
+  const std::vector<std::size_t> order = caseOrder(cases, registry);
   std::mutex mutex;
   std::vector<std::optional<RunResult>> results(cases.size());
   std::atomic<std::size_t> next{0};
   auto work = [&]() {
     while (true) {
-      const std::size_t c = next.fetch_add(1);
-      if (c >= cases.size() || stopRequested()) return;
+      const std::size_t k = next.fetch_add(1);
+      if (k >= cases.size() || stopRequested()) return;
+      const std::size_t c = order[k];
       RunResult r =
           runCase(cases[c], registry, options, per_case, workers == 1 ? options.progress : nullptr);
       std::lock_guard<std::mutex> lock(mutex);
@@ -789,10 +794,19 @@ RunResult runSweep(const PipelineSpec& spec, const std::vector<SweepCase>& cases
                    const ModuleRegistry& registry, const RunOptions& options) {
   const int threads = std::max(1, options.threads);
   const int workers = std::max(1, std::min<int>(threads, static_cast<int>(cases.size())));
-  options.logger->info("sweep", std::to_string(cases.size()) + " cases, " +
-                                    std::to_string(workers) + " at a time, " +
-                                    std::to_string(std::max(1, threads / workers)) +
-                                    " thread(s) each");
+  std::string how = std::to_string(cases.size()) + " cases, " + std::to_string(workers) +
+                    " at a time, " + std::to_string(std::max(1, threads / workers)) +
+                    " thread(s) each";
+  const std::vector<std::size_t> order = caseOrder(cases, registry);
+  bool ordered = true;
+  for (std::size_t k = 0; k < order.size(); ++k)
+    ordered = ordered && order[k] == k;
+  if (!ordered) {
+    how += ", longest first by the cost hints:";
+    for (std::size_t c : order)
+      how += " " + cases[c].name;
+  }
+  options.logger->info("sweep", how);
   sweep_detail::writeResolved(spec, options.run_dir);
   const auto results = sweep_detail::runCasesOnThreads(
       cases, registry, options,

@@ -18,8 +18,9 @@ RunResult runCase(const SweepCase& sc, const ModuleRegistry& registry, const Run
                   int threads, ProgressReporter* progress);
 /// Called (under a lock) each time a case finishes, with every result so far.
 using CasesDone = std::function<void(const std::vector<std::optional<RunResult>>&)>;
-/// Runs the cases on threads of this process, options.threads shared out among the cases
-/// run side by side; a case that did not start (the run was interrupted) has no result.
+/// Runs the cases on threads of this process, longest first (caseOrder()), options.threads
+/// shared out among the cases run side by side; a case that did not start (the run was
+/// interrupted) has no result.
 std::vector<std::optional<RunResult>> runCasesOnThreads(const std::vector<SweepCase>& cases,
                                                         const ModuleRegistry& registry,
                                                         const RunOptions& options,

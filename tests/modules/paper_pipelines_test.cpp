@@ -5,6 +5,7 @@
 // lost (the angle and its error for the AoR study), the wall time and the commit.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -262,6 +263,35 @@ TEST(PaperPipelines, SweepCasesAreHandedOutLongestFirst) {
   EXPECT_EQ(firstIndependentRepeat(reps, reg)->name, "replicates");
   // A stack of layers feeds each layer the last: not independent.
   EXPECT_EQ(firstIndependentRepeat(load("../multilayer.yaml", {}), reg), nullptr);
+}
+
+// A sweep run on this process's threads (`-j`, no MPI) takes its cases in the same order:
+// longest first, and the log says so. (It used to take them in index order.)
+TEST(PaperPipelines, ASweepOnThreadsRunsItsCasesLongestFirst) {
+  powderbed::testing::TempDir tmp("order");
+  const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
+  const std::string file = POWDERBED_SOURCE_DIR "/tests/data/mpi_sweep.yaml";
+  const std::string log = (tmp.path() / "stderr.txt").string();
+  const int rc = std::system((bin + " run " + file + " --out " + (tmp.path() / "run").string() +
+                              " -j1 --log-level info 2> " + log)
+                                 .c_str());
+  ASSERT_TRUE(WIFEXITED(rc));
+  ASSERT_EQ(WEXITSTATUS(rc), 0);
+  const std::string text = powderbed::testing::readFile(log);
+  EXPECT_NE(text.find("sweep: 4 cases, 1 at a time, 1 thread(s) each, longest first by the cost "
+                      "hints: case_001 case_002 case_003 case_000"),
+            std::string::npos)
+      << text;
+  std::vector<std::size_t> at;
+  for (const char* c : {"case_001", "case_002", "case_003", "case_000"}) {
+    at.push_back(text.find(std::string(c) + " sweep: case cloud.polymer_count="));
+    ASSERT_NE(at.back(), std::string::npos) << c << "\n" << text;
+  }
+  EXPECT_TRUE(std::is_sorted(at.begin(), at.end())) << text;
+  // The summary keeps the case order, whatever order they ran in.
+  const std::string summary =
+      powderbed::testing::readFile((tmp.path() / "run/summary.csv").string());
+  EXPECT_LT(summary.find("\ncase_000,"), summary.find("\ncase_001,")) << summary;
 }
 
 // A periodic axis narrower than 2 neighbour cells of the largest contact sphere the
