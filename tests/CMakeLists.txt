@@ -62,6 +62,7 @@ powderbed_add_test(dem_tests
   modules/dem_thread_team_test.cpp
   modules/dem_contact_law_test.cpp
   modules/dem_contact_batch_test.cpp
+  modules/dem_bond_batch_test.cpp
   modules/dem_rotation_test.cpp
 )
 target_link_libraries(dem_tests PRIVATE powderbed::dem_engine powderbed::particle_io)

@@ -2,6 +2,7 @@
 // fibre_bond.hpp) and segment contacts through virtual spheres (Eqs. 10-11), found on a
 // hash grid at every neighbour rebuild.
 #include "engine_impl.hpp"
+#include "fibre_bond_batch.hpp"
 #include "hertz_mindlin_batch.hpp"
 
 namespace powderbed::dem {
@@ -469,15 +470,28 @@ void Engine::Impl::segmentForces() {
   // The bond loads read only the nodes' motion and the segment records, and write only
   // their own: they are computed while the gather above runs, on the other threads (the
   // gather alone on one thread left the second idle), and bondForces() adds them.
+  // Each thread's bonds kLanes at a time (fibre_bond_batch.hpp: each lane has bondForce's
+  // bits, wherever a bond falls among the lanes).
   const std::size_t nb = b.bondCount();
-  auto load = [&](std::size_t k) {
-    const int i = b.bond_a[k], j = b.bond_b[k];
-    double A[3], d[3];
-    segmentOf(fib.sg[k], A, d);
-    const double va[3] = {b.vx[i], b.vy[i], b.vz[i]}, vb[3] = {b.vx[j], b.vy[j], b.vz[j]};
-    const double wa[3] = {b.wx[i], b.wy[i], b.wz[i]}, wb[3] = {b.wx[j], b.wy[j], b.wz[j]};
-    fib.bond_load[k] =
-        bondForce(d, b.bond_rest_length[k], va, vb, wa, wb, fib.bond_k[k], dt, fib.bond_st[k]);
+  auto loads = [&](std::size_t k0, std::size_t k1) {
+    constexpr int LB = BondBatch::kLanes;
+    BondBatch x;
+    for (std::size_t g = k0; g < k1; g += LB) {
+      const int n = static_cast<int>(std::min<std::size_t>(LB, k1 - g));
+      for (int q = 0; q < LB; ++q) {
+        const std::size_t k = g + static_cast<std::size_t>(q < n ? q : 0);
+        const int i = b.bond_a[k], j = b.bond_b[k];
+        double A[3], d[3];
+        segmentOf(fib.sg[k], A, d);
+        const double va[3] = {b.vx[i], b.vy[i], b.vz[i]}, vb[3] = {b.vx[j], b.vy[j], b.vz[j]};
+        const double wa[3] = {b.wx[i], b.wy[i], b.wz[i]}, wb[3] = {b.wx[j], b.wy[j], b.wz[j]};
+        x.set(q, d, b.bond_rest_length[k], va, vb, wa, wb, fib.bond_k[k], fib.bond_st[k]);
+      }
+      bondForceBatch(x, dt);
+      for (int q = 0; q < n; ++q)
+        x.get(q, fib.bond_st[g + static_cast<std::size_t>(q)],
+              fib.bond_load[g + static_cast<std::size_t>(q)]);
+    }
   };
   if (parallel && threads > 1) {
 #pragma omp parallel num_threads(threads)
@@ -486,14 +500,11 @@ void Engine::Impl::segmentForces() {
                         T = static_cast<std::size_t>(omp_get_num_threads());
       if (t == 0) gather();
       const std::size_t parts = T > 1 ? T - 1 : 1, part = T > 1 ? t - 1 : 0;
-      if (T == 1 || t > 0)
-        for (std::size_t k = nb * part / parts; k < nb * (part + 1) / parts; ++k)
-          load(k);
+      if (T == 1 || t > 0) loads(nb * part / parts, nb * (part + 1) / parts);
     }
   } else {
     gather();
-    for (std::size_t k = 0; k < nb; ++k)
-      load(k);
+    loads(0, nb);
   }
 }
 
