@@ -210,8 +210,9 @@ Engine::Engine(BodyStore bodies, const MaterialTable& materials, EngineSettings 
   for (const auto& P : m.pl.pairs) {
     const auto a = P.a, bb = P.b;
     const auto sh = m.shift(P);
-    const double dx = m.el.ex[bb] + sh[0] - m.el.ex[a], dy = m.el.ey[bb] + sh[1] - m.el.ey[a],
-                 dz = m.el.ez[bb] + sh[2] - m.el.ez[a];
+    const double dx = m.el.es[bb].x + sh[0] - m.el.es[a].x,
+                 dy = m.el.es[bb].y + sh[1] - m.el.es[a].y,
+                 dz = m.el.es[bb].z + sh[2] - m.el.es[a].z;
     const double ov = m.el.e_r[a] + m.el.e_r[bb] - std::sqrt(dx * dx + dy * dy + dz * dz);
     if (ov > 0)
       m.max_initial_overlap =

@@ -70,20 +70,20 @@ struct Engine::Impl {
 
   // What the pair loop reads of both elements, in one 128-byte record each: position,
   // radius, the body's velocity and spin, and the element's offset from the body's centre
-  // of mass. Two cache lines per element instead of one per field.
+  // of mass. Two cache lines per element instead of one per field. The spare slots hold
+  // the position at the last rebuild (x0, y0, z0), which the element placement of every
+  // step compares with: the same lines it writes, not three more arrays.
   struct alignas(64) ElementState {
     double x, y, z, r;
-    double vx, vy, vz, pad0;
-    double wx, wy, wz, pad1;
-    double ox, oy, oz, pad2;
+    double vx, vy, vz, x0;
+    double wx, wy, wz, y0;
+    double ox, oy, oz, z0;
   };
   // Elements (contact spheres), contiguous per body (neighbour_list.cpp builds them).
   struct Elements {
     std::vector<std::int32_t> e_body, e_member, e_level;
     std::vector<double> e_ox, e_oy, e_oz, e_r;  // body-frame offset, radius
-    std::vector<double> ex, ey, ez;             // world position
-    std::vector<double> ex0, ey0, ez0;          // at the last rebuild
-    std::vector<ElementState> es;
+    std::vector<ElementState> es;               // world position, motion, x0 at the last rebuild
     std::vector<std::uint64_t> e_key;
     std::vector<std::uint64_t> e_key_old_;  // at the last rebuild (history by keys)
     std::vector<std::int32_t> body_e_first, body_e_count;

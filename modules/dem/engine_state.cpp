@@ -59,9 +59,9 @@ EngineState Engine::state() const {
   st.element_key = m.el.e_key;
   st.element_reference.resize(3 * ne);
   for (std::size_t e = 0; e < ne; ++e) {
-    st.element_reference[3 * e] = m.el.ex0[e];
-    st.element_reference[3 * e + 1] = m.el.ey0[e];
-    st.element_reference[3 * e + 2] = m.el.ez0[e];
+    st.element_reference[3 * e] = m.el.es[e].x0;
+    st.element_reference[3 * e + 1] = m.el.es[e].y0;
+    st.element_reference[3 * e + 2] = m.el.es[e].z0;
   }
   st.segment_key.resize(b.bondCount());
   for (std::size_t k = 0; k < b.bondCount(); ++k)
@@ -172,9 +172,9 @@ void Engine::Impl::restoreExact(const EngineState& st) {
   updateElementPositions();
   const std::size_t ne = el.e_body.size();
   for (std::size_t e = 0; e < ne; ++e) {
-    el.ex0[e] = st.element_reference[3 * e];
-    el.ey0[e] = st.element_reference[3 * e + 1];
-    el.ez0[e] = st.element_reference[3 * e + 2];
+    el.es[e].x0 = st.element_reference[3 * e];
+    el.es[e].y0 = st.element_reference[3 * e + 1];
+    el.es[e].z0 = st.element_reference[3 * e + 2];
   }
   const std::size_t np = st.pair_touch.size();
   pl.pairs = pairsOf(st);

@@ -125,8 +125,8 @@ void Engine::Impl::rebuildSegmentPairs() {
   for (std::size_t e = 0; e < ne; ++e) {
     if (el.e_skip[e] || (b.flags[el.e_body[e]] & kBodyRemoved)) continue;
     const double r = el.e_r[e] + half_skin;
-    const double lo[3] = {el.ex[e] - r, el.ey[e] - r, el.ez[e] - r},
-                 hi[3] = {el.ex[e] + r, el.ey[e] + r, el.ez[e] + r};
+    const ElementState& E = el.es[e];
+    const double lo[3] = {E.x - r, E.y - r, E.z - r}, hi[3] = {E.x + r, E.y + r, E.z + r};
     insertBox(lo, hi, static_cast<std::int32_t>(e));
   }
   for (std::size_t k = 0; k < nb; ++k) {

@@ -36,8 +36,7 @@ void Engine::Impl::buildElements() {
     el.body_e_count[i] = static_cast<std::int32_t>(el.e_body.size()) - el.body_e_first[i];
   }
   const std::size_t ne = el.e_body.size();
-  for (auto* v : {&el.ex, &el.ey, &el.ez, &el.ex0, &el.ey0, &el.ez0})
-    v->assign(ne, 0.0);
+  el.es.assign(ne, ElementState{});
   el.e_level.assign(ne, 0);
   // A fibre node with bonds meets particles through its segments (Eqs. 10-11); it
   // stays an element for the walls only.
@@ -53,8 +52,8 @@ bool Engine::Impl::updateElementPositions() {
   const std::size_t ne = el.e_body.size();
   const double *px = b.px.data(), *py = b.py.data(), *pz = b.pz.data();
   el.es.resize(ne);
-  // Whether an element has moved more than half the skin since the last rebuild (ex0 is
-  // sized with the elements; before the first rebuild it is zero and rebuild() follows).
+  // Whether an element has moved more than half the skin since the last rebuild (x0 is
+  // made with the elements; before the first rebuild it is zero and rebuild() follows).
   const double limit = 0.25 * skin * skin;
   auto one = [&](std::size_t e) {
     const std::int32_t i = el.e_body[e];
@@ -64,13 +63,12 @@ bool Engine::Impl::updateElementPositions() {
       const double o[3] = {el.e_ox[e], el.e_oy[e], el.e_oz[e]};
       toWorld(q, o, w);
     }
-    el.ex[e] = px[i] + w[0], el.ey[e] = py[i] + w[1], el.ez[e] = pz[i] + w[2];
     ElementState& st = el.es[e];
-    st.x = el.ex[e], st.y = el.ey[e], st.z = el.ez[e], st.r = el.e_r[e];
+    st.x = px[i] + w[0], st.y = py[i] + w[1], st.z = pz[i] + w[2], st.r = el.e_r[e];
     st.vx = b.vx[i], st.vy = b.vy[i], st.vz = b.vz[i];
     st.wx = b.wx[i], st.wy = b.wy[i], st.wz = b.wz[i];
     st.ox = w[0], st.oy = w[1], st.oz = w[2];
-    const double dx = st.x - el.ex0[e], dy = st.y - el.ey0[e], dz = st.z - el.ez0[e];
+    const double dx = st.x - st.x0, dy = st.y - st.y0, dz = st.z - st.z0;
     return dx * dx + dy * dy + dz * dz > limit;
   };
   int over = 0;
@@ -208,7 +206,7 @@ void Engine::Impl::rebuildLists() {
   for (std::size_t e = 0; e < ne; ++e) {
     double* w[3] = {&grid.wx_[e], &grid.wy_[e], &grid.wz_[e]};
     int* im[3] = {&grid.nx_[e], &grid.ny_[e], &grid.nz_[e]};
-    const double p[3] = {el.ex[e], el.ey[e], el.ez[e]};
+    const double p[3] = {el.es[e].x, el.es[e].y, el.es[e].z};
     for (int k = 0; k < 3; ++k) {
       if (s.periodic[k]) {
         *w[k] = wrap(p[k], k, *im[k]);
@@ -358,7 +356,8 @@ void Engine::Impl::rebuildLists() {
   rebuildSegmentPairs();  // before the old keys are dropped
   el.e_key_old_ = el.e_key;
   indexPairs();
-  el.ex0 = el.ex, el.ey0 = el.ey, el.ez0 = el.ez;
+  for (ElementState& st : el.es)
+    st.x0 = st.x, st.y0 = st.y, st.z0 = st.z;
   wl.wall_near_valid = false;  // elements moved (and may be re-sorted)
 }
 

@@ -102,15 +102,16 @@ BedProduct Engine::snapshot() const {
     if (!P.touch) continue;
     const auto a = P.a, bb = P.b;
     const auto sh = m.shift(P);
-    const double dx = m.el.ex[bb] + sh[0] - m.el.ex[a], dy = m.el.ey[bb] + sh[1] - m.el.ey[a],
-                 dz = m.el.ez[bb] + sh[2] - m.el.ez[a];
+    const double dx = m.el.es[bb].x + sh[0] - m.el.es[a].x,
+                 dy = m.el.es[bb].y + sh[1] - m.el.es[a].y,
+                 dz = m.el.es[bb].z + sh[2] - m.el.es[a].z;
     const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
     const double n[3] = {dx / d, dy / d, dz / d};
     const double ca = m.el.e_r[a] - 0.5 * (m.el.e_r[a] + m.el.e_r[bb] - d);
     bed.contacts.body_a.push_back(m.el.e_body[a]);
     bed.contacts.body_b.push_back(m.el.e_body[bb]);
     bed.contacts.point.push_back(
-        {m.el.ex[a] + n[0] * ca, m.el.ey[a] + n[1] * ca, m.el.ez[a] + n[2] * ca});
+        {m.el.es[a].x + n[0] * ca, m.el.es[a].y + n[1] * ca, m.el.es[a].z + n[2] * ca});
     // The tangential part is orthogonal to n, so the normal part is (F.n) n.
     const double* f = m.pl.pair_f[p].data();
     const double fn = f[0] * n[0] + f[1] * n[1] + f[2] * n[2];

@@ -20,7 +20,7 @@ inline void Engine::Impl::elementWallForce(std::size_t e, std::size_t w, double 
                                            double st[3]) {
   const std::size_t nw = wl.walls.size();
   const std::int32_t i = el.e_body[e];
-  const double p[3] = {el.ex[e], el.ey[e], el.ez[e]};
+  const double p[3] = {el.es[e].x, el.es[e].y, el.es[e].z};
   const std::size_t k = e * nw + w;
   const WallState& W = wl.walls[w];
   WallContact c;
@@ -94,7 +94,7 @@ void Engine::Impl::refreshWallNear() {
   }
   wl.e_wall_near.assign(ne, 0);
   forEach(ne, [&](std::size_t e) {
-    const double p[3] = {el.ex[e], el.ey[e], el.ez[e]};
+    const double p[3] = {el.es[e].x, el.es[e].y, el.es[e].z};
     std::uint64_t bits = always;
     WallContact c;
     for (std::size_t w = 0; w < nw && w < 64; ++w)
