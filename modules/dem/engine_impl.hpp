@@ -457,10 +457,6 @@ struct Engine::Impl {
   // ---- fibres.cpp: bonds (Eqs. 9, 12) and segment contacts through virtual spheres (Eqs. 10-11)
   void setupBonds();
   void rebuildSegmentPairs();
-  bool contactPair(const double ca[3], double ra, const double va[3], const double wa[3],
-                   const double oa[3], double ma, std::int32_t mat_a, const double cb[3], double rb,
-                   const double vb[3], const double wb[3], double mb, std::int32_t mat_b,
-                   double u[3], SegResult& R) const;
   void segmentForces();
   void bondForces();
 

@@ -229,14 +229,7 @@ void Engine::Impl::rebuildSegmentPairs() {
 }
 
 // Whether spheres at ca and cb with radii summing to `reach` miss each other (or sit at
-// the same point), exactly as contactPair decides it.
-inline bool apart(const double ca[3], const double cb[3], double reach) {
-  const double dv[3] = {cb[0] - ca[0], cb[1] - ca[1], cb[2] - ca[2]};
-  const double d2 = dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2];
-  return d2 >= reach * reach || d2 <= 0.0;
-}
-
-// apart(), as a bit to combine without a branch.
+// the same point), as a bit to combine without a branch.
 inline bool apartBits(const double ca[3], const double cb[3], double reach) {
   const double dv[3] = {cb[0] - ca[0], cb[1] - ca[1], cb[2] - ca[2]};
   const double d2 = dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2];
@@ -258,44 +251,6 @@ inline void clearIf(bool clear, Pair& P) {
   P.touch = static_cast<std::uint8_t>(P.touch & static_cast<std::uint8_t>(keep));
 }
 
-// Hertz-Mindlin-DMT between two spheres given by centre offsets from a common origin;
-// fills R (without touch bookkeeping). Returns false if apart.
-inline bool Engine::Impl::contactPair(const double ca[3], double ra, const double va[3],
-                                      const double wa[3], const double oa[3], double ma,
-                                      std::int32_t mat_a, const double cb[3], double rb,
-                                      const double vb[3], const double wb[3], double mb,
-                                      std::int32_t mat_b, double u[3], SegResult& R) const {
-  const double dv[3] = {cb[0] - ca[0], cb[1] - ca[1], cb[2] - ca[2]};
-  const double d2 = dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2];
-  const double reach = ra + rb;
-  if (d2 >= reach * reach || d2 <= 0.0) return false;
-  const double dist = std::sqrt(d2);
-  const double n[3] = {dv[0] / dist, dv[1] / dist, dv[2] / dist};
-  const double overlap = reach - dist;
-  const double la = ra - 0.5 * overlap, lb = rb - 0.5 * overlap;
-  // Arms: a's from its body's centre (oa = offset of the sphere centre), b's from the
-  // virtual sphere's centre.
-  const double arm_a[3] = {oa[0] + n[0] * la, oa[1] + n[1] * la, oa[2] + n[2] * la};
-  const double arm_b[3] = {-n[0] * lb, -n[1] * lb, -n[2] * lb};
-  double vpa[3], vpb[3];
-  pointVelocity(va, wa, arm_a, vpa);
-  pointVelocity(vb, wb, arm_b, vpb);
-  const double vrel[3] = {vpb[0] - vpa[0], vpb[1] - vpa[1], vpb[2] - vpa[2]};
-  const double r_eff = ra * rb / (ra + rb), m_eff = ma * mb / (ma + mb);
-  const ContactForce f =
-      hertzMindlinForce(n, overlap, vrel, r_eff, m_eff, mats.pair(mat_a, mat_b), dt, s.cohesion, u);
-  for (int c = 0; c < 3; ++c)
-    R.f[c] = f.f[c];
-  momentOf(arm_a, f.f, R.ta);
-  reactionMomentOf(arm_b, f.f, R.tb);
-  const MaterialPair& mp = mats.pair(mat_a, mat_b);
-  if (mp.rolling_friction > 0.0)
-    addRollingTorque(mp.rolling_friction, r_eff, f.elastic, n, wa, wb, R.ta, R.tb);
-  for (int c = 0; c < 3; ++c)
-    R.point[c] = ca[c] + n[c] * la, R.n[c] = n[c];
-  return true;
-}
-
 void Engine::Impl::updateSegmentGeometry() {
   const std::size_t nb = b.bondCount();
   fib.sg.resize(nb);
@@ -311,10 +266,11 @@ void Engine::Impl::segmentForces() {
   const std::size_t nes = fib.es_pairs.size(), nss = fib.ss_pairs.size();
   // Element-segment pairs, in chunks of 32: a distance pass that lists the touching ones
   // without a branch on touching, then their contact law four at a time
-  // (hertz_mindlin_batch.hpp, as the pair loop), each lane with contactPair's bits: the
-  // element is side a (arm from its body's centre), the virtual sphere side b, whose arm
-  // starts at its own centre (an offset of -0.0, so that -0.0 - x is -x bit for bit, as
-  // contactPair's -n lb).
+  // (hertz_mindlin_batch.hpp, as the pair loop), in the variant that takes the normal as
+  // d / |d| (the bits the fibre contacts have had since they were written one at a time:
+  // dem_contact_batch_test.cpp's reference). The element is side a (arm from its body's
+  // centre), the virtual sphere side b, whose arm starts at its own centre (an offset of
+  // -0.0, so that -0.0 - x is -x bit for bit, the one-at-a-time code's -n lb).
   constexpr std::size_t kChunk = 32;
   constexpr int L = ContactBatch::kLanes;
   forEachBlock(nes, kChunk, [&](std::size_t c0, std::size_t c1) {
@@ -400,44 +356,81 @@ void Engine::Impl::segmentForces() {
       }
     }
   });
-  forEach(nss, [&](std::size_t p) {
-    if (p + kAhead < nss) {
-      const SegPair& Q = fib.ss_pairs[p + kAhead];
-      __builtin_prefetch(&fib.sg[Q.a]);
-      __builtin_prefetch(&fib.sg[Q.s]);
+  // Segment-segment pairs the same way: a distance pass per chunk of 32 that lists the
+  // touching ones, then their contact law through the batch's fibre variant (side a's arm
+  // from its virtual sphere's centre, an offset of +0.0, the one-at-a-time code's zero;
+  // side b's of -0.0, as above). Until 2026-12-17 these went one at a time.
+  forEachBlock(nss, kChunk, [&](std::size_t c0, std::size_t c1) {
+    std::uint32_t hit[kChunk];
+    double hs[kChunk], ht[kChunk], hca[kChunk][3], hcb[kChunk][3];
+    std::size_t m = 0;
+    for (std::size_t p = c0; p < c1; ++p) {
+      if (p + kAhead < nss) {
+        const SegPair& Q = fib.ss_pairs[p + kAhead];
+        __builtin_prefetch(&fib.sg[Q.a]);
+        __builtin_prefetch(&fib.sg[Q.s]);
+      }
+      SegPair& P = fib.ss_pairs[p];
+      fib.ss_res[p].touch = 0;
+      const SegGeom &G1 = fib.sg[static_cast<std::size_t>(P.a)],
+                    &G2 = fib.sg[static_cast<std::size_t>(P.s)];
+      double A1[3], d1[3], off[3], d2[3];
+      const SegmentClosest c = segmentsClosest(G1, G2, A1, d1, off, d2);
+      hit[m] = static_cast<std::uint32_t>(p - c0);
+      hs[m] = c.s, ht[m] = c.t;
+      for (int k = 0; k < 3; ++k) {
+        hca[m][k] = A1[k] + c.s * d1[k];
+        hcb[m][k] = A1[k] + off[k] + c.t * d2[k];
+      }
+      const bool none = ((G1.index > 0) & (c.s <= 0.0)) | ((G2.index > 0) & (c.t <= 0.0)) |
+                        apartBits(hca[m], hcb[m], G1.r + G2.r);
+      m += none ? 0 : 1;
+      clearIf(none, P);
     }
-    SegPair& P = fib.ss_pairs[p];
-    SegResult& R = fib.ss_res[p];
-    R.touch = 0;
-    const std::size_t k1 = static_cast<std::size_t>(P.a), k2 = static_cast<std::size_t>(P.s);
-    const SegGeom &G1 = fib.sg[k1], &G2 = fib.sg[k2];
-    double A1[3], d1[3], off[3], d2[3];
-    const SegmentClosest c = segmentsClosest(G1, G2, A1, d1, off, d2);
-    bool touch = false;
-    const double ca[3] = {A1[0] + c.s * d1[0], A1[1] + c.s * d1[1], A1[2] + c.s * d1[2]};
-    const double cb[3] = {A1[0] + off[0] + c.t * d2[0], A1[1] + off[1] + c.t * d2[1],
-                          A1[2] + off[2] + c.t * d2[2]};
-    if (!(G1.index > 0 && c.s <= 0.0) && !(G2.index > 0 && c.t <= 0.0) &&
-        !apart(ca, cb, G1.r + G2.r)) {
-      double va[3], wa[3], vb[3], wb[3];
-      virtualMotion(k1, c.s, va, wa);
-      virtualMotion(k2, c.t, vb, wb);
-      const double zero[3] = {0, 0, 0};
-      double u[3] = {P.ux, P.uy, P.uz};
-      if (!P.touch) u[0] = u[1] = u[2] = 0.0;
-      touch = contactPair(ca, G1.r, va, wa, zero, virtualMass(k1, c.s), G1.mat, cb, G2.r, vb, wb,
-                          virtualMass(k2, c.t), G2.mat, u, R);
-      if (touch) P.ux = u[0], P.uy = u[1], P.uz = u[2];
+    ContactBatch cb;
+    for (std::size_t g = 0; g < m; g += L) {
+      const int lanes = static_cast<int>(std::min<std::size_t>(L, m - g));
+      for (int k = 0; k < L; ++k) {
+        const std::size_t j = g + static_cast<std::size_t>(k < lanes ? k : 0);
+        const SegPair& P = fib.ss_pairs[c0 + hit[j]];
+        const std::size_t k1 = static_cast<std::size_t>(P.a), k2 = static_cast<std::size_t>(P.s);
+        const SegGeom &G1 = fib.sg[k1], &G2 = fib.sg[k2];
+        const double dv[3] = {hcb[j][0] - hca[j][0], hcb[j][1] - hca[j][1], hcb[j][2] - hca[j][2]};
+        cb.dx[k] = dv[0], cb.dy[k] = dv[1], cb.dz[k] = dv[2];
+        cb.d2[k] = dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2];
+        cb.ra[k] = G1.r, cb.rb[k] = G2.r;
+        cb.oax[k] = cb.oay[k] = cb.oaz[k] = 0.0;
+        cb.obx[k] = cb.oby[k] = cb.obz[k] = -0.0;
+        double va[3], wa[3], vb[3], wb[3];
+        virtualMotion(k1, hs[j], va, wa);
+        virtualMotion(k2, ht[j], vb, wb);
+        cb.vax[k] = va[0], cb.vay[k] = va[1], cb.vaz[k] = va[2];
+        cb.wax[k] = wa[0], cb.way[k] = wa[1], cb.waz[k] = wa[2];
+        cb.vbx[k] = vb[0], cb.vby[k] = vb[1], cb.vbz[k] = vb[2];
+        cb.wbx[k] = wb[0], cb.wby[k] = wb[1], cb.wbz[k] = wb[2];
+        const double ma = virtualMass(k1, hs[j]), mb = virtualMass(k2, ht[j]);
+        cb.r_eff[k] = G1.r * G2.r / (G1.r + G2.r), cb.m_eff[k] = ma * mb / (ma + mb);
+        cb.setMaterial(k, mats.pair(G1.mat, G2.mat));
+        cb.setHistory(k, P.touch != 0, P.ux, P.uy, P.uz);
+      }
+      hertzMindlinBatch<true>(cb, dt, s.cohesion);
+      for (int k = 0; k < lanes; ++k) {
+        const std::size_t j = g + static_cast<std::size_t>(k);
+        const std::size_t p = c0 + hit[j];
+        SegPair& P = fib.ss_pairs[p];
+        SegResult& R = fib.ss_res[p];
+        P.ux = cb.ux[k], P.uy = cb.uy[k], P.uz = cb.uz[k];
+        P.touch = 1;
+        R.f[0] = cb.fx[k], R.f[1] = cb.fy[k], R.f[2] = cb.fz[k];
+        R.ta[0] = cb.tax[k], R.ta[1] = cb.tay[k], R.ta[2] = cb.taz[k];
+        R.tb[0] = cb.tbx[k], R.tb[1] = cb.tby[k], R.tb[2] = cb.tbz[k];
+        const double n[3] = {cb.nx[k], cb.ny[k], cb.nz[k]};
+        for (int c = 0; c < 3; ++c)
+          R.point[c] = hca[j][c] + n[c] * cb.la[k], R.n[c] = n[c];
+        R.touch = 1;
+        R.xa = hs[j], R.xb = ht[j];
+      }
     }
-    if (!touch) {
-      P.touch = 0;
-      P.ux = P.uy = P.uz = 0.0;
-      return;
-    }
-    P.touch = 1;
-    R.touch = 1;
-    R.xa = c.s;
-    R.xb = c.t;
   });
   // Gather in pair order, on one thread: the same sums for any thread count.
   auto toNodes = [&](std::size_t k, double xi, double sign, const double f[3], const double t[3]) {

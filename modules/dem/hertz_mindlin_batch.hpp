@@ -61,7 +61,7 @@ using lanes::Vec;
 
 /// Fills the outputs of every lane of `c` (all kLanes of them: pad unused lanes with a
 /// copy of a used one). `cohesion`: DMT on (hertzMindlinForce's flag); `dt` the step.
-/// kDivide: the normal as d / |d| (the fibre contacts' contactPair) instead of d times
+/// kDivide: the normal as d / |d| (the fibre contacts' arithmetic) instead of d times
 /// 1 / |d| (the pair loop); the two differ in the last bit.
 template <bool kDivide = false>
 inline void hertzMindlinBatch(ContactBatch& c, double dt, bool cohesion) {

@@ -32,7 +32,8 @@ struct Out {
 
 // One contact as the pair loop computed it before the batch: the same geometry, then
 // pointVelocity, hertzMindlinForce, momentOf and addRollingTorque. `fibre`: as the fibre
-// contacts' contactPair does it instead, the normal d / |d| and side b's arm -n lb from
+// contacts do it instead (they did it one at a time until 2026-12-17, in a function of
+// this arithmetic), the normal d / |d| and side b's arm -n lb from
 // the virtual sphere's centre.
 Out reference(const Contact& c, double dt, bool cohesion, bool fibre = false) {
   const double d2 = c.d[0] * c.d[0] + c.d[1] * c.d[1] + c.d[2] * c.d[2];
