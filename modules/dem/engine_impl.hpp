@@ -458,6 +458,8 @@ struct Engine::Impl {
   void setupBonds();
   void rebuildSegmentPairs();
   void segmentForces();
+  template <class Batch>
+  static void storeLane(const Batch& cb, int k, const double ca[3], SegPair& P, SegResult& R);
   void bondForces();
 
   // ---- integrator.cpp: velocity Verlet, clumps by their angular momentum

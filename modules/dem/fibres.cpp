@@ -251,6 +251,21 @@ inline void clearIf(bool clear, Pair& P) {
   P.touch = static_cast<std::uint8_t>(P.touch & static_cast<std::uint8_t>(keep));
 }
 
+// Lane k of a segment contact batch into its pair (the new history, touching) and its
+// result (force, torques, contact point from side a's sphere centre ca, and normal).
+template <class Batch>
+void Engine::Impl::storeLane(const Batch& cb, int k, const double ca[3], SegPair& P, SegResult& R) {
+  P.ux = cb.ux[k], P.uy = cb.uy[k], P.uz = cb.uz[k];
+  P.touch = 1;
+  R.f[0] = cb.fx[k], R.f[1] = cb.fy[k], R.f[2] = cb.fz[k];
+  R.ta[0] = cb.tax[k], R.ta[1] = cb.tay[k], R.ta[2] = cb.taz[k];
+  R.tb[0] = cb.tbx[k], R.tb[1] = cb.tby[k], R.tb[2] = cb.tbz[k];
+  const double n[3] = {cb.nx[k], cb.ny[k], cb.nz[k]};
+  for (int c = 0; c < 3; ++c)
+    R.point[c] = ca[c] + n[c] * cb.la[k], R.n[c] = n[c];
+  R.touch = 1;
+}
+
 void Engine::Impl::updateSegmentGeometry() {
   const std::size_t nb = b.bondCount();
   fib.sg.resize(nb);
@@ -341,18 +356,8 @@ void Engine::Impl::segmentForces() {
       for (int k = 0; k < lanes; ++k) {
         const std::size_t j = g + static_cast<std::size_t>(k);
         const std::size_t p = c0 + hit[j];
-        SegPair& P = fib.es_pairs[p];
-        SegResult& R = fib.es_res[p];
-        P.ux = cb.ux[k], P.uy = cb.uy[k], P.uz = cb.uz[k];
-        P.touch = 1;
-        R.f[0] = cb.fx[k], R.f[1] = cb.fy[k], R.f[2] = cb.fz[k];
-        R.ta[0] = cb.tax[k], R.ta[1] = cb.tay[k], R.ta[2] = cb.taz[k];
-        R.tb[0] = cb.tbx[k], R.tb[1] = cb.tby[k], R.tb[2] = cb.tbz[k];
-        const double n[3] = {cb.nx[k], cb.ny[k], cb.nz[k]};
-        for (int c = 0; c < 3; ++c)
-          R.point[c] = hca[j][c] + n[c] * cb.la[k], R.n[c] = n[c];
-        R.touch = 1;
-        R.xb = hxi[j];
+        storeLane(cb, k, hca[j], fib.es_pairs[p], fib.es_res[p]);
+        fib.es_res[p].xb = hxi[j];
       }
     }
   });
@@ -417,18 +422,8 @@ void Engine::Impl::segmentForces() {
       for (int k = 0; k < lanes; ++k) {
         const std::size_t j = g + static_cast<std::size_t>(k);
         const std::size_t p = c0 + hit[j];
-        SegPair& P = fib.ss_pairs[p];
-        SegResult& R = fib.ss_res[p];
-        P.ux = cb.ux[k], P.uy = cb.uy[k], P.uz = cb.uz[k];
-        P.touch = 1;
-        R.f[0] = cb.fx[k], R.f[1] = cb.fy[k], R.f[2] = cb.fz[k];
-        R.ta[0] = cb.tax[k], R.ta[1] = cb.tay[k], R.ta[2] = cb.taz[k];
-        R.tb[0] = cb.tbx[k], R.tb[1] = cb.tby[k], R.tb[2] = cb.tbz[k];
-        const double n[3] = {cb.nx[k], cb.ny[k], cb.nz[k]};
-        for (int c = 0; c < 3; ++c)
-          R.point[c] = hca[j][c] + n[c] * cb.la[k], R.n[c] = n[c];
-        R.touch = 1;
-        R.xa = hs[j], R.xb = ht[j];
+        storeLane(cb, k, hca[j], fib.ss_pairs[p], fib.ss_res[p]);
+        fib.ss_res[p].xa = hs[j], fib.ss_res[p].xb = ht[j];
       }
     }
   });
