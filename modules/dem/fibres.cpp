@@ -98,6 +98,11 @@ void Engine::Impl::rebuildSegmentPairs() {
   // lowest cell of the two ranges' overlap, so nothing needs de-duplicating.
   const std::size_t nid = ne + nb;
   std::vector<std::array<long long, 6>> range(nid);
+  // Each id's box as centre and half widths: a pair whose boxes miss each other (in the
+  // nearest periodic image) is out of reach, so the scan below drops it before the exact
+  // test. (The boxes hold the radius and half the skin on each side, so every pair
+  // within reach has overlapping boxes; dropping the others leaves the list as it was.)
+  std::vector<std::array<double, 6>> box(nid);
   std::vector<std::pair<std::uint64_t, std::int32_t>> entries;
   auto wrapIndex = [&](long long c, int k) {
     return s.periodic[k] ? ((c % ncell[k]) + ncell[k]) % ncell[k] : c;
@@ -110,6 +115,9 @@ void Engine::Impl::rebuildSegmentPairs() {
   };
   auto insertBox = [&](const double lo[3], const double hi[3], std::int32_t id) {
     auto& r = range[static_cast<std::size_t>(id)];
+    auto& bx = box[static_cast<std::size_t>(id)];
+    for (int k = 0; k < 3; ++k)
+      bx[k] = 0.5 * (lo[k] + hi[k]), bx[3 + k] = 0.5 * (hi[k] - lo[k]);
     for (int k = 0; k < 3; ++k) {
       const double lo0 = s.periodic[k] ? s.periodic_lo[k] : 0.0;
       r[k] = static_cast<long long>(std::floor((lo[k] - lo0) / csize[k]));
@@ -142,6 +150,10 @@ void Engine::Impl::rebuildSegmentPairs() {
     insertBox(lo, hi, static_cast<std::int32_t>(ne + k));
   }
   std::sort(entries.begin(), entries.end());
+  // The boxes in the entries' order: a cell's scan below then reads them in a row.
+  std::vector<std::array<double, 6>> entry_box(entries.size());
+  for (std::size_t j = 0; j < entries.size(); ++j)
+    entry_box[j] = box[static_cast<std::size_t>(entries[j].second)];
   // Is `cell` the lowest cell of the overlap of the ranges of ids x and y?
   auto lowestShared = [&](std::size_t x, std::size_t y, const long long at[3]) {
     const auto& A = range[x];
@@ -156,6 +168,15 @@ void Engine::Impl::rebuildSegmentPairs() {
     }
     return true;
   };
+  auto boxesMeet = [&](const std::array<double, 6>& A, const std::array<double, 6>& B) {
+    for (int k = 0; k < 3; ++k) {
+      double d = A[k] - B[k];
+      if (s.periodic[k]) d -= box_len[k] * std::nearbyint(d / box_len[k]);
+      // A relative margin keeps the test on the safe side of round-off.
+      if (std::abs(d) > (A[3 + k] + B[3 + k]) * (1.0 + 1e-9)) return false;
+    }
+    return true;
+  };
   std::vector<std::pair<std::int32_t, std::int32_t>> es_c, ss_c;
   for (std::size_t r0 = 0; r0 < entries.size();) {
     std::size_t r1 = r0;
@@ -165,22 +186,28 @@ void Engine::Impl::rebuildSegmentPairs() {
     const long long here[3] = {static_cast<long long>((key >> 42) & 0x1FFFFF) - (1LL << 20),
                                static_cast<long long>((key >> 21) & 0x1FFFFF) - (1LL << 20),
                                static_cast<long long>(key & 0x1FFFFF) - (1LL << 20)};
-    for (std::size_t x = r0; x < r1; ++x) {
+    // A cell's entries are sorted by id: its elements, then its segments. Each segment
+    // meets the cell's elements, then the segments after it (the pairs in the order a scan
+    // of the whole cell would give them, without a branch on the kind of each entry).
+    std::size_t rs = r0;
+    while (rs < r1 && static_cast<std::size_t>(entries[rs].second) < ne)
+      ++rs;
+    for (std::size_t x = rs; x < r1; ++x) {
       const auto ix = static_cast<std::size_t>(entries[x].second);
-      if (ix < ne) continue;
       const auto k = static_cast<std::int32_t>(ix - ne);
-      for (std::size_t y = r0; y < r1; ++y) {
+      for (std::size_t y = r0; y < rs; ++y) {
         const auto iy = static_cast<std::size_t>(entries[y].second);
-        if (iy < ne) {
-          if (lowestShared(ix, iy, here)) es_c.emplace_back(static_cast<std::int32_t>(iy), k);
-        } else {
-          const auto k2 = static_cast<std::int32_t>(iy - ne);
-          if (k2 <= k) continue;
-          if (b.bond_fibre[k] == b.bond_fibre[k2] &&
-              std::abs(fib.seg_index[k] - fib.seg_index[k2]) <= 1)
-            continue;  // a fibre's own neighbouring segments share a node
-          if (lowestShared(ix, iy, here)) ss_c.emplace_back(k, k2);
-        }
+        if (boxesMeet(entry_box[x], entry_box[y]) && lowestShared(ix, iy, here))
+          es_c.emplace_back(static_cast<std::int32_t>(iy), k);
+      }
+      for (std::size_t y = x + 1; y < r1; ++y) {
+        const auto iy = static_cast<std::size_t>(entries[y].second);
+        const auto k2 = static_cast<std::int32_t>(iy - ne);
+        if (b.bond_fibre[k] == b.bond_fibre[k2] &&
+            std::abs(fib.seg_index[k] - fib.seg_index[k2]) <= 1)
+          continue;  // a fibre's own neighbouring segments share a node
+        if (boxesMeet(entry_box[x], entry_box[y]) && lowestShared(ix, iy, here))
+          ss_c.emplace_back(k, k2);
       }
     }
     r0 = r1;
