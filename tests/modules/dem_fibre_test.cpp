@@ -7,6 +7,7 @@
 #include <random>
 
 #include "dem/engine.hpp"
+#include "powderbed/segment_closest.hpp"
 
 using namespace powderbed;
 using namespace powderbed::dem;
@@ -463,4 +464,86 @@ TEST(DemFibre, APeriodicBoxTooShortForTheFibresIsRefused) {
     EXPECT_NE(std::string(e.what()).find("too short for the fibres"), std::string::npos)
         << e.what();
   }
+}
+
+// The segment pair search (a hash grid over boxes, one cell per pair) lists every
+// sphere-segment and segment-segment pair within reach (radii plus the skin), in the
+// nearest periodic image, and no other: the count of a brute-force search over all pairs
+// of a random bed in a box periodic along x and y.
+TEST(DemFibre, TheSegmentSearchListsEveryPairWithinReach) {
+  Fibre f;
+  const double L = 600e-6, seg = 40e-6, skin = 2e-6;
+  std::mt19937_64 rng(17);
+  auto uni = [&](double lo, double hi) {
+    return std::uniform_real_distribution<double>(lo, hi)(rng);
+  };
+  BodyStore b;
+  struct Sphere {
+    std::array<double, 3> c;
+    double r;
+  };
+  std::vector<Sphere> spheres;
+  std::vector<std::vector<std::array<double, 3>>> fibres;
+  for (int k = 0; k < 200; ++k) {
+    const Sphere s{{uni(0, L), uni(0, L), uni(30e-6, 150e-6)}, uni(20e-6, 30e-6)};
+    spheres.push_back(s);
+    b.addSphere(s.c, s.r, f.pa12, 1020.0);
+  }
+  for (int k = 0; k < 150; ++k) {
+    double d[3] = {uni(-1, 1), uni(-1, 1), uni(-0.3, 0.3)};
+    const double n = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    for (double& c : d)
+      c /= n;
+    const std::array<double, 3> start{uni(0, L), uni(0, L), uni(30e-6, 150e-6)};
+    f.add(b, start, {d[0], d[1], d[2]}, 5, seg);
+    std::vector<std::array<double, 3>> nodes;
+    for (int j = 0; j <= 5; ++j)
+      nodes.push_back(
+          {start[0] + j * seg * d[0], start[1] + j * seg * d[1], start[2] + j * seg * d[2]});
+    fibres.push_back(nodes);
+  }
+  EngineSettings s = quiet();
+  s.skin = skin;
+  s.periodic = {true, true, false};
+  s.periodic_lo = {0, 0, 0};
+  s.periodic_hi = {L, L, 0};
+  Engine eng(b, f.mats, s);
+  // Brute force: x in the image nearest to the reference point c (per periodic axis).
+  auto nearest = [&](double x, double c) { return x - L * std::nearbyint((x - c) / L); };
+  struct Seg {
+    std::array<double, 3> a, d;
+    int fibre, index;
+  };
+  std::vector<Seg> segs;
+  for (std::size_t q = 0; q < fibres.size(); ++q)
+    for (int j = 0; j < 5; ++j) {
+      const auto &p0 = fibres[q][j], &p1 = fibres[q][j + 1];
+      segs.push_back({p0, {p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]}, static_cast<int>(q), j});
+    }
+  std::size_t es = 0, ss = 0;
+  for (const Sphere& sp : spheres)
+    for (const Seg& g : segs) {
+      std::array<double, 3> x{sp.c[0] - g.a[0], sp.c[1] - g.a[1], sp.c[2] - g.a[2]};
+      x[0] = nearest(x[0], 0.5 * g.d[0]), x[1] = nearest(x[1], 0.5 * g.d[1]);
+      const double t = closestParameterOnSegment({0, 0, 0}, g.d, x);
+      const double q[3] = {x[0] - t * g.d[0], x[1] - t * g.d[1], x[2] - t * g.d[2]};
+      const double reach = sp.r + kR + skin;
+      es += q[0] * q[0] + q[1] * q[1] + q[2] * q[2] < reach * reach ? 1 : 0;
+    }
+  for (std::size_t i = 0; i < segs.size(); ++i)
+    for (std::size_t j = i + 1; j < segs.size(); ++j) {
+      const Seg &g1 = segs[i], &g2 = segs[j];
+      if (g1.fibre == g2.fibre && std::abs(g1.index - g2.index) <= 1) continue;
+      std::array<double, 3> off{g2.a[0] - g1.a[0], g2.a[1] - g1.a[1], g2.a[2] - g1.a[2]};
+      for (int k = 0; k < 2; ++k)
+        off[k] = nearest(off[k], 0.5 * (g1.d[k] - g2.d[k]));
+      const SegmentClosest c = closestPointsOnSegments(
+          {0, 0, 0}, g1.d, off, {off[0] + g2.d[0], off[1] + g2.d[1], off[2] + g2.d[2]});
+      const double reach = 2 * kR + skin;
+      ss += c.distance_squared < reach * reach ? 1 : 0;
+    }
+  ASSERT_GT(es, 100u);  // a bed dense enough to mean something
+  ASSERT_GT(ss, 20u);
+  EXPECT_EQ(eng.stats().segment_pairs, es + ss)
+      << es << " sphere-segment, " << ss << " segment-segment";
 }
