@@ -160,8 +160,8 @@ void Engine::Impl::addWallForces() {
   const std::size_t nw = wl.walls.size();
   // The bodies near a wall are a few hundred scattered over the body arrays, and each
   // reads a dozen of them: perf put most of this loop's time on those loads. The next
-  // bodies' lines are asked for four bodies ahead (the walls' share of a --figure7 step
-  // went from 9.2 % to 7.5 %).
+  // bodies' lines are asked for four bodies ahead (the walls' share of a --figure7 step:
+  // 9.2 % -> 7.5 % and 7.7 % -> 7.2 % in two sets of alternating rounds).
   const std::size_t nq = wl.wn_bodies.size();
   forEach(nq, [&](std::size_t q) {
     if (q + 4 < nq) {
