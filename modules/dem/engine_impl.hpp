@@ -230,6 +230,9 @@ struct Engine::Impl {
     std::vector<BondState> bond_st;
     std::vector<BondLoad> bond_load;
     std::vector<std::int32_t> seg_index;  // position of the bond in its fibre
+    // Each fibre's bonds are in a row and join only that fibre's nodes (setupBonds()):
+    // bondForces() may then add the loads of different fibres on different threads.
+    bool own_nodes = false;
     std::vector<SegPair> es_pairs, ss_pairs;
     std::vector<SegResult> es_res, ss_res;
     std::vector<SegGeom> sg;

@@ -18,6 +18,12 @@ void Engine::Impl::setupBonds() {
   for (std::size_t f = 0; f < b.fibreCount(); ++f)
     for (int k = 0; k < b.fibre_bond_count[f]; ++k)
       fib.seg_index[static_cast<std::size_t>(b.fibre_first_bond[f] + k)] = k;
+  fib.own_nodes = true;
+  for (std::size_t k = 0; k < nb; ++k) {
+    const std::int32_t f = b.bond_fibre[k];
+    fib.own_nodes = fib.own_nodes && b.fibre[b.bond_a[k]] == f && b.fibre[b.bond_b[k]] == f &&
+                    (k == 0 || b.bond_fibre[k - 1] <= f);
+  }
   for (std::size_t k = 0; k < nb; ++k) {
     const int i = b.bond_a[k], j = b.bond_b[k];
     const Material& mat = mats[b.material[i]];
@@ -509,13 +515,19 @@ void Engine::Impl::segmentForces() {
     }
   };
   if (parallel && threads > 1) {
+    // The other threads start on the loads at once; the first joins them when its gather
+    // is done. In blocks handed out as the threads come for them: the gather's share of
+    // the work differs from bed to bed (on the loose composite cloud it is a quarter of
+    // the loads', and the worker with all the loads held the first thread idle for 40 %
+    // of the step).
+    constexpr std::size_t kLoadBlock = 128;
+    const std::size_t blocks = (nb + kLoadBlock - 1) / kLoadBlock;
 #pragma omp parallel num_threads(threads)
     {
-      const std::size_t t = static_cast<std::size_t>(omp_get_thread_num()),
-                        T = static_cast<std::size_t>(omp_get_num_threads());
-      if (t == 0) gather();
-      const std::size_t parts = T > 1 ? T - 1 : 1, part = T > 1 ? t - 1 : 0;
-      if (T == 1 || t > 0) loads(nb * part / parts, nb * (part + 1) / parts);
+      if (omp_get_thread_num() == 0) gather();
+#pragma omp for schedule(dynamic, 1) nowait
+      for (std::size_t q = 0; q < blocks; ++q)
+        loads(q * kLoadBlock, std::min(nb, (q + 1) * kLoadBlock));
     }
   } else {
     gather();
@@ -526,14 +538,32 @@ void Engine::Impl::segmentForces() {
 void Engine::Impl::bondForces() {
   // The loads, computed beside the segment gather (segmentForces()), added in bond order.
   const std::size_t nb = b.bondCount();
-  for (std::size_t k = 0; k < nb; ++k) {
-    const int i = b.bond_a[k], j = b.bond_b[k];
-    const BondLoad& L = fib.bond_load[k];
-    acc[i].fx += L.f[0], acc[i].fy += L.f[1], acc[i].fz += L.f[2];
-    acc[j].fx -= L.f[0], acc[j].fy -= L.f[1], acc[j].fz -= L.f[2];
-    acc[i].tx += L.ta[0], acc[i].ty += L.ta[1], acc[i].tz += L.ta[2];
-    acc[j].tx += L.tb[0], acc[j].ty += L.tb[1], acc[j].tz += L.tb[2];
+  auto add = [&](std::size_t k0, std::size_t k1) {
+    for (std::size_t k = k0; k < k1; ++k) {
+      const int i = b.bond_a[k], j = b.bond_b[k];
+      const BondLoad& L = fib.bond_load[k];
+      acc[i].fx += L.f[0], acc[i].fy += L.f[1], acc[i].fz += L.f[2];
+      acc[j].fx -= L.f[0], acc[j].fy -= L.f[1], acc[j].fz -= L.f[2];
+      acc[i].tx += L.ta[0], acc[i].ty += L.ta[1], acc[i].tz += L.ta[2];
+      acc[j].tx += L.tb[0], acc[j].ty += L.tb[1], acc[j].tz += L.tb[2];
+    }
+  };
+  if (!(parallel && threads > 1 && fib.own_nodes)) {
+    add(0, nb);
+    return;
   }
+  // Where fibres own their nodes, a run of whole fibres touches no node of another run:
+  // each thread adds one run, every node still in bond order (the same bits).
+  const int T = threads;
+  auto cut = [&](int t) {
+    std::size_t k = nb * static_cast<std::size_t>(t) / static_cast<std::size_t>(T);
+    while (k > 0 && k < nb && b.bond_fibre[k] == b.bond_fibre[k - 1])
+      ++k;
+    return k;
+  };
+#pragma omp parallel for schedule(static, 1) num_threads(T)
+  for (int t = 0; t < T; ++t)
+    add(cut(t), cut(t + 1));
 }
 
 }  // namespace powderbed::dem
