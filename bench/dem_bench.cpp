@@ -202,6 +202,33 @@ void runMixed(int levels, long long steps) {
   std::fflush(stdout);
 }
 
+// A fingerprint of an end state (positions and velocities, bit for bit), to show that a
+// change kept the bits.
+std::uint64_t fingerprint(const BodyStore& b) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (const auto* arr : {&b.px, &b.py, &b.pz, &b.vx, &b.vy, &b.vz})
+    for (double x : *arr) {
+      std::uint64_t u;
+      std::memcpy(&u, &x, sizeof u);
+      h = (h ^ u) * 1099511628211ULL;
+    }
+  return h;
+}
+
+// Where a run's time went, per step (what scales and what does not): the phases' time
+// since `from` (the engine's totals at the start of the timed steps).
+void printPhases(const char* name, int threads, const dem::Engine::Stats::Phases& to,
+                 const dem::Engine::Stats::Phases& from, long long steps) {
+  const double per = 1e3 / static_cast<double>(steps);
+  auto ms = [&](double dem::Engine::Stats::Phases::*m) { return (to.*m - from.*m) * per; };
+  using P = dem::Engine::Stats::Phases;
+  std::printf(
+      "%s phases threads=%d ms_per_step: kick_drift=%.3f move_walls=%.3f positions=%.3f "
+      "rebuild=%.3f pairs=%.3f segments=%.3f bonds=%.3f walls=%.3f kick=%.3f check=%.3f\n",
+      name, threads, ms(&P::kick_drift), ms(&P::move_walls), ms(&P::positions), ms(&P::rebuild),
+      ms(&P::pairs), ms(&P::segments), ms(&P::bonds), ms(&P::walls), ms(&P::kick), ms(&P::check));
+}
+
 // 5,000 PA12 clumps (default size table and shapes) and 5,000 fibres (8 um x 80-120 um)
 // from the powder generator as a loose cloud over a plate, periodic in x and y; timed
 // while they fall and collide, on 1 and 2 threads.
@@ -210,39 +237,54 @@ void runComposite(long long steps) {
   initialize(reg);
   const std::string dir = "/tmp/powderbed-bench-composite";
   std::filesystem::create_directories(dir);
-  const std::string file = dir + "/gen.yaml";
-  {
-    std::ofstream f(file);
-    f << "nodes:\n  gen:\n    module: powder_generator\n    params:\n"
-         "      polymer_count: 5000\n      fibre_count: 5000\n      solid_fraction: 35 %\n"
-         "      region_x: [0 um, 1500 um]\n      region_y: [0 um, 650 um]\n"
-         "      region_z_min: 5 um\n";
-  }
-  const PipelineSpec spec = parsePipeline(loadConfigFile(file), file);
-  const ModuleInfo* info = reg.find("powder_generator");
-  std::vector<Diagnostic> errors;
-  const Params p =
-      resolveParams(info->params, &spec.nodes[0].params, {}, "gen", spec.nodes[0].mark, errors);
-  if (!errors.empty()) {
-    std::fprintf(stderr, "%s\n", errors[0].str().c_str());
-    std::exit(2);
-  }
-  Logger log;
-  log.setStderrLevel(LogLevel::kWarn);
-  MetricsSink sink;
+  const std::string text =
+      "nodes:\n  gen:\n    module: powder_generator\n    params:\n"
+      "      polymer_count: 5000\n      fibre_count: 5000\n      solid_fraction: 35 %\n"
+      "      region_x: [0 um, 1500 um]\n      region_y: [0 um, 650 um]\n"
+      "      region_z_min: 5 um\n";
+  // The cloud is kept beside the config, keyed by its text (the generator's run is 47 s
+  // here, five times the timed steps); delete the folder after changing the generator.
+  std::uint64_t key = 1469598103934665603ULL;
+  for (unsigned char ch : text)
+    key = (key ^ ch) * 1099511628211ULL;
+  char name[64];
+  std::snprintf(name, sizeof name, "/cloud_%016llx.h5", static_cast<unsigned long long>(key));
+  const std::string cache = dir + name;
   MaterialTable mats;
-  RunContext::Shared shared;
-  shared.run_dir = dir;
-  shared.logger = &log;
-  shared.metrics = &sink;
-  shared.materials = &mats;
-  RunContext ctx(shared, "gen", dir + "/gen", {}, -1);
-  PortData io;
-  const auto g0 = std::chrono::steady_clock::now();
-  info->make(p)->run(ctx, io);
-  const double gen_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - g0).count();
-  BodyStore bodies =
-      std::dynamic_pointer_cast<const ParticlesProduct>(io.outputs()["particles"])->bodies;
+  BodyStore bodies;
+  double gen_s = 0.0;
+  if (std::filesystem::is_regular_file(cache)) {
+    bodies = readBedFile(cache, mats).bodies;
+  } else {
+    const std::string file = dir + "/gen.yaml";
+    std::ofstream(file) << text;
+    const PipelineSpec spec = parsePipeline(loadConfigFile(file), file);
+    const ModuleInfo* info = reg.find("powder_generator");
+    std::vector<Diagnostic> errors;
+    const Params p =
+        resolveParams(info->params, &spec.nodes[0].params, {}, "gen", spec.nodes[0].mark, errors);
+    if (!errors.empty()) {
+      std::fprintf(stderr, "%s\n", errors[0].str().c_str());
+      std::exit(2);
+    }
+    Logger log;
+    log.setStderrLevel(LogLevel::kWarn);
+    MetricsSink sink;
+    RunContext::Shared shared;
+    shared.run_dir = dir;
+    shared.logger = &log;
+    shared.metrics = &sink;
+    shared.materials = &mats;
+    RunContext ctx(shared, "gen", dir + "/gen", {}, -1);
+    PortData io;
+    const auto g0 = std::chrono::steady_clock::now();
+    info->make(p)->run(ctx, io);
+    gen_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - g0).count();
+    bodies = std::dynamic_pointer_cast<const ParticlesProduct>(io.outputs()["particles"])->bodies;
+    BedProduct cloud;
+    cloud.bodies = bodies;
+    writeBedFile(cloud, mats, cache);
+  }
   // Random velocities of 0.2 m/s: the cloud is dense (0.35), so collisions start at once.
   std::mt19937_64 rng(5);
   std::normal_distribution<double> g(0.0, 1.0);
@@ -261,8 +303,10 @@ void runComposite(long long steps) {
     elements += bodies.kind[i] == BodyKind::kSphere;
   std::printf(
       "composite bodies=%zu clumps+spheres=%zu fibres=%zu contact_elements=%zu "
-      "generation_s=%.1f\n",
-      bodies.size(), bodies.size() - 2 * bodies.fibreCount(), bodies.fibreCount(), elements, gen_s);
+      "generation_s=%.1f%s\n",
+      bodies.size(), bodies.size() - 2 * bodies.fibreCount(), bodies.fibreCount(), elements, gen_s,
+      gen_s == 0.0 ? " (the cloud from the cache)" : "");
+  std::uint64_t first = 0;
   for (int threads : {1, 2}) {
     dem::EngineSettings s;
     s.threads = threads;
@@ -273,6 +317,7 @@ void runComposite(long long steps) {
     plate.material = mats.find("steel_316L");
     dem::Engine eng(bodies, mats, s, {plate});
     eng.step(200);  // warm up, first rebuilds
+    const auto warm = eng.stats().phases;
     double wall = 0.0;
     {
       CoreBurner burner;
@@ -282,15 +327,21 @@ void runComposite(long long steps) {
     }
     const auto st = eng.stats();
     const auto team = eng.teamReport();
+    printPhases("composite", threads, st.phases, warm, steps);
+    const std::uint64_t state = fingerprint(eng.bodies());
+    if (threads == 1) first = state;
     std::printf(
         "composite threads=%d steps=%lld dt=%.3g wall_s=%.3f element_steps_per_s=%.3g "
         "body_steps_per_s=%.3g contacts=%zu segment_pairs=%zu verlet_pairs=%zu "
-        "rebuilds=%lld rebuild_ms_each=%.1f threads_at_end=%d contended_windows=%lld/%lld%s%s%s\n",
+        "rebuilds=%lld rebuild_ms_each=%.1f state=%016llx threads_at_end=%d "
+        "contended_windows=%lld/%lld%s%s%s%s\n",
         threads, steps, eng.dt(), wall, static_cast<double>(elements) * steps / wall,
         static_cast<double>(bodies.size()) * steps / wall, eng.contactCount(), st.segment_pairs,
         st.pairs, st.rebuilds, 1e3 * st.rebuild_seconds / std::max<long long>(1, st.rebuilds),
-        team.in_use, team.contended_windows, team.windows, contendedField(),
-        g_fixed_team ? " fixed_team=1" : "", coresField(threads).c_str());
+        static_cast<unsigned long long>(state), team.in_use, team.contended_windows, team.windows,
+        threads == 2 ? (state == first ? " identical_to_1_thread=1" : " identical_to_1_thread=0")
+                     : "",
+        contendedField(), g_fixed_team ? " fixed_team=1" : "", coresField(threads).c_str());
     std::fflush(stdout);
   }
 }
@@ -435,16 +486,7 @@ void runFigure7(const std::string& file, long long steps, int repeat, bool check
         r.force = std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
       }
       r.px = eng.bodies().px;
-      // A fingerprint of the end state, to show a change kept the bits.
-      std::uint64_t h = 1469598103934665603ULL;
-      for (const auto* arr : {&eng.bodies().px, &eng.bodies().py, &eng.bodies().pz,
-                              &eng.bodies().vx, &eng.bodies().vy, &eng.bodies().vz})
-        for (double x : *arr) {
-          std::uint64_t u;
-          std::memcpy(&u, &x, sizeof u);
-          h = (h ^ u) * 1099511628211ULL;
-        }
-      r.fingerprint = h;
+      r.fingerprint = fingerprint(eng.bodies());
       if (k == 0 && threads == 1)
         std::printf("figure7 dt=%.4g s rebuilds=%lld in %lld steps pairs=%zu segment_pairs=%zu\n",
                     eng.dt(), eng.stats().rebuilds, steps, eng.stats().pairs,
@@ -456,14 +498,7 @@ void runFigure7(const std::string& file, long long steps, int repeat, bool check
     const double best = r.wall;
     const auto& phases = r.phases;
     const auto& team = r.team;
-    // Where the best run's time went, per step (what scales and what does not).
-    const double per = 1e3 / static_cast<double>(steps);
-    std::printf(
-        "figure7 phases threads=%d ms_per_step: kick_drift=%.3f move_walls=%.3f positions=%.3f "
-        "rebuild=%.3f pairs=%.3f segments=%.3f bonds=%.3f walls=%.3f kick=%.3f check=%.3f\n",
-        threads, phases.kick_drift * per, phases.move_walls * per, phases.positions * per,
-        phases.rebuild * per, phases.pairs * per, phases.segments * per, phases.bonds * per,
-        phases.walls * per, phases.kick * per, phases.check * per);
+    printPhases("figure7", threads, phases, {}, steps);
     std::printf(
         "case=figure7 threads=%d elements=%zu steps=%lld wall_s=%.3f element_steps_per_s=%.3g "
         "contacts=%zu roller_force_n=%.3g state=%016llx threads_at_end=%d "
