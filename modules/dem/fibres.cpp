@@ -109,7 +109,8 @@ void Engine::Impl::rebuildSegmentPairs() {
   // test. (The boxes hold the radius and half the skin on each side, so every pair
   // within reach has overlapping boxes; dropping the others leaves the list as it was.)
   std::vector<std::array<double, 6>> box(nid);
-  std::vector<std::pair<std::uint64_t, std::int32_t>> entries;
+  // How many cells each id covers (0: not entered), then where its entries start.
+  std::vector<std::size_t> first(nid + 1, 0);
   auto wrapIndex = [&](long long c, int k) {
     return s.periodic[k] ? ((c % ncell[k]) + ncell[k]) % ncell[k] : c;
   };
@@ -119,32 +120,31 @@ void Engine::Impl::rebuildSegmentPairs() {
     };
     return (u(x) << 42) | (u(y) << 21) | u(z);
   };
-  auto insertBox = [&](const double lo[3], const double hi[3], std::int32_t id) {
-    auto& r = range[static_cast<std::size_t>(id)];
-    auto& bx = box[static_cast<std::size_t>(id)];
+  auto setBox = [&](const double lo[3], const double hi[3], std::size_t id) {
+    auto& r = range[id];
+    auto& bx = box[id];
     for (int k = 0; k < 3; ++k)
       bx[k] = 0.5 * (lo[k] + hi[k]), bx[3 + k] = 0.5 * (hi[k] - lo[k]);
+    std::size_t cells = 1;
     for (int k = 0; k < 3; ++k) {
       const double lo0 = s.periodic[k] ? s.periodic_lo[k] : 0.0;
       r[k] = static_cast<long long>(std::floor((lo[k] - lo0) / csize[k]));
       r[3 + k] = static_cast<long long>(std::floor((hi[k] - lo0) / csize[k]));
       if (s.periodic[k] && r[3 + k] - r[k] + 1 > ncell[k]) r[3 + k] = r[k] + ncell[k] - 1;
+      cells *= static_cast<std::size_t>(r[3 + k] - r[k] + 1);
     }
-    for (long long z = r[2]; z <= r[5]; ++z)
-      for (long long y = r[1]; y <= r[4]; ++y)
-        for (long long x = r[0]; x <= r[3]; ++x)
-          entries.emplace_back(keyOf(wrapIndex(x, 0), wrapIndex(y, 1), wrapIndex(z, 2)), id);
+    first[id] = cells;
   };
   const double half_skin = 0.5 * skin;
-  for (std::size_t e = 0; e < ne; ++e) {
-    if (el.e_skip[e] || (b.flags[el.e_body[e]] & kBodyRemoved)) continue;
+  forEach(ne, [&](std::size_t e) {
+    if (el.e_skip[e] || (b.flags[el.e_body[e]] & kBodyRemoved)) return;
     const double r = el.e_r[e] + half_skin;
     const ElementState& E = el.es[e];
     const double lo[3] = {E.x - r, E.y - r, E.z - r}, hi[3] = {E.x + r, E.y + r, E.z + r};
-    insertBox(lo, hi, static_cast<std::int32_t>(e));
-  }
-  for (std::size_t k = 0; k < nb; ++k) {
-    if (b.flags[b.bond_a[k]] & kBodyRemoved) continue;
+    setBox(lo, hi, e);
+  });
+  forEach(nb, [&](std::size_t k) {
+    if (b.flags[b.bond_a[k]] & kBodyRemoved) return;
     double A[3], d[3];
     segment(k, A, d);
     const double r = b.radius[b.bond_a[k]] + half_skin;
@@ -153,13 +153,50 @@ void Engine::Impl::rebuildSegmentPairs() {
       lo[c] = std::min(A[c], A[c] + d[c]) - r;
       hi[c] = std::max(A[c], A[c] + d[c]) + r;
     }
-    insertBox(lo, hi, static_cast<std::int32_t>(ne + k));
+    setBox(lo, hi, ne + k);
+  });
+  for (std::size_t id = 0, at = 0; id <= nid; ++id) {
+    const std::size_t cells = first[id];
+    first[id] = at;
+    at += cells;
   }
-  std::sort(entries.begin(), entries.end());
+  // The entries (cell, id) in id order, each id's cells z, y, x...
+  std::vector<std::pair<std::uint64_t, std::int32_t>> entries(first[nid]);
+  forEach(nid, [&](std::size_t id) {
+    const auto& r = range[id];
+    std::size_t j = first[id];
+    if (j == first[id + 1]) return;
+    for (long long z = r[2]; z <= r[5]; ++z)
+      for (long long y = r[1]; y <= r[4]; ++y)
+        for (long long x = r[0]; x <= r[3]; ++x)
+          entries[j++] = {keyOf(wrapIndex(x, 0), wrapIndex(y, 1), wrapIndex(z, 2)),
+                          static_cast<std::int32_t>(id)};
+  });
+  // ...sorted by cell, then id: on several threads, a part each, then merged (the entries
+  // are distinct, so the order is the one std::sort gives on one).
+  const int T = parallel ? threads : 1;
+  if (T > 1 && entries.size() >= 4096) {
+    std::vector<std::size_t> cut(static_cast<std::size_t>(T) + 1);
+    for (int t = 0; t <= T; ++t)
+      cut[static_cast<std::size_t>(t)] =
+          entries.size() * static_cast<std::size_t>(t) / static_cast<std::size_t>(T);
+#pragma omp parallel for schedule(static, 1) num_threads(T)
+    for (int t = 0; t < T; ++t)
+      std::sort(
+          entries.begin() + static_cast<std::ptrdiff_t>(cut[static_cast<std::size_t>(t)]),
+          entries.begin() + static_cast<std::ptrdiff_t>(cut[static_cast<std::size_t>(t) + 1]));
+    for (int t = 1; t < T; ++t)
+      std::inplace_merge(
+          entries.begin(),
+          entries.begin() + static_cast<std::ptrdiff_t>(cut[static_cast<std::size_t>(t)]),
+          entries.begin() + static_cast<std::ptrdiff_t>(cut[static_cast<std::size_t>(t) + 1]));
+  } else {
+    std::sort(entries.begin(), entries.end());
+  }
   // The boxes in the entries' order: a cell's scan below then reads them in a row.
   std::vector<std::array<double, 6>> entry_box(entries.size());
-  for (std::size_t j = 0; j < entries.size(); ++j)
-    entry_box[j] = box[static_cast<std::size_t>(entries[j].second)];
+  forEach(entries.size(),
+          [&](std::size_t j) { entry_box[j] = box[static_cast<std::size_t>(entries[j].second)]; });
   // Is `cell` the lowest cell of the overlap of the ranges of ids x and y?
   auto lowestShared = [&](std::size_t x, std::size_t y, const long long at[3]) {
     const auto& A = range[x];
@@ -167,8 +204,10 @@ void Engine::Impl::rebuildSegmentPairs() {
     for (int k = 0; k < 3; ++k) {
       long long b0 = B[k];
       if (s.periodic[k]) {
+        // The nearest image of B's range (llround gives 0 below half the cells: spared).
         const double mid = 0.5 * static_cast<double>((A[k] + A[3 + k]) - (B[k] + B[3 + k]));
-        b0 += ncell[k] * static_cast<long long>(std::llround(mid / ncell[k]));
+        if (std::abs(mid) >= 0.5 * ncell[k])
+          b0 += ncell[k] * static_cast<long long>(std::llround(mid / ncell[k]));
       }
       if (wrapIndex(std::max(A[k], b0), k) != at[k]) return false;
     }
@@ -177,51 +216,16 @@ void Engine::Impl::rebuildSegmentPairs() {
   auto boxesMeet = [&](const std::array<double, 6>& A, const std::array<double, 6>& B) {
     for (int k = 0; k < 3; ++k) {
       double d = A[k] - B[k];
-      if (s.periodic[k]) d -= box_len[k] * std::nearbyint(d / box_len[k]);
+      // The nearest image (nearbyint gives 0 up to half the box: the division spared).
+      if (s.periodic[k] && std::abs(d) > 0.5 * box_len[k])
+        d -= box_len[k] * std::nearbyint(d / box_len[k]);
       // A relative margin keeps the test on the safe side of round-off.
       if (std::abs(d) > (A[3 + k] + B[3 + k]) * (1.0 + 1e-9)) return false;
     }
     return true;
   };
-  std::vector<std::pair<std::int32_t, std::int32_t>> es_c, ss_c;
-  for (std::size_t r0 = 0; r0 < entries.size();) {
-    std::size_t r1 = r0;
-    while (r1 < entries.size() && entries[r1].first == entries[r0].first)
-      ++r1;
-    const std::uint64_t key = entries[r0].first;
-    const long long here[3] = {static_cast<long long>((key >> 42) & 0x1FFFFF) - (1LL << 20),
-                               static_cast<long long>((key >> 21) & 0x1FFFFF) - (1LL << 20),
-                               static_cast<long long>(key & 0x1FFFFF) - (1LL << 20)};
-    // A cell's entries are sorted by id: its elements, then its segments. Each segment
-    // meets the cell's elements, then the segments after it (the pairs in the order a scan
-    // of the whole cell would give them, without a branch on the kind of each entry).
-    std::size_t rs = r0;
-    while (rs < r1 && static_cast<std::size_t>(entries[rs].second) < ne)
-      ++rs;
-    for (std::size_t x = rs; x < r1; ++x) {
-      const auto ix = static_cast<std::size_t>(entries[x].second);
-      const auto k = static_cast<std::int32_t>(ix - ne);
-      for (std::size_t y = r0; y < rs; ++y) {
-        const auto iy = static_cast<std::size_t>(entries[y].second);
-        if (boxesMeet(entry_box[x], entry_box[y]) && lowestShared(ix, iy, here))
-          es_c.emplace_back(static_cast<std::int32_t>(iy), k);
-      }
-      for (std::size_t y = x + 1; y < r1; ++y) {
-        const auto iy = static_cast<std::size_t>(entries[y].second);
-        const auto k2 = static_cast<std::int32_t>(iy - ne);
-        if (b.bond_fibre[k] == b.bond_fibre[k2] &&
-            std::abs(fib.seg_index[k] - fib.seg_index[k2]) <= 1)
-          continue;  // a fibre's own neighbouring segments share a node
-        if (boxesMeet(entry_box[x], entry_box[y]) && lowestShared(ix, iy, here))
-          ss_c.emplace_back(k, k2);
-      }
-    }
-    r0 = r1;
-  }
-  // Keep the pairs within reach.
   std::vector<std::uint64_t> seg_key_now(nb);
-  for (std::size_t k = 0; k < nb; ++k)
-    seg_key_now[k] = segKey(k);
+  forEach(nb, [&](std::size_t k) { seg_key_now[k] = segKey(k); });
   auto carry = [&](SegPair& P, std::uint64_t ka, std::uint64_t kb) {
     P.touch = 0;
     P.ux = P.uy = P.uz = 0.0;
@@ -232,30 +236,108 @@ void Engine::Impl::rebuildSegmentPairs() {
       P.touch = 1;
     }
   };
-  fib.es_pairs.clear();
-  for (const auto& [e, k] : es_c) {
-    double A[3], d[3], X[3];
-    const double t = elementOnSegment(static_cast<std::size_t>(e),
-                                      segmentGeometry(static_cast<std::size_t>(k)), A, d, X);
-    const double q[3] = {X[0] - t * d[0], X[1] - t * d[1], X[2] - t * d[2]};
-    const double reach = el.e_r[e] + b.radius[b.bond_a[k]] + skin;
-    if (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] >= reach * reach) continue;
-    SegPair P{e, k, 0, 0, 0, 0};
-    carry(P, el.e_key[e], seg_key_now[k]);
-    fib.es_pairs.push_back(P);
+  // The cells are scanned in parts of whole cells, each part's pairs kept within reach in
+  // a list of its own, and the lists joined in order: the pairs, and their order, are
+  // those of one scan of every cell. Several parts a thread, handed out as the threads
+  // come for them (a part's cost grows with the square of its cells' crowds).
+  const std::size_t parts = T > 1 ? 8 * static_cast<std::size_t>(T) : 1;
+  std::vector<std::size_t> part(parts + 1, entries.size());
+  part[0] = 0;
+  for (std::size_t q = 1; q < parts; ++q) {
+    std::size_t j = std::max(part[q - 1], entries.size() * q / parts);
+    while (j > 0 && j < entries.size() && entries[j].first == entries[j - 1].first)
+      ++j;
+    part[q] = j;
   }
-  fib.ss_pairs.clear();
-  for (const auto& [k1, k2] : ss_c) {
-    double A1[3], d1[3], off[3], d2[3];
-    const SegmentClosest c =
-        segmentsClosest(segmentGeometry(static_cast<std::size_t>(k1)),
-                        segmentGeometry(static_cast<std::size_t>(k2)), A1, d1, off, d2);
-    const double reach = b.radius[b.bond_a[k1]] + b.radius[b.bond_a[k2]] + skin;
-    if (c.distance_squared >= reach * reach) continue;
-    SegPair P{k1, k2, 0, 0, 0, 0};
-    carry(P, seg_key_now[k1], seg_key_now[k2]);
-    fib.ss_pairs.push_back(P);
+  std::vector<std::vector<SegPair>> es_part(parts), ss_part(parts);
+  auto scan = [&](std::size_t q) {
+    std::vector<SegPair>& es_out = es_part[q];
+    std::vector<SegPair>& ss_out = ss_part[q];
+    // An element-segment candidate within reach of the exact distance, with its history.
+    auto keepEs = [&](std::int32_t e, std::int32_t k) {
+      double A[3], d[3], X[3];
+      const double t = elementOnSegment(static_cast<std::size_t>(e),
+                                        segmentGeometry(static_cast<std::size_t>(k)), A, d, X);
+      const double qv[3] = {X[0] - t * d[0], X[1] - t * d[1], X[2] - t * d[2]};
+      const double reach = el.e_r[e] + b.radius[b.bond_a[k]] + skin;
+      if (qv[0] * qv[0] + qv[1] * qv[1] + qv[2] * qv[2] >= reach * reach) return;
+      SegPair P{e, k, 0, 0, 0, 0};
+      carry(P, el.e_key[e], seg_key_now[static_cast<std::size_t>(k)]);
+      es_out.push_back(P);
+    };
+    auto keepSs = [&](std::int32_t k1, std::int32_t k2) {
+      double A1[3], d1[3], off[3], d2[3];
+      const SegmentClosest c =
+          segmentsClosest(segmentGeometry(static_cast<std::size_t>(k1)),
+                          segmentGeometry(static_cast<std::size_t>(k2)), A1, d1, off, d2);
+      const double reach = b.radius[b.bond_a[k1]] + b.radius[b.bond_a[k2]] + skin;
+      if (c.distance_squared >= reach * reach) return;
+      SegPair P{k1, k2, 0, 0, 0, 0};
+      carry(P, seg_key_now[static_cast<std::size_t>(k1)],
+            seg_key_now[static_cast<std::size_t>(k2)]);
+      ss_out.push_back(P);
+    };
+    // The candidates of a cell, exactly tested once the cell is scanned (in the order a
+    // scan of the whole list would give them).
+    std::vector<std::pair<std::int32_t, std::int32_t>> es_c, ss_c;
+    for (std::size_t r0 = part[q]; r0 < part[q + 1];) {
+      std::size_t r1 = r0;
+      while (r1 < part[q + 1] && entries[r1].first == entries[r0].first)
+        ++r1;
+      const std::uint64_t key = entries[r0].first;
+      const long long here[3] = {static_cast<long long>((key >> 42) & 0x1FFFFF) - (1LL << 20),
+                                 static_cast<long long>((key >> 21) & 0x1FFFFF) - (1LL << 20),
+                                 static_cast<long long>(key & 0x1FFFFF) - (1LL << 20)};
+      // A cell's entries are sorted by id: its elements, then its segments. Each segment
+      // meets the cell's elements, then the segments after it (the pairs in the order a
+      // scan of the whole cell would give them, without a branch on the kind of each
+      // entry).
+      std::size_t rs = r0;
+      while (rs < r1 && static_cast<std::size_t>(entries[rs].second) < ne)
+        ++rs;
+      for (std::size_t x = rs; x < r1; ++x) {
+        const auto ix = static_cast<std::size_t>(entries[x].second);
+        const auto k = static_cast<std::int32_t>(ix - ne);
+        for (std::size_t y = r0; y < rs; ++y) {
+          const auto iy = static_cast<std::size_t>(entries[y].second);
+          if (boxesMeet(entry_box[x], entry_box[y]) && lowestShared(ix, iy, here))
+            es_c.emplace_back(static_cast<std::int32_t>(iy), k);
+        }
+        for (std::size_t y = x + 1; y < r1; ++y) {
+          const auto iy = static_cast<std::size_t>(entries[y].second);
+          const auto k2 = static_cast<std::int32_t>(iy - ne);
+          if (b.bond_fibre[k] == b.bond_fibre[k2] &&
+              std::abs(fib.seg_index[k] - fib.seg_index[k2]) <= 1)
+            continue;  // a fibre's own neighbouring segments share a node
+          if (boxesMeet(entry_box[x], entry_box[y]) && lowestShared(ix, iy, here))
+            ss_c.emplace_back(k, k2);
+        }
+      }
+      r0 = r1;
+    }
+    for (const auto& [e, k] : es_c)
+      keepEs(e, k);
+    for (const auto& [k1, k2] : ss_c)
+      keepSs(k1, k2);
+  };
+  if (T > 1) {
+#pragma omp parallel for schedule(dynamic, 1) num_threads(T)
+    for (std::size_t q = 0; q < parts; ++q)
+      scan(q);
+  } else {
+    scan(0);
   }
+  auto join = [](std::vector<std::vector<SegPair>>& from, std::vector<SegPair>& to) {
+    std::size_t n = 0;
+    for (const auto& v : from)
+      n += v.size();
+    to.clear();
+    to.reserve(n);
+    for (const auto& v : from)
+      to.insert(to.end(), v.begin(), v.end());
+  };
+  join(es_part, fib.es_pairs);
+  join(ss_part, fib.ss_pairs);
   fib.seg_key_old_ = seg_key_now;
   fib.es_res.assign(fib.es_pairs.size(), SegResult{});
   fib.ss_res.assign(fib.ss_pairs.size(), SegResult{});

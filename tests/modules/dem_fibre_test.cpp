@@ -546,4 +546,11 @@ TEST(DemFibre, TheSegmentSearchListsEveryPairWithinReach) {
   ASSERT_GT(ss, 20u);
   EXPECT_EQ(eng.stats().segment_pairs, es + ss)
       << es << " sphere-segment, " << ss << " segment-segment";
+  // On two threads the cells are scanned in parts (whole cells each), and the sort of
+  // the cell entries is split and merged: the same pairs.
+  s.threads = 2;
+  s.adaptive_threads = false;
+  s.parallel_min_bodies = 0;
+  Engine two(b, f.mats, s);
+  EXPECT_EQ(two.stats().segment_pairs, es + ss) << "on two threads";
 }
