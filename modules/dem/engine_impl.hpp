@@ -237,6 +237,16 @@ struct Engine::Impl {
     std::vector<SegResult> es_res, ss_res;
     std::vector<SegGeom> sg;
     std::vector<std::uint64_t> seg_key_old_;
+    // The segment search's scratch, kept from rebuild to rebuild: fresh vectors of these
+    // sizes were fresh pages, and their faults 4.5 % of a one-thread composite step.
+    struct SearchScratch {
+      std::vector<std::array<long long, 6>> range;
+      std::vector<std::array<double, 6>> box, entry_box;
+      std::vector<std::size_t> first;
+      std::vector<std::pair<std::uint64_t, std::int32_t>> entries;
+      std::vector<std::vector<SegPair>> es_part, ss_part;
+      std::vector<std::vector<std::pair<std::int32_t, std::int32_t>>> es_c, ss_c;
+    } search;
   };
   FibreSet fib;
   void updateSegmentGeometry();

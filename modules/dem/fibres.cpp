@@ -103,14 +103,18 @@ void Engine::Impl::rebuildSegmentPairs() {
   // a sorted list of (cell, id). A pair sharing several cells is taken only in the
   // lowest cell of the two ranges' overlap, so nothing needs de-duplicating.
   const std::size_t nid = ne + nb;
-  std::vector<std::array<long long, 6>> range(nid);
+  FibreSet::SearchScratch& sc = fib.search;
+  std::vector<std::array<long long, 6>>& range = sc.range;
+  range.resize(nid);
   // Each id's box as centre and half widths: a pair whose boxes miss each other (in the
   // nearest periodic image) is out of reach, so the scan below drops it before the exact
   // test. (The boxes hold the radius and half the skin on each side, so every pair
   // within reach has overlapping boxes; dropping the others leaves the list as it was.)
-  std::vector<std::array<double, 6>> box(nid);
+  std::vector<std::array<double, 6>>& box = sc.box;
+  box.resize(nid);
   // How many cells each id covers (0: not entered), then where its entries start.
-  std::vector<std::size_t> first(nid + 1, 0);
+  std::vector<std::size_t>& first = sc.first;
+  first.assign(nid + 1, 0);
   auto wrapIndex = [&](long long c, int k) {
     return s.periodic[k] ? ((c % ncell[k]) + ncell[k]) % ncell[k] : c;
   };
@@ -161,7 +165,8 @@ void Engine::Impl::rebuildSegmentPairs() {
     at += cells;
   }
   // The entries (cell, id) in id order, each id's cells z, y, x...
-  std::vector<std::pair<std::uint64_t, std::int32_t>> entries(first[nid]);
+  std::vector<std::pair<std::uint64_t, std::int32_t>>& entries = sc.entries;
+  entries.resize(first[nid]);
   forEach(nid, [&](std::size_t id) {
     const auto& r = range[id];
     std::size_t j = first[id];
@@ -194,7 +199,8 @@ void Engine::Impl::rebuildSegmentPairs() {
     std::sort(entries.begin(), entries.end());
   }
   // The boxes in the entries' order: a cell's scan below then reads them in a row.
-  std::vector<std::array<double, 6>> entry_box(entries.size());
+  std::vector<std::array<double, 6>>& entry_box = sc.entry_box;
+  entry_box.resize(entries.size());
   forEach(entries.size(),
           [&](std::size_t j) { entry_box[j] = box[static_cast<std::size_t>(entries[j].second)]; });
   // Is `cell` the lowest cell of the overlap of the ranges of ids x and y?
@@ -249,10 +255,13 @@ void Engine::Impl::rebuildSegmentPairs() {
       ++j;
     part[q] = j;
   }
-  std::vector<std::vector<SegPair>> es_part(parts), ss_part(parts);
+  std::vector<std::vector<SegPair>>&es_part = sc.es_part, &ss_part = sc.ss_part;
+  es_part.resize(parts), ss_part.resize(parts);
+  sc.es_c.resize(parts), sc.ss_c.resize(parts);
   auto scan = [&](std::size_t q) {
     std::vector<SegPair>& es_out = es_part[q];
     std::vector<SegPair>& ss_out = ss_part[q];
+    es_out.clear(), ss_out.clear();
     // An element-segment candidate within reach of the exact distance, with its history.
     auto keepEs = [&](std::int32_t e, std::int32_t k) {
       double A[3], d[3], X[3];
@@ -279,7 +288,8 @@ void Engine::Impl::rebuildSegmentPairs() {
     };
     // The candidates of a cell, exactly tested once the cell is scanned (in the order a
     // scan of the whole list would give them).
-    std::vector<std::pair<std::int32_t, std::int32_t>> es_c, ss_c;
+    std::vector<std::pair<std::int32_t, std::int32_t>>&es_c = sc.es_c[q], &ss_c = sc.ss_c[q];
+    es_c.clear(), ss_c.clear();
     for (std::size_t r0 = part[q]; r0 < part[q + 1];) {
       std::size_t r1 = r0;
       while (r1 < part[q + 1] && entries[r1].first == entries[r0].first)
@@ -327,14 +337,15 @@ void Engine::Impl::rebuildSegmentPairs() {
   } else {
     scan(0);
   }
-  auto join = [](std::vector<std::vector<SegPair>>& from, std::vector<SegPair>& to) {
+  // (The scratch may hold more parts from a larger team: only this rebuild's count.)
+  auto join = [&](const std::vector<std::vector<SegPair>>& from, std::vector<SegPair>& to) {
     std::size_t n = 0;
-    for (const auto& v : from)
-      n += v.size();
+    for (std::size_t q = 0; q < parts; ++q)
+      n += from[q].size();
     to.clear();
     to.reserve(n);
-    for (const auto& v : from)
-      to.insert(to.end(), v.begin(), v.end());
+    for (std::size_t q = 0; q < parts; ++q)
+      to.insert(to.end(), from[q].begin(), from[q].end());
   };
   join(es_part, fib.es_pairs);
   join(ss_part, fib.ss_pairs);
