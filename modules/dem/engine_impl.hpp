@@ -424,13 +424,22 @@ struct Engine::Impl {
   }
 
   // Half a kick for body i: v and the spin (clumps: their angular momentum L).
-  inline void halfKick(std::size_t i, double h) {
-    const double im = h / b.mass[i];
+  // A half kick (h = dt / 2) of body i. Its quotients h / m and h / I are the ones the
+  // kick used to divide out every time (kick_m, kick_i: mass, inertia and dt never change
+  // in a run; sortBodies() reorders the bodies and drops them): the same bits, without
+  // two divisions per body and half step (perf put a tenth of the kick-drift loop's
+  // samples on one waiting for its quotient).
+  std::vector<double> kick_m, kick_i;
+  bool kick_ready = false;
+  void setKickFactors();
+  inline void halfKick(std::size_t i) {
+    const double h = 0.5 * dt;
+    const double im = kick_m[i];
     b.vx[i] += acc[i].fx * im, b.vy[i] += acc[i].fy * im, b.vz[i] += acc[i].fz * im;
     if (b.kind[i] == BodyKind::kClump) {
       lx[i] += h * acc[i].tx, ly[i] += h * acc[i].ty, lz[i] += h * acc[i].tz;
     } else {
-      const double ii = h / b.ix[i];
+      const double ii = kick_i[i];
       b.wx[i] += acc[i].tx * ii, b.wy[i] += acc[i].ty * ii, b.wz[i] += acc[i].tz * ii;
     }
   }

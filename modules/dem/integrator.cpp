@@ -47,10 +47,22 @@ struct ClumpBlock {
 
 }  // namespace
 
+void Engine::Impl::setKickFactors() {
+  const double h = 0.5 * dt;
+  const std::size_t n = b.size();
+  kick_m.resize(n), kick_i.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    kick_m[i] = h / b.mass[i];
+    kick_i[i] = b.kind[i] == BodyKind::kClump ? 0.0 : h / b.ix[i];
+  }
+  kick_ready = true;
+}
+
 void Engine::Impl::kick() {
+  if (!kick_ready) setKickFactors();
   forEach(b.size(), [&](std::size_t i) {
     if (b.flags[i] & kBodyFrozen) return;
-    halfKick(i, 0.5 * dt);
+    halfKick(i);
     if (b.kind[i] == BodyKind::kClump) updateClumpSpin(i);
   });
 }
@@ -61,11 +73,12 @@ void Engine::Impl::kick() {
 // body's arithmetic is the same as one body at a time (halfKick, toBody, freeRotation,
 // toWorld, updateClumpSpin).
 void Engine::Impl::kickDrift() {
+  if (!kick_ready) setKickFactors();
   forEachBlock(b.size(), kBlock, [&](std::size_t begin, std::size_t end) {
     ClumpBlock c;
     for (std::size_t i = begin; i < end; ++i) {
       if (b.flags[i] & kBodyFrozen) continue;
-      halfKick(i, 0.5 * dt);
+      halfKick(i);
       b.px[i] += dt * b.vx[i], b.py[i] += dt * b.vy[i], b.pz[i] += dt * b.vz[i];
       if (b.kind[i] == BodyKind::kClump) c.body[c.m++] = i;
     }

@@ -125,6 +125,7 @@ void Engine::Impl::sortBodies() {
   std::sort(old_keys.begin(), old_keys.end());
   const auto ux = wl.w_ux, uy = wl.w_uy, uz = wl.w_uz;
   b.permute(order);
+  kick_ready = false;  // the half kicks' quotients follow the bodies' new order
   auto apply = [&](std::vector<double>& v) {
     const auto tmp = v;
     for (std::size_t i = 0; i < n; ++i)
