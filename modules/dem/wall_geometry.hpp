@@ -44,6 +44,9 @@ struct WallFrame {
   double half_extent[3] = {0, 0, 0};
   double radius = 0.0, half_length = 0.0;
   bool inside = false;
+  // q is exactly (1, 0, 0, 0) (a box that never turned, as the spread module's
+  // substrate): its frame is the world's, and wallContact() skips the two rotations.
+  bool unturned = false;
 };
 
 inline WallFrame wallFrame(const WallSpec& w, const std::array<double, 4>& q) {
@@ -59,6 +62,7 @@ inline WallFrame wallFrame(const WallSpec& w, const std::array<double, 4>& q) {
   f.radius = w.radius;
   f.half_length = w.half_length;
   f.inside = w.inside;
+  f.unturned = q[0] == 1.0 && q[1] == 0.0 && q[2] == 0.0 && q[3] == 0.0;
   return f;
 }
 
@@ -76,8 +80,8 @@ inline bool wallContact(const WallFrame& w, const double p[3], double r, WallCon
       return true;
     }
     case WallSpec::Shape::kBox: {
-      double local[3];
-      toBody(w.q, rel, local);
+      double local[3] = {rel[0], rel[1], rel[2]};
+      if (!w.unturned) toBody(w.q, rel, local);
       const double* h = w.half_extent;
       double closest[3];
       bool inside = true;
@@ -102,7 +106,12 @@ inline bool wallContact(const WallFrame& w, const double p[3], double r, WallCon
         for (int k = 0; k < 3; ++k)
           nl[k] = -d[k] / dist;
       }
-      toWorld(w.q, nl, c.normal);
+      if (w.unturned) {
+        for (int k = 0; k < 3; ++k)
+          c.normal[k] = nl[k];
+      } else {
+        toWorld(w.q, nl, c.normal);
+      }
       return true;
     }
     case WallSpec::Shape::kCylinder: {

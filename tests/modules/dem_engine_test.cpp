@@ -400,6 +400,78 @@ TEST(DemEngine, SphereInsideACylinderAndAgainstABox) {
   EXPECT_GT(eng.bodies().vz[1], 0.0);  // pushed up off the box
 }
 
+// A box that never turned is met in the world frame (wallContact skips its rotations); one
+// that spins about the vertical through a sphere resting on its top face is met through
+// them, and must press the sphere alike: the same overlap, normal and force, on the top
+// face and on a side face (a sphere against the box's +x face, the box turning about the
+// x axis through that sphere's centre).
+TEST(DemEngine, AnUnturnedBoxMeetsSpheresAsATurnedOneDoes) {
+  MaterialTable t;
+  const auto mat = t.find("PA12");
+  auto run = [&](std::array<double, 3> sphere, std::array<double, 3> spin) {
+    BodyStore b;
+    b.addSphere(sphere, 20e-6, mat, 1020.0);
+    WallSpec block;
+    block.shape = WallSpec::Shape::kBox;
+    block.position = {0, 0, 0};
+    block.half_extent = {0.1e-3, 0.1e-3, 0.1e-3};
+    block.angular_velocity = spin;
+    block.material = mat;
+    EngineSettings s = settings(0);
+    s.gravity = {0, 0, 0};
+    Engine eng(b, t, s, {block});
+    eng.step(20);  // the spinning box has turned by 20 dt w (about 1e-6 rad) and more
+    return std::make_pair(eng.wallForce(0), eng.bodies());
+  };
+  const std::array<double, 3> top{0, 0, 0.1e-3 + 19.8e-6}, side{0.1e-3 + 19.8e-6, 0, 0};
+  for (const auto& [at, spin] : {std::make_pair(top, std::array<double, 3>{0, 0, 1e4}),
+                                 std::make_pair(side, std::array<double, 3>{1e4, 0, 0})}) {
+    const auto [f0, b0] = run(at, {0, 0, 0});
+    const auto [f1, b1] = run(at, spin);
+    const double scale = std::abs(f0[0]) + std::abs(f0[1]) + std::abs(f0[2]);
+    ASSERT_GT(scale, 0.0);
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(f1[k], f0[k], 1e-9 * scale) << "axis " << k;
+    EXPECT_NEAR(b1.pz[0], b0.pz[0], 1e-15);
+    EXPECT_NEAR(b1.px[0], b0.px[0], 1e-15);
+  }
+}
+
+// The geometry itself: a box turned a quarter about z is met as the unturned box with its
+// x and y extents swapped (the same overlap and normal, to round-off), through the
+// rotations, while the unturned one is met in the world frame.
+TEST(DemEngine, AQuarterTurnedBoxIsTheUnturnedBoxWithItsExtentsSwapped) {
+  WallSpec turned;
+  turned.shape = WallSpec::Shape::kBox;
+  turned.position = {1e-4, 2e-4, 3e-4};
+  turned.half_extent = {50e-6, 120e-6, 30e-6};
+  WallSpec swapped = turned;
+  swapped.half_extent = {120e-6, 50e-6, 30e-6};
+  const double h = std::sqrt(0.5);
+  const WallFrame ft = wallFrame(turned, {h, 0, 0, h}), fs = wallFrame(swapped, {1, 0, 0, 0});
+  EXPECT_FALSE(ft.unturned);
+  EXPECT_TRUE(fs.unturned);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-180e-6, 180e-6);
+  int touching = 0;
+  for (int k = 0; k < 2000; ++k) {
+    const double p[3] = {1e-4 + u(rng), 2e-4 + u(rng), 3e-4 + 0.5 * u(rng)};
+    WallContact ct, cs;
+    const bool at = wallContact(ft, p, 20e-6, ct), as = wallContact(fs, p, 20e-6, cs);
+    // Points within round-off of the boundary may fall either way.
+    if (at != as) {
+      EXPECT_LT(std::max(ct.overlap, cs.overlap), 1e-15);
+      continue;
+    }
+    if (!at) continue;
+    ++touching;
+    EXPECT_NEAR(ct.overlap, cs.overlap, 1e-15);
+    for (int d = 0; d < 3; ++d)
+      EXPECT_NEAR(ct.normal[d], cs.normal[d], 1e-12);
+  }
+  EXPECT_GT(touching, 200);
+}
+
 // Wall loads over an interval (issue 21, item 2): a sphere at rest on a plate presses with
 // its weight, every step, so the interval mean is m g; a bounce that starts and ends
 // between two samples leaves nothing in the last step's force but shows in the peak, and
