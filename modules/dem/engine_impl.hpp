@@ -423,12 +423,11 @@ struct Engine::Impl {
     b.wx[i] = w[0], b.wy[i] = w[1], b.wz[i] = w[2];
   }
 
-  // Half a kick for body i: v and the spin (clumps: their angular momentum L).
-  // A half kick (h = dt / 2) of body i. Its quotients h / m and h / I are the ones the
-  // kick used to divide out every time (kick_m, kick_i: mass, inertia and dt never change
-  // in a run; sortBodies() reorders the bodies and drops them): the same bits, without
-  // two divisions per body and half step (perf put a tenth of the kick-drift loop's
-  // samples on one waiting for its quotient).
+  // Half a kick (h = dt / 2) for body i: v and the spin (clumps: their angular momentum
+  // L). Its quotients h / m and h / I are the ones the kick used to divide out every time
+  // (kick_m, kick_i: mass, inertia and dt never change in a run; sortBodies() reorders the
+  // bodies and drops them): the same bits, without two divisions per body and half step
+  // (perf put a tenth of the kick-drift loop's samples on one waiting for its quotient).
   std::vector<double> kick_m, kick_i;
   bool kick_ready = false;
   void setKickFactors();

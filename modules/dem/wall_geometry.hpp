@@ -45,7 +45,10 @@ struct WallFrame {
   double radius = 0.0, half_length = 0.0;
   bool inside = false;
   // q is exactly (1, 0, 0, 0) (a box that never turned, as the spread module's
-  // substrate): its frame is the world's, and wallContact() skips the two rotations.
+  // substrate): its frame is the world's, and wallContact() skips the two rotations. The
+  // identity rotation returns every non-zero component as it is, so the numbers are the
+  // same; only an exact zero may come out with the other sign (-0.0 for +0.0), and at
+  // most the sign of a zero downstream with it (the Figure 7 benchmark keeps its bits).
   bool unturned = false;
 };
 
