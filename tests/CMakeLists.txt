@@ -59,6 +59,7 @@ powderbed_add_test(dem_tests
   modules/dem_engine_test.cpp
   modules/dem_fibre_test.cpp
   modules/dem_restart_test.cpp
+  modules/dem_settle_test.cpp
   modules/dem_thread_team_test.cpp
   modules/dem_contact_law_test.cpp
   modules/dem_contact_batch_test.cpp

@@ -7,6 +7,7 @@ add_library(powderbed_dem_engine
   integrator.cpp
   neighbour_list.cpp
   pair_contacts.cpp
+  rolling_bodies.cpp
   snapshot.cpp
   settle_rule.cpp
   state_check.cpp

@@ -5,29 +5,36 @@
 
 namespace powderbed::dem {
 
-double SettleRule::value(const Engine& engine) const {
-  switch (measure) {
-    case Measure::kMaxSpeed:
-      return engine.particleSpeeds().max;
-    case Measure::kMeanSpeed:
-      return engine.particleSpeeds().mean;
-    case Measure::kKineticEnergy:
-      break;
+SettleRule::Reading SettleRule::read(const Engine& engine) const {
+  Reading r;
+  if (measure == Measure::kKineticEnergy) {
+    r.value = engine.kineticEnergy(translational);
+    return r;
   }
-  return engine.kineticEnergy(translational);
+  const Engine::Speeds v =
+      engine.particleSpeeds(leave_out_rolling ? kRollingSlip * threshold : -1.0);
+  r.value = measure == Measure::kMaxSpeed ? v.max : v.mean;
+  r.rolling = v.rolling;
+  r.rolling_max = v.rolling_max;
+  return r;
 }
 
-std::string SettleRule::describe(double v) const {
+std::string SettleRule::describe(const Reading& r) const {
+  std::string rolling;
+  if (r.rolling > 0)
+    rolling = " (" + std::to_string(r.rolling) + (r.rolling == 1 ? " particle" : " particles") +
+              " rolling freely on walls left out, the fastest at " +
+              formatQuantity(r.rolling_max, UnitKind::kVelocity) + ")";
   switch (measure) {
     case Measure::kMaxSpeed:
-      return "largest particle speed " + formatQuantity(v, UnitKind::kVelocity);
+      return "largest particle speed " + formatQuantity(r.value, UnitKind::kVelocity) + rolling;
     case Measure::kMeanSpeed:
-      return "mean particle speed " + formatQuantity(v, UnitKind::kVelocity);
+      return "mean particle speed " + formatQuantity(r.value, UnitKind::kVelocity) + rolling;
     case Measure::kKineticEnergy:
       break;
   }
   return std::string(translational ? "translational " : "") + "kinetic energy " +
-         formatQuantity(v, UnitKind::kEnergy);
+         formatQuantity(r.value, UnitKind::kEnergy);
 }
 
 namespace {
@@ -81,6 +88,16 @@ ParamTable<SettleRule> settleTable(const std::string& max_default) {
                       "translational only (LIGGGHTS' ke; rolling spheres keep spinning)")
             .def("total"),
         &SettleRule::translational, {false, true});
+  t.addWith(param::choice("settle_rolling", {"leave_out", "count"},
+                          "settle_on max_speed or mean_speed (the kinetic energy counts every "
+                          "body): leave out the particles that "
+                          "roll freely on walls (touching no other particle, their contact "
+                          "points moving with the wall to within 1 % of settle_speed; with no "
+                          "rolling resistance they roll on at constant speed), or count them")
+                .def("leave_out"),
+            [](SettleRule& r, const Params& p, const std::string& name) {
+              r.leave_out_rolling = p.string(name) == "leave_out";
+            });
   t.add(param::real("settle_min", UnitKind::kTime, "settle at least this long")
             .def("1 ms")
             .nonNegative(),

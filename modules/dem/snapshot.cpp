@@ -42,35 +42,44 @@ std::size_t Engine::contactCount() const {
   return c;
 }
 
-Engine::Speeds Engine::particleSpeeds() const {
+Engine::Speeds Engine::particleSpeeds(double rolling_slip) const {
   const BodyStore& b = impl_->b;
+  const std::vector<std::uint8_t> rolls =
+      rolling_slip >= 0.0 ? impl_->rollingFreely(rolling_slip) : std::vector<std::uint8_t>();
   Speeds out;
   double sum = 0.0;
-  auto add = [&](double vx, double vy, double vz) {
+  auto add = [&](double vx, double vy, double vz, bool rolling) {
     const double v = std::sqrt(vx * vx + vy * vy + vz * vz);
+    if (rolling && v >= rolling_slip) {  // at rest on a wall is not rolling
+      out.rolling_max = std::max(out.rolling_max, v);
+      ++out.rolling;
+      return;
+    }
     out.max = std::max(out.max, v);
     sum += v;
     ++out.particles;
   };
+  auto rollsNow = [&](std::size_t i) { return !rolls.empty() && rolls[i] != 0; };
   // A fibre's mass and momentum, summed over its nodes in body order.
   std::vector<double> fm(b.fibreCount(), 0.0), fp(3 * b.fibreCount(), 0.0);
-  std::vector<char> fstill(b.fibreCount(), 0);
+  std::vector<char> fstill(b.fibreCount(), 0), frolls(b.fibreCount(), 0);
   for (std::size_t i = 0; i < b.size(); ++i) {
     const bool still = (b.flags[i] & (kBodyRemoved | kBodyFrozen)) != 0;
     if (b.kind[i] == BodyKind::kFibreNode && b.fibre[i] >= 0) {
       const auto f = static_cast<std::size_t>(b.fibre[i]);
       fstill[f] |= static_cast<char>(still);
+      frolls[f] |= static_cast<char>(rollsNow(i));
       fm[f] += b.mass[i];
       fp[3 * f] += b.mass[i] * b.vx[i];
       fp[3 * f + 1] += b.mass[i] * b.vy[i];
       fp[3 * f + 2] += b.mass[i] * b.vz[i];
     } else if (!still) {
-      add(b.vx[i], b.vy[i], b.vz[i]);
+      add(b.vx[i], b.vy[i], b.vz[i], rollsNow(i));
     }
   }
   for (std::size_t f = 0; f < b.fibreCount(); ++f)
     if (fm[f] > 0 && !fstill[f])
-      add(fp[3 * f] / fm[f], fp[3 * f + 1] / fm[f], fp[3 * f + 2] / fm[f]);
+      add(fp[3 * f] / fm[f], fp[3 * f + 1] / fm[f], fp[3 * f + 2] / fm[f], frolls[f] != 0);
   out.mean = out.particles ? sum / static_cast<double>(out.particles) : 0.0;
   return out;
 }

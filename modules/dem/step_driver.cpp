@@ -207,16 +207,17 @@ bool StepDriver::settle(const SettleRule& rule, const char* what, long long per_
   while (resumingInside() || eng_->time() - t0 < rule.max_time) {
     advance(per_output);
     record();
-    if (eng_->time() - t0 >= wait && rule.met(*eng_)) {
+    if (eng_->time() - t0 < wait) continue;
+    const SettleRule::Reading r = rule.read(*eng_);
+    if (rule.met(r)) {
       ctx_.info(std::string(what) + " settled in " +
-                formatQuantity(eng_->time() - t0, UnitKind::kTime) + " (" +
-                rule.describe(rule.value(*eng_)) + ")");
+                formatQuantity(eng_->time() - t0, UnitKind::kTime) + " (" + rule.describe(r) + ")");
       return true;
     }
   }
   ctx_.warn(std::string(what) + " not settled after " +
             formatQuantity(rule.max_time, UnitKind::kTime) + " (" +
-            rule.describe(rule.value(*eng_)) + ")");
+            rule.describe(rule.read(*eng_)) + ")");
   return false;
 }
 

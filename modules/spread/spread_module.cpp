@@ -73,9 +73,9 @@ class SpreadModule final : public Module {
       << c_.back_height << " " << c_.back_thickness << " " << c_.back_material << " settle "
       << static_cast<int>(c_.settle.measure) << " " << c_.settle.threshold << " "
       << c_.settle.translational << " " << c_.settle.min_time << " " << c_.settle.max_time
-      << " output " << c_.output_interval << " dt " << c_.engine.dt << " "
-      << static_cast<int>(c_.engine.dt_rule) << " " << c_.engine.dt_fraction << " "
-      << c_.engine.force_dt << " cohesion " << c_.engine.cohesion << " beta "
+      << " rolling " << c_.settle.leave_out_rolling << " output " << c_.output_interval << " dt "
+      << c_.engine.dt << " " << static_cast<int>(c_.engine.dt_rule) << " " << c_.engine.dt_fraction
+      << " " << c_.engine.force_dt << " cohesion " << c_.engine.cohesion << " beta "
       << c_.engine.bond_damping << " g " << c_.engine.gravity[0] << " " << c_.engine.gravity[1]
       << " " << c_.engine.gravity[2] << " skin " << c_.engine.skin << " max_speed "
       << c_.engine.max_speed << " sort " << c_.engine.sort_every << " levels "

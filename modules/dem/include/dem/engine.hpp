@@ -202,11 +202,17 @@ class Engine {
   /// Particle speeds over the particles still in motion (not removed, not frozen): a
   /// clump or sphere is one particle, a fibre is one particle moving at its centre of
   /// mass's velocity. A settle criterion that does not grow with the number of bodies.
+  /// With `rolling_slip` >= 0, the particles that roll freely on walls are left out: they
+  /// touch no other particle, touch a wall, move at rolling_slip (m/s) or faster, and at
+  /// every wall contact move with the wall's surface to within rolling_slip. With no rolling
+  /// resistance such a particle rolls on at constant speed and would hold a settle to its limit.
   struct Speeds {
     double max = 0.0, mean = 0.0;  // m/s
     std::size_t particles = 0;
+    std::size_t rolling = 0;   // left out as rolling freely
+    double rolling_max = 0.0;  // the fastest of them, m/s
   };
-  Speeds particleSpeeds() const;
+  Speeds particleSpeeds(double rolling_slip = -1.0) const;
   /// Touching pairs of contact primitives: spheres, clump members and fibre segments
   /// (clump members count separately, as Eq. 19 wants). Fibre bonds are not contacts.
   std::size_t contactCount() const;

@@ -3,6 +3,7 @@
 // one. The settle_* parameters, declared once for every module that settles powder.
 #pragma once
 
+#include <cstddef>
 #include <string>
 
 #include "powderbed/param_table.hpp"
@@ -16,13 +17,26 @@ struct SettleRule {
   Measure measure = Measure::kMaxSpeed;
   double threshold = 1e-3;     // m/s for speeds, J for the kinetic energy
   bool translational = false;  // kinetic energy: translational only
+  /// Speeds: leave out the particles that roll freely on walls (Engine::particleSpeeds),
+  /// those whose contact points move with the wall to within kRollingSlip of threshold.
+  bool leave_out_rolling = true;
+  static constexpr double kRollingSlip = 0.01;
   double min_time = 1e-3, max_time = 50e-3;
 
-  /// The measure now: a speed (m/s) or an energy (J).
-  double value(const Engine& engine) const;
-  bool met(const Engine& engine) const { return value(engine) < threshold; }
-  /// "largest particle speed 2.1 mm/s" for log lines.
-  std::string describe(double value) const;
+  /// The measure now: a speed (m/s) or an energy (J), and the particles left out as
+  /// rolling freely on walls (speeds with leave_out_rolling only).
+  struct Reading {
+    double value = 0.0;
+    std::size_t rolling = 0;
+    double rolling_max = 0.0;  // m/s
+  };
+  Reading read(const Engine& engine) const;
+  double value(const Engine& engine) const { return read(engine).value; }
+  bool met(const Reading& r) const { return r.value < threshold; }
+  bool met(const Engine& engine) const { return met(read(engine)); }
+  /// "largest particle speed 2.1 mm/s (2 particles rolling freely on walls left out, the
+  /// fastest at 8.6 mm/s)" for log lines.
+  std::string describe(const Reading& r) const;
 };
 
 /// settle_on, settle_speed, settle_ke, settle_energy, settle_min and settle_max, with
