@@ -9,6 +9,7 @@
 #include "dem/contact_params.hpp"
 #include "dem/dem_module.hpp"
 #include "dem/engine.hpp"
+#include "dem/settle_rule.hpp"
 #include "dem/step_driver.hpp"
 #include "dem/time_step_params.hpp"
 #include "powderbed/interrupt.hpp"
@@ -77,6 +78,7 @@ struct DemConfig {
   bool ke_translational = false;  // ke_energy: translational
   double speed_threshold = -1.0;
   bool speed_mean = false;  // speed_measure: mean
+  bool speed_leave_out_rolling = true;  // speed_rolling: leave_out
   bool snapshots = true;
   double checkpoint_interval = 600.0;
   SourceMark domain_mark;  // of domain_max, for a periodic box the bodies do not fit
@@ -210,10 +212,17 @@ class DemModule final : public Module {
           break;
         }
         if (eng.time() - t0 >= c_.min_duration && c_.speed_threshold > 0) {
-          const auto v = eng.particleSpeeds();
+          const auto v = eng.particleSpeeds(c_.speed_leave_out_rolling
+                                                ? dem::SettleRule::kRollingSlip * c_.speed_threshold
+                                                : -1.0);
           if ((c_.speed_mean ? v.mean : v.max) < c_.speed_threshold) {
             why_stopped = std::string(c_.speed_mean ? "mean" : "largest") +
                           " particle speed below the threshold";
+            if (v.rolling > 0)
+              why_stopped += "; " + std::to_string(v.rolling) +
+                             (v.rolling == 1 ? " particle" : " particles") +
+                             " rolling freely on walls left out, the fastest at " +
+                             formatQuantity(v.rolling_max, UnitKind::kVelocity);
             break;
           }
         }
@@ -298,6 +307,13 @@ void registerDemModule(ModuleRegistry& registry) {
   t.add(param::choice("speed_measure", {"max", "mean"}, "the speed speed_threshold bounds")
             .def("max"),
         &DemConfig::speed_mean, {false, true});
+  t.add(param::choice("speed_rolling", {"leave_out", "count"},
+                      "speed_threshold: leave out the particles that roll freely on walls "
+                      "(touching no other particle, their contact points moving with the wall "
+                      "to within 1 % of speed_threshold; with no rolling resistance they roll on "
+                      "at constant speed), or count them")
+            .def("leave_out"),
+        &DemConfig::speed_leave_out_rolling, {true, false});
   t.add(param::real("min_duration", UnitKind::kTime,
                     "run at least this long before ke_threshold or speed_threshold applies")
             .def("0 s")

@@ -272,6 +272,34 @@ TEST_F(DemModule, SpeedCriterionStopsOnTheParticleSpeed) {
   }
 }
 
+// A sphere rolling on a plate without slipping (no rolling resistance) rolls on at its
+// speed for ever: speed_rolling: leave_out (the default) stops the run at min_duration
+// although it rolls faster than the threshold; count runs the whole duration.
+TEST_F(DemModule, SpeedCriterionLeavesOutASphereRollingOnThePlate) {
+  MaterialTable mats;
+  BedProduct bed;
+  constexpr double r = 20e-6, v = 3e-3;
+  bed.bodies.addSphere({0, 0, r}, r, mats.find("PA12"), 1020.0);
+  bed.bodies.vx[0] = v;
+  bed.bodies.wy[0] = v / r;  // the contact point at rest on the plate
+  const std::string file = (tmp.path() / "roll.h5").string();
+  writeBedFile(bed, mats, file);
+  auto yaml = [&](const char* rolling) {
+    return "nodes:\n  old: {module: load_bed, params: {file: " + file +
+           "}}\n  roll:\n    module: dem\n    inputs: {particles: old.bed}\n"
+           "    params: {duration: 4 ms, output_interval: 1 ms, cohesion: false,\n"
+           "             walls: [{name: floor, shape: plane, material: steel_316L}],\n"
+           "             speed_threshold: 2 mm/s, speed_rolling: " +
+           std::string(rolling) + ", min_duration: 2 ms}\n";
+  };
+  const RunResult left_out = run(yaml("leave_out"), tmp.path() / "leave_out");
+  ASSERT_EQ(left_out.status, RunResult::Status::kOk) << left_out.message;
+  EXPECT_NEAR(metric(left_out, "roll", "simulated_time"), 2e-3, 1e-6);
+  const RunResult counted = run(yaml("count"), tmp.path() / "count");
+  ASSERT_EQ(counted.status, RunResult::Status::kOk) << counted.message;
+  EXPECT_NEAR(metric(counted, "roll", "simulated_time"), 4e-3, 1e-6);
+}
+
 // A duration of 1e13 s used to overflow the step count and stop at t = 0 with status ok.
 TEST_F(DemModule, ADurationNoRunCouldReachIsRefused) {
   const RunResult r = run(R"(
