@@ -1,0 +1,99 @@
+#!/usr/bin/python3
+"""The dt convergence study's comparison (issue 15, item 5): for each metric the issue
+names, its value per seed and step, and for each larger step the change from the spec's
+step (5.07e-9 s) against the seed-to-seed scatter.
+
+    validation/paper/dt_convergence/verdict.py [SUMMARY_CSV]
+
+SUMMARY_CSV is a sweep summary of pipelines/dt_convergence.yaml (default: summary.csv
+beside this script, else summary_partial.csv). Only rows with status ok are used.
+
+For a larger step k and a metric m, the change is the mean over seeds of the paired
+difference m(k, seed) - m(spec, seed): each seed is one powder, run at every step. The
+scatter is the sample standard deviation of m over the seeds at the spec's step. A step
+"changes" a metric when |change| exceeds the scatter, and "does not" otherwise; with
+fewer than two seeds at the spec's step there is no scatter and no verdict. Standard
+library only: Debian's python3 runs it as it is.
+"""
+import csv
+import math
+import os
+import statistics
+import sys
+
+SPEC_STEP = 5.07e-9  # Eqs. 15-16 for the Figure 7 powder (pipelines/dt_convergence.yaml)
+METRICS = [
+    ('analyse.packing_density [1]', 'packing density', 1.0, '{:.4f}'),
+    ('analyse.surface_roughness_um [um]', 'roughness (um)', 1.0, '{:.2f}'),
+    ('analyse.sq_um [um]', 'Sq (um)', 1.0, '{:.2f}'),
+    ('analyse.coordination_number [1]', 'coordination number (box)', 1.0, '{:.3f}'),
+    ('spread.recoater_force_peak [N]', 'roller force peak (uN)', 1e6, '{:.3f}'),
+    ('spread.recoater_force_mean [N]', 'roller force mean (uN)', 1e6, '{:.4f}'),
+]
+
+
+def step_of(text):
+    """'(5.07e-9) * 1 s' or '5.07e-09 s' -> 5.07e-9."""
+    t = text.replace('*', ' ').replace('(', ' ').replace(')', ' ').split()
+    return float(t[0]) * (float(t[1]) if len(t) > 2 else 1.0)
+
+
+def main():
+    here = os.path.dirname(os.path.abspath(__file__))
+    if len(sys.argv) > 1:
+        path = sys.argv[1]
+    else:
+        path = os.path.join(here, 'summary.csv')
+        if not os.path.exists(path):
+            path = os.path.join(here, 'summary_partial.csv')
+    with open(path, newline='') as f:
+        rows = [r for r in csv.DictReader(f) if r.get('status') == 'ok']
+    if not rows:
+        print(f'{path}: no finished case')
+        return 1
+    missing = [k for k, *_ in METRICS if k not in rows[0]]
+    if missing:
+        print(f'{path}: no column {", ".join(missing)}')
+        return 2
+    data = {}  # (step, seed) -> row
+    for r in rows:
+        step = step_of(r['spread.dt'])
+        if abs(step - SPEC_STEP) < 1e-3 * SPEC_STEP:
+            step = SPEC_STEP
+        data[(step, int(float(r['pipeline.seed'])))] = r
+    spec = SPEC_STEP
+    steps = sorted({s for s, _ in data} | {spec})
+    seeds = sorted({k for _, k in data})
+    print(f'{path}: {len(rows)} finished cases; steps (x the spec\'s {spec:.4g} s): '
+          + ', '.join(f'{s / spec:.2f}' for s in steps) + '; seeds: '
+          + ', '.join(map(str, seeds)))
+    print()
+    for key, name, scale, fmt in METRICS:
+        print(f'{name}:')
+        for s in steps:
+            vals = [fmt.format(float(data[(s, k)][key]) * scale) if (s, k) in data else '-'
+                    for k in seeds]
+            print(f'  {s / spec:.2f}x: ' + '  '.join(f'seed {k} {v}' for k, v in zip(seeds, vals)))
+        at_spec = [float(data[(spec, k)][key]) * scale for k in seeds if (spec, k) in data]
+        scatter = statistics.stdev(at_spec) if len(at_spec) > 1 else math.nan
+        print(f'  seed-to-seed scatter at the spec\'s step (sd of {len(at_spec)} seeds): '
+              + (fmt.format(scatter) if len(at_spec) > 1 else 'none yet'))
+        for s in steps[1:]:
+            diffs = [float(data[(s, k)][key]) * scale - float(data[(spec, k)][key]) * scale
+                     for k in seeds if (s, k) in data and (spec, k) in data]
+            if not diffs:
+                print(f'  {s / spec:.2f}x: no seed run at both steps yet')
+                continue
+            change = statistics.mean(diffs)
+            rel = change / statistics.mean(at_spec) * 100 if at_spec else math.nan
+            verdict = ('no verdict (no scatter yet)' if math.isnan(scatter) else
+                       'changes it (more than the scatter)' if abs(change) > scatter else
+                       'does not change it beyond the scatter')
+            print(f'  {s / spec:.2f}x: change {fmt.format(change)} ({rel:+.1f} %) over '
+                  f'{len(diffs)} seed(s): {verdict}')
+        print()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
