@@ -1,7 +1,8 @@
-// Which particles roll freely on walls: they touch no other particle, touch a wall, and
-// at every wall contact their material point moves with the wall's (no slip, no
-// bounce). With no rolling resistance such a particle rolls on at constant speed for
-// ever, so a settle criterion on particle speeds may leave it out (SettleRule).
+// Which particles roll freely on walls: they roll as one sphere (spheres, fibres through
+// their nodes, single-sphere clumps), touch no other particle, touch a wall, and at
+// every wall contact their material point moves with the wall's (no slip, no bounce). With no
+// rolling resistance such a particle rolls on at constant speed for ever, so a settle criterion on
+// particle speeds may leave it out (SettleRule).
 #include "contact_frame.hpp"
 #include "engine_impl.hpp"
 #include "wall_geometry.hpp"
@@ -37,6 +38,15 @@ std::vector<std::uint8_t> Engine::Impl::rollingFreely(double slip) const {
     }
     if (b.flags[i] & kBodyRemoved) continue;
     const std::int32_t e0 = el.body_e_first[i], e1 = e0 + el.body_e_count[i];
+    // A clump of several spheres rocks as it rolls (its centre rises and falls, its
+    // members land in turn): it may be met at an instant of clean rolling and still be
+    // far from rest. Only bodies that roll as one sphere qualify: spheres, fibre nodes,
+    // a clump whose one member sits at its centre.
+    if (b.kind[i] == BodyKind::kClump &&
+        (e1 - e0 != 1 || el.e_ox[e0] != 0.0 || el.e_oy[e0] != 0.0 || el.e_oz[e0] != 0.0)) {
+      state[i] = kHeld;
+      continue;
+    }
     for (std::int32_t e = e0; e < e1 && state[i] != kHeld; ++e) {
       const double p[3] = {el.es[e].x, el.es[e].y, el.es[e].z};
       for (std::size_t w = 0; w < nw; ++w) {

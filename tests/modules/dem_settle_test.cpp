@@ -1,13 +1,14 @@
 // The settle criterion's particles rolling freely on walls: a sphere set sliding on a
 // plate rolls on at 5/7 of its speed for ever (no rolling resistance), so the speed
 // criteria leave it out once it rolls; particles touching each other, sliding or in
-// flight stay counted.
+// flight, and clumps of several spheres stay counted.
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "dem/engine.hpp"
 #include "dem/settle_rule.hpp"
+#include "powderbed/mass_properties.hpp"
 
 using namespace powderbed;
 using namespace powderbed::dem;
@@ -143,6 +144,28 @@ TEST(DemSettle, AFibreRollingAcrossThePlateIsLeftOutAsOneParticle) {
   s = eng.particleSpeeds(kSlip);
   EXPECT_EQ(s.rolling, 0u);
   EXPECT_EQ(s.particles, 1u);
+}
+
+TEST(DemSettle, AClumpOfSeveralSpheresIsCountedEvenWhileItRollsCleanly) {
+  Plate p;
+  // A doublet lying on the plate, rolling about its long axis (x) without slipping at
+  // either member: clean rolling at this instant, but a clump of several spheres
+  // generally rocks as it rolls, so it stays counted.
+  constexpr double rm = 15e-6;
+  const ClumpMassProperties mp =
+      clumpMassProperties({{{-rm, 0, 0}, rm}, {{rm, 0, 0}, rm}}, 1020.0, 48);
+  BodyStore b;
+  b.addClump({0, 0, rm}, mp.orientation, mp.principal_members, {mp.mass, mp.principal_inertia},
+             p.pa12);
+  Engine eng(b, p.t, p.settings(), {p.floor()});
+  rest(eng);
+  const double v = 0.01;
+  eng.setVelocity(eng.bodies().id[0], {0, v, 0}, {-v / rm, 0, 0});
+  eng.step(1);
+  const Engine::Speeds s = eng.particleSpeeds(kSlip);
+  EXPECT_EQ(s.rolling, 0u);
+  EXPECT_EQ(s.particles, 1u);
+  EXPECT_NEAR(s.max, v, 1e-3 * v);
 }
 
 TEST(DemSettle, TheSpeedRuleLeavesRollersOutByDefaultAndSaysHowMany) {

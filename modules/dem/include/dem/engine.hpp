@@ -203,8 +203,10 @@ class Engine {
   /// clump or sphere is one particle, a fibre is one particle moving at its centre of
   /// mass's velocity. A settle criterion that does not grow with the number of bodies.
   /// With `rolling_slip` >= 0, the particles that roll freely on walls are left out: they
-  /// touch no other particle, touch a wall, move at rolling_slip (m/s) or faster, and at
-  /// every wall contact move with the wall's surface to within rolling_slip. With no rolling
+  /// roll as one sphere (spheres, fibres, single-sphere clumps; a clump of several rocks
+  /// and is always counted), touch no other particle, touch a wall, move at rolling_slip
+  /// (m/s) or faster, and at every wall contact move with the wall's surface to within
+  /// rolling_slip. With no rolling
   /// resistance such a particle rolls on at constant speed and would hold a settle to its limit.
   struct Speeds {
     double max = 0.0, mean = 0.0;  // m/s
