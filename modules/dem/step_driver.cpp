@@ -43,6 +43,12 @@ double LoopState::get(const std::string& name) const {
                         "' (written by another version of powderbed?)");
 }
 
+double LoopState::get(const std::string& name, double fallback) const {
+  for (const auto& [n, x] : values)
+    if (n == name) return x;
+  return fallback;
+}
+
 StepDriver::StepDriver(RunContext& ctx, const MaterialTable& mats, std::string module,
                        double interval_s)
     : ctx_(ctx), mats_(mats), module_(std::move(module)), interval_s_(interval_s) {}

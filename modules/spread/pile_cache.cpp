@@ -69,7 +69,15 @@ bool findPile(const std::filesystem::path& dir, const std::string& key, Material
   if (!out.bed.engine_state) return false;
   std::ifstream in(csv);
   out.rows.clear();
+  out.settle_time = out.settled = -1.0;
   for (std::string line; std::getline(in, line);) {
+    if (line.rfind("# settle_time ", 0) == 0) {
+      std::istringstream ls(line.substr(14));
+      std::string word;
+      if (!(ls >> out.settle_time >> word >> out.settled) || word != "settled")
+        out.settle_time = out.settled = -1.0;
+      continue;
+    }
     if (line.empty() || line[0] == '#') continue;
     std::vector<double> row;
     std::istringstream ls(line);
@@ -81,13 +89,16 @@ bool findPile(const std::filesystem::path& dir, const std::string& key, Material
 }
 
 void storePile(const std::filesystem::path& dir, const std::string& key, const BedProduct& bed,
-               const std::vector<std::vector<double>>& rows, const MaterialTable& materials) {
+               const std::vector<std::vector<double>>& rows, double settle_time, bool settled,
+               const MaterialTable& materials) {
   std::filesystem::create_directories(dir);
   const auto csv = dir / ("pile_" + key + ".csv");
   {
     OutputFile out(csv);
     out << "# the series rows of the settled pile pile_" << key << ".h5 (%.17g)\n";
     char buf[32];
+    std::snprintf(buf, sizeof buf, "%.17g", settle_time);
+    out << "# settle_time " << buf << " settled " << (settled ? 1 : 0) << "\n";
     for (const auto& row : rows) {
       for (std::size_t k = 0; k < row.size(); ++k) {
         std::snprintf(buf, sizeof buf, "%.17g", row[k]);

@@ -22,15 +22,19 @@ std::string pileKey(const BodyStore& bodies, const std::string& config);
 struct CachedPile {
   BedProduct bed;
   std::vector<std::vector<double>> rows;  // the series rows of the settle, in order
+  // How long the settle took (s) and whether it came to rest before settle_max (1, or 0
+  // where it was cut there); -1 for a pile kept before they were.
+  double settle_time = -1.0, settled = -1.0;
 };
 
 /// The pile under `key` in `dir`, if there is a complete one.
 bool findPile(const std::filesystem::path& dir, const std::string& key, MaterialTable& materials,
               CachedPile& out);
-/// Keeps `bed` (with its engine state) and `rows` under `key`; the bed file goes last, so
-/// a pile is found only once both are whole.
+/// Keeps `bed` (with its engine state), `rows` and the settle's time and outcome under
+/// `key`; the bed file goes last, so a pile is found only once both are whole.
 void storePile(const std::filesystem::path& dir, const std::string& key, const BedProduct& bed,
-               const std::vector<std::vector<double>>& rows, const MaterialTable& materials);
+               const std::vector<std::vector<double>>& rows, double settle_time, bool settled,
+               const MaterialTable& materials);
 
 /// While one case settles a pile, the others of a sweep that need the same one wait for
 /// it instead of settling it too: a lock file pile_<key>.lock holding the owner's pid,

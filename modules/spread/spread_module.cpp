@@ -308,6 +308,9 @@ class SpreadModule final : public Module {
     double peak = 0.0, force_sum = 0.0;
     long long force_steps = 0;
     double settle_t0 = 0.0, settle_wait = 0.0;  // of the settle under way
+    // How long the pile's settle took and whether it came to rest before settle_max
+    // (-1: no settle; metrics pile_settle_time, pile_settled).
+    double pile_time = -1.0, pile_rested = -1.0;
     long long travel_k = 0, travel_steps = 0;   // steps of the pass done, and in all
     std::vector<std::size_t> rec_walls;
     for (std::size_t w = 0; w < nrec; ++w)
@@ -368,6 +371,8 @@ class SpreadModule final : public Module {
           st.set("travel_steps", static_cast<double>(travel_steps));
           st.set("start", start);
           st.set("pile_reused", reuse ? 1.0 : 0.0);
+          st.set("pile_settle_time", pile_time);
+          st.set("pile_settled", pile_rested);
           st.rows = dem::seriesRows(*series);
         },
         [&]() {
@@ -377,7 +382,7 @@ class SpreadModule final : public Module {
         "during spreading");
     // A settle resumed from a checkpoint keeps its start time and wait.
     bool settle_resumed = false;
-    auto settle = [&](const char* what, bool from_rest) {
+    auto settle = [&](const char* what, bool from_rest) -> bool {
       const dem::SettleRule& rule = c_.settle;
       if (!settle_resumed) {
         settle_t0 = eng.time();
@@ -394,9 +399,11 @@ class SpreadModule final : public Module {
                 : rule.min_time;
       }
       settle_resumed = false;
-      driver.settle(rule, what, per_output, settle_t0, settle_wait, record);
+      return driver.settle(rule, what, per_output, settle_t0, settle_wait, record);
     };
     int resumed_phase = -1;
+    bool layer_rested = false;
+    double layer_time = 0.0;
     if (ck) {
       const dem::LoopState& st = ck->loop;
       resumed_phase = phase = static_cast<int>(st.get("phase"));
@@ -410,6 +417,8 @@ class SpreadModule final : public Module {
       travel_steps = static_cast<long long>(st.get("travel_steps"));
       start = st.get("start");
       reuse = st.get("pile_reused") != 0.0;
+      pile_time = st.get("pile_settle_time", -1.0);  // -1: a checkpoint older than them
+      pile_rested = st.get("pile_settled", -1.0);
       settle_resumed = phase != 1;
       for (const auto& row : st.rows)
         writeRow(row);
@@ -424,14 +433,18 @@ class SpreadModule final : public Module {
           writeRow(row);
         csv << std::flush;
         driver.setDone(eng.stepCount());
+        pile_time = cached.settle_time;
+        pile_rested = cached.settled;
         ctx.info("pile: reusing the settled pile " +
                  (ctx.cacheDir() / ("pile_" + pile_key + ".h5")).string() +
                  " (settled to t = " + formatQuantity(eng.time(), UnitKind::kTime) +
                  " by an earlier case with the same powder and settle)");
       } else if (c_.settle_before && resumed_phase <= 0) {
-        settle("pile", true);
+        pile_rested = settle("pile", true) ? 1.0 : 0.0;
+        pile_time = eng.time() - settle_t0;
         if (!pile_key.empty()) {
-          storePile(ctx.cacheDir(), pile_key, eng.snapshot(), dem::seriesRows(*series), mats);
+          storePile(ctx.cacheDir(), pile_key, eng.snapshot(), dem::seriesRows(*series), pile_time,
+                    pile_rested > 0.0, mats);
           pile_lock.reset();
         }
       }
@@ -482,7 +495,8 @@ class SpreadModule final : public Module {
           eng.setWallMotion(rec + w, {0, 0, 0}, {0, 0, 0});
         phase = 2;
       }
-      settle("layer", false);
+      layer_rested = settle("layer", false);
+      layer_time = eng.time() - settle_t0;
     } catch (const dem::EngineError& e) {
       csv.flush();
       throw driver.lastGood(e);
@@ -522,6 +536,15 @@ class SpreadModule final : public Module {
     ctx.metric("pile_reused", reuse ? 1.0 : 0.0, "1");
     if (c_.back_wall != SpreadConfig::BackWall::kNone) ctx.metric("back_wall_x", back_x, "m");
     ctx.metric("recoater_lowest_z", lowest, "m");
+    // How long the settles took, and whether each came to rest before settle_max (1) or
+    // was cut there (0); the pile's are a reused pile's own, and absent without a settle
+    // (or after a resume from a checkpoint older than them).
+    if (pile_time >= 0.0) {
+      ctx.metric("pile_settle_time", pile_time, "s");
+      ctx.metric("pile_settled", pile_rested, "1");
+    }
+    ctx.metric("layer_settle_time", layer_time, "s");
+    ctx.metric("layer_settled", layer_rested ? 1.0 : 0.0, "1");
     ctx.metric("coordination_number", eng.coordinationNumber(), "1");
     ctx.metric("simulated_time", eng.time(), "s");
     ctx.metric("steps", static_cast<double>(eng.stepCount()), "1");

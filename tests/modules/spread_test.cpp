@@ -339,6 +339,16 @@ TEST(Spread, BackWallHoldsThePileAndNothingEndsBehindIt) {
                 vmax[last0] * 1e3);
     EXPECT_LT(t[last0], 20e-3 - 1e-6);
     EXPECT_LT(vmax[last0], 40e-3);
+    // The metrics say so: the settle's length from its first row (t = 0) to its last,
+    // and that it came to rest before settle_max.
+    EXPECT_NEAR(r.metrics.at("pile_settle_time"), t[last0], 1e-9);
+    EXPECT_EQ(r.metrics.at("pile_settled"), 1.0);
+    // The layer's settle runs from the pass's last row to the series' end.
+    std::size_t last1 = 0;
+    for (std::size_t k = 0; k < ph.size(); ++k)
+      if (ph[k] == 1) last1 = k;
+    EXPECT_NEAR(r.metrics.at("layer_settle_time"), t.back() - t[last1], 1e-9);
+    EXPECT_EQ(r.metrics.at("layer_settled"), t.back() - t[last1] < 20e-3 - 1e-6 ? 1.0 : 0.0);
   }
 }
 
@@ -618,4 +628,9 @@ TEST(Spread, SweepCasesShareTheSettledPileBitForBit) {
   const std::string ta((std::istreambuf_iterator<char>(a)), {}),
       tb((std::istreambuf_iterator<char>(b)), {});
   EXPECT_EQ(ta, tb);
+  // The reused pile reports its own settle, as the case that settled it does.
+  const YAML::Node mx = YAML::LoadFile(dir + "/metrics.json")["metrics"]["spread"];
+  const YAML::Node my = YAML::LoadFile(alone + "/metrics.json")["metrics"]["spread"];
+  for (const char* key : {"pile_settle_time", "pile_settled", "layer_settle_time", "layer_settled"})
+    EXPECT_EQ(mx[key]["value"].as<double>(), my[key]["value"].as<double>()) << key;
 }

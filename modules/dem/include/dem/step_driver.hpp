@@ -39,6 +39,8 @@ struct LoopState {
   void set(const std::string& name, double v);
   /// Throws CheckpointError when the checkpoint lacks `name`.
   double get(const std::string& name) const;
+  /// `fallback` when the checkpoint lacks `name` (a value newer than the checkpoint).
+  double get(const std::string& name, double fallback) const;
 };
 
 /// A checkpoint taken up on resume.
