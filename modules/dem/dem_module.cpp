@@ -308,10 +308,10 @@ void registerDemModule(ModuleRegistry& registry) {
             .def("max"),
         &DemConfig::speed_mean, {false, true});
   t.add(param::choice("speed_rolling", {"leave_out", "count"},
-                      "speed_threshold: leave out the particles that roll freely on walls "
-                      "(touching no other particle, their contact points moving with the wall "
-                      "to within 1 % of speed_threshold; with no rolling resistance they roll on "
-                      "at constant speed), or count them")
+                      "speed_threshold: leave out the spheres and fibres that roll freely on "
+                      "walls (touching no other particle, moving at 1 % of speed_threshold or "
+                      "more, their contact points moving with the wall to within that; with no "
+                      "rolling resistance they roll on at constant speed), or count them")
             .def("leave_out"),
         &DemConfig::speed_leave_out_rolling, {true, false});
   t.add(param::real("min_duration", UnitKind::kTime,

@@ -1,8 +1,8 @@
 // Which particles roll freely on walls: they roll as one sphere (spheres, fibres through
-// their nodes, single-sphere clumps), touch no other particle, touch a wall, and at
-// every wall contact their material point moves with the wall's (no slip, no bounce). With no
-// rolling resistance such a particle rolls on at constant speed for ever, so a settle criterion on
-// particle speeds may leave it out (SettleRule).
+// their nodes, single-sphere clumps), touch no other particle, touch a wall, and at every
+// wall contact their material point moves with the wall's (no slip, no bounce). With no
+// rolling resistance such a particle rolls on at constant speed for ever, so a settle
+// criterion on particle speeds may leave it out (SettleRule).
 #include "contact_frame.hpp"
 #include "engine_impl.hpp"
 #include "wall_geometry.hpp"

@@ -90,9 +90,9 @@ ParamTable<SettleRule> settleTable(const std::string& max_default) {
         &SettleRule::translational, {false, true});
   t.addWith(param::choice("settle_rolling", {"leave_out", "count"},
                           "settle_on max_speed or mean_speed (the kinetic energy counts every "
-                          "body): leave out the particles that "
-                          "roll freely on walls (touching no other particle, their contact "
-                          "points moving with the wall to within 1 % of settle_speed; with no "
+                          "body): leave out the spheres and fibres that roll freely on walls "
+                          "(touching no other particle, moving at 1 % of settle_speed or more, "
+                          "their contact points moving with the wall to within that; with no "
                           "rolling resistance they roll on at constant speed), or count them")
                 .def("leave_out"),
             [](SettleRule& r, const Params& p, const std::string& name) {
