@@ -489,9 +489,9 @@ struct Engine::Impl {
 
   // ---- rolling_bodies.cpp: particles that roll freely on walls
   /// Per body, 1 where its particle (a fibre as a whole) rolls as one sphere (not a clump
-  /// of several), touches no other particle, touches a wall, and at every wall contact
-  /// moves with the wall's surface to within `slip` (m/s): rolling, neither sliding nor
-  /// bouncing.
+  /// of several), touches no other particle, touches a wall (none with rolling
+  /// resistance), and at every wall contact moves with the wall's surface to within
+  /// `slip` (m/s): rolling, neither sliding nor bouncing.
   std::vector<std::uint8_t> rollingFreely(double slip) const;
 
   // ---- state_check.cpp: NaN and runaway speed, the last good state

@@ -1,8 +1,8 @@
 // Which particles roll freely on walls: they roll as one sphere (spheres, fibres through
-// their nodes, single-sphere clumps), touch no other particle, touch a wall, and at every
-// wall contact their material point moves with the wall's (no slip, no bounce). With no
-// rolling resistance such a particle rolls on at constant speed for ever, so a settle
-// criterion on particle speeds may leave it out (SettleRule).
+// their nodes, single-sphere clumps), touch no other particle, touch a wall with no
+// rolling resistance against it, and at every wall contact their material point moves
+// with the wall's (no slip, no bounce). Such a particle rolls on at constant speed for
+// ever, so a settle criterion on particle speeds may leave it out (SettleRule).
 #include "contact_frame.hpp"
 #include "engine_impl.hpp"
 #include "wall_geometry.hpp"
@@ -65,7 +65,9 @@ std::vector<std::uint8_t> Engine::Impl::rollingFreely(double slip) const {
         pointVelocity(v, om, arm, va);
         pointVelocity(W.velocity.data(), W.angular_velocity.data(), rw, vw);
         const double d[3] = {vw[0] - va[0], vw[1] - va[1], vw[2] - va[2]};
-        if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= slip2) {
+        // With rolling resistance on this wall it comes to rest by itself: wait for it.
+        if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= slip2 ||
+            mats.pair(b.material[i], W.material).rolling_friction > 0.0) {
           state[i] = kHeld;
           break;
         }

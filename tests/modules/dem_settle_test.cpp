@@ -146,6 +146,33 @@ TEST(DemSettle, AFibreRollingAcrossThePlateIsLeftOutAsOneParticle) {
   EXPECT_EQ(s.particles, 1u);
 }
 
+TEST(DemSettle, ARollerOnAPlateWithRollingResistanceIsCounted) {
+  // With rolling resistance the rolling sphere slows down and stops by itself: the
+  // settle waits for it.
+  MaterialTable t;
+  Material pa12 = t[t.find("PA12")], steel = t[t.find("steel_316L")];
+  pa12.name = "pa12_rolling", steel.name = "steel_rolling";
+  pa12.rolling_friction = steel.rolling_friction = 0.1;
+  const std::int32_t pm = t.add(pa12), sm = t.add(steel);
+  WallSpec floor;
+  floor.shape = WallSpec::Shape::kPlane;
+  floor.direction = {0, 0, 1};
+  floor.material = sm;
+  EngineSettings s;
+  s.dt = 2e-8;
+  s.cohesion = false;
+  BodyStore b;
+  b.addSphere({0, 0, kR}, kR, pm, 1020.0);
+  Engine eng(b, t, s, {floor});
+  rest(eng);
+  const double v = 0.01;
+  eng.setVelocity(eng.bodies().id[0], {v, 0, 0}, {0, v / kR, 0});
+  eng.step(1);
+  const Engine::Speeds sp = eng.particleSpeeds(kSlip);
+  EXPECT_EQ(sp.rolling, 0u);
+  EXPECT_EQ(sp.particles, 1u);
+}
+
 TEST(DemSettle, AClumpOfSeveralSpheresIsCountedEvenWhileItRollsCleanly) {
   Plate p;
   // A doublet lying on the plate, rolling about its long axis (x) without slipping at

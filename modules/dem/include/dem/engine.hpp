@@ -204,7 +204,8 @@ class Engine {
   /// mass's velocity. A settle criterion that does not grow with the number of bodies.
   /// With `rolling_slip` >= 0, the particles that roll freely on walls are left out: they
   /// roll as one sphere (spheres, fibres, single-sphere clumps; a clump of several rocks
-  /// and is always counted), touch no other particle, touch a wall, move at rolling_slip
+  /// and is always counted), touch no other particle, touch a wall (none with rolling
+  /// resistance: then they come to rest by themselves), move at rolling_slip
   /// (m/s) or faster, and at every wall contact move with the wall's surface to within
   /// rolling_slip. With no rolling
   /// resistance such a particle rolls on at constant speed and would hold a settle to its limit.
