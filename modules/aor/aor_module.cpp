@@ -243,11 +243,12 @@ class AorModule final : public Module {
     const double fall_wait = dem::fallWaitTime(top, c_.engine.gravity);
     const dem::SettleRule& rule = c_.settle;
     bool settle_resumed = false;  // a settle resumed from a checkpoint keeps its start
-    auto settle = [&](const char* what, double wait) {
+    auto settle = [&](const char* what, double wait) -> bool {
       if (!settle_resumed) settle_t0 = eng.time();
       settle_resumed = false;
-      driver.settle(rule, what, per_output, settle_t0, wait, record);
+      return driver.settle(rule, what, per_output, settle_t0, wait, record);
     };
+    bool pile_rested = false;
     int resumed_phase = -1;
     if (ck) {
       resumed_phase = phase = static_cast<int>(ck->loop.get("phase"));
@@ -281,7 +282,7 @@ class AorModule final : public Module {
         eng.setWallPosition(2, {0, 0, 1.0});
         phase = 2;
       }
-      settle("pile", rule.min_time);
+      pile_rested = settle("pile", rule.min_time);
     } catch (const dem::EngineError& e) {
       csv.flush();
       throw driver.lastGood(e);
@@ -314,6 +315,10 @@ class AorModule final : public Module {
     ctx.metric("angle_of_repose_error_deg", a.standard_error * deg, "1");
     ctx.metric("pile_radius", pile_r, "m");
     ctx.metric("bodies_left_plate", static_cast<double>(gone), "1");
+    // How long the pile settled after the lift, and whether it came to rest before
+    // settle_max (1) or was cut there (0), as the spread module reports its settles.
+    ctx.metric("pile_settle_time", eng.time() - settle_t0, "s");
+    ctx.metric("pile_settled", pile_rested ? 1.0 : 0.0, "1");
     io.setOutput("bed", bed);
     driver.finish();
   }

@@ -4,6 +4,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <iterator>
@@ -97,6 +98,23 @@ nodes:
   EXPECT_LT(angle, 70.0);
   EXPECT_GT(m["pile_radius"]["value"].as<double>(), 250e-6);
   EXPECT_TRUE(std::filesystem::exists(out + "/aor/profile.csv"));
+  // The pile's settle: from the lift's last row (phase 1) to the series' end, at most
+  // settle_max, and "settled" exactly when it ended before that.
+  std::ifstream series(out + "/aor/timeseries.csv");
+  std::string line;
+  std::getline(series, line);
+  double t_lifted = -1, t_end = -1;
+  while (std::getline(series, line)) {
+    double t = 0, phase = 0;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%lf", &t, &phase), 2) << line;
+    if (phase == 1) t_lifted = t;
+    t_end = t;
+  }
+  ASSERT_GT(t_lifted, 0.0);
+  const double settle_time = m["pile_settle_time"]["value"].as<double>();
+  EXPECT_NEAR(settle_time, t_end - t_lifted, 1e-9);
+  EXPECT_LT(settle_time, 5e-3 + 1e-4);
+  EXPECT_EQ(m["pile_settled"]["value"].as<double>(), settle_time < 5e-3 - 1e-9 ? 1.0 : 0.0);
 }
 
 namespace {
