@@ -31,6 +31,14 @@ class DemModule : public ::testing::Test {
     prepareRunFolder(dir, false);
     return runPipeline(s, registry, {dir, 2, &logger, nullptr, {}});
   }
+  // A dem node `node` run on the bed file `file`, its params `params` (a flow map's inside).
+  RunResult runOn(const std::string& file, const std::string& node, const std::string& params,
+                  const fs::path& dir) {
+    return run("nodes:\n  old: {module: load_bed, params: {file: " + file + "}}\n  " + node +
+                   ":\n    module: dem\n    inputs: {particles: old.bed}\n    params: {" + params +
+                   "}\n",
+               dir);
+  }
   double metric(const RunResult& r, const std::string& node, const std::string& name) {
     for (const auto& m : r.metrics)
       if (m.node == node && m.metric.name == name) return m.metric.value;
@@ -227,17 +235,15 @@ TEST_F(DemModule, TranslationalEnergyCriterionIgnoresSpin) {
   bed.bodies.vx[0] = 1e-9;  // all but still: 1/2 m v^2 = 1.7e-29 J
   const std::string file = (tmp.path() / "spin.h5").string();
   writeBedFile(bed, mats, file);
-  auto yaml = [&](const char* kind) {
-    return "nodes:\n  old: {module: load_bed, params: {file: " + file +
-           "}}\n  spin:\n    module: dem\n    inputs: {particles: old.bed}\n"
-           "    params: {duration: 4 ms, output_interval: 1 ms, gravity: [0, 0, 0],\n"
-           "             ke_threshold: 1e-25 J, min_duration: 1 ms, ke_energy: " +
-           std::string(kind) + "}\n";
+  auto params = [&](const char* kind) {
+    return "duration: 4 ms, output_interval: 1 ms, gravity: [0, 0, 0], ke_threshold: 1e-25 J, "
+           "min_duration: 1 ms, ke_energy: " +
+           std::string(kind);
   };
-  const RunResult trans = run(yaml("translational"), tmp.path() / "trans");
+  const RunResult trans = runOn(file, "spin", params("translational"), tmp.path() / "trans");
   ASSERT_EQ(trans.status, RunResult::Status::kOk) << trans.message;
   EXPECT_NEAR(metric(trans, "spin", "simulated_time"), 1e-3, 1e-6);
-  const RunResult total = run(yaml("total"), tmp.path() / "total");
+  const RunResult total = runOn(file, "spin", params("total"), tmp.path() / "total");
   ASSERT_EQ(total.status, RunResult::Status::kOk) << total.message;
   EXPECT_NEAR(metric(total, "spin", "simulated_time"), 4e-3, 1e-6);
   // The spin's energy, 1/2 (2/5 m r^2) w^2, is what the total criterion saw.
@@ -255,18 +261,17 @@ TEST_F(DemModule, SpeedCriterionStopsOnTheParticleSpeed) {
   bed.bodies.vx[0] = 3e-3;
   const std::string file = (tmp.path() / "slide.h5").string();
   writeBedFile(bed, mats, file);
-  auto yaml = [&](const char* threshold, const char* measure) {
-    return "nodes:\n  old: {module: load_bed, params: {file: " + file +
-           "}}\n  slide:\n    module: dem\n    inputs: {particles: old.bed}\n"
-           "    params: {duration: 4 ms, output_interval: 1 ms, gravity: [0, 0, 0],\n"
-           "             speed_threshold: " +
-           std::string(threshold) + ", speed_measure: " + measure + ", min_duration: 2 ms}\n";
+  auto params = [&](const char* threshold, const char* measure) {
+    return "duration: 4 ms, output_interval: 1 ms, gravity: [0, 0, 0], speed_threshold: " +
+           std::string(threshold) + ", speed_measure: " + measure + ", min_duration: 2 ms";
   };
   for (const char* measure : {"max", "mean"}) {
-    const RunResult above = run(yaml("4 mm/s", measure), tmp.path() / "above" / measure);
+    const RunResult above =
+        runOn(file, "slide", params("4 mm/s", measure), tmp.path() / "above" / measure);
     ASSERT_EQ(above.status, RunResult::Status::kOk) << above.message;
     EXPECT_NEAR(metric(above, "slide", "simulated_time"), 2e-3, 1e-6);
-    const RunResult below = run(yaml("2 mm/s", measure), tmp.path() / "below" / measure);
+    const RunResult below =
+        runOn(file, "slide", params("2 mm/s", measure), tmp.path() / "below" / measure);
     ASSERT_EQ(below.status, RunResult::Status::kOk) << below.message;
     EXPECT_NEAR(metric(below, "slide", "simulated_time"), 4e-3, 1e-6);
   }
@@ -284,18 +289,15 @@ TEST_F(DemModule, SpeedCriterionLeavesOutASphereRollingOnThePlate) {
   bed.bodies.wy[0] = v / r;  // the contact point at rest on the plate
   const std::string file = (tmp.path() / "roll.h5").string();
   writeBedFile(bed, mats, file);
-  auto yaml = [&](const char* rolling) {
-    return "nodes:\n  old: {module: load_bed, params: {file: " + file +
-           "}}\n  roll:\n    module: dem\n    inputs: {particles: old.bed}\n"
-           "    params: {duration: 4 ms, output_interval: 1 ms, cohesion: false,\n"
-           "             walls: [{name: floor, shape: plane, material: steel_316L}],\n"
-           "             speed_threshold: 2 mm/s, speed_rolling: " +
-           std::string(rolling) + ", min_duration: 2 ms}\n";
+  auto params = [&](const char* rolling) {
+    return "duration: 4 ms, output_interval: 1 ms, cohesion: false, walls: [{name: floor, "
+           "shape: plane, material: steel_316L}], speed_threshold: 2 mm/s, speed_rolling: " +
+           std::string(rolling) + ", min_duration: 2 ms";
   };
-  const RunResult left_out = run(yaml("leave_out"), tmp.path() / "leave_out");
+  const RunResult left_out = runOn(file, "roll", params("leave_out"), tmp.path() / "leave_out");
   ASSERT_EQ(left_out.status, RunResult::Status::kOk) << left_out.message;
   EXPECT_NEAR(metric(left_out, "roll", "simulated_time"), 2e-3, 1e-6);
-  const RunResult counted = run(yaml("count"), tmp.path() / "count");
+  const RunResult counted = runOn(file, "roll", params("count"), tmp.path() / "count");
   ASSERT_EQ(counted.status, RunResult::Status::kOk) << counted.message;
   EXPECT_NEAR(metric(counted, "roll", "simulated_time"), 4e-3, 1e-6);
 }
