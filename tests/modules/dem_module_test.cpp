@@ -39,6 +39,13 @@ class DemModule : public ::testing::Test {
                    "}\n",
                dir);
   }
+  // When runOn's node stopped (its simulated time; NaN where the run failed).
+  double stopTime(const std::string& file, const std::string& node, const std::string& params,
+                  const fs::path& dir) {
+    const RunResult r = runOn(file, node, params, dir);
+    EXPECT_EQ(r.status, RunResult::Status::kOk) << r.message;
+    return r.status == RunResult::Status::kOk ? metric(r, node, "simulated_time") : NAN;
+  }
   double metric(const RunResult& r, const std::string& node, const std::string& name) {
     for (const auto& m : r.metrics)
       if (m.node == node && m.metric.name == name) return m.metric.value;
@@ -240,9 +247,7 @@ TEST_F(DemModule, TranslationalEnergyCriterionIgnoresSpin) {
            "min_duration: 1 ms, ke_energy: " +
            std::string(kind);
   };
-  const RunResult trans = runOn(file, "spin", params("translational"), tmp.path() / "trans");
-  ASSERT_EQ(trans.status, RunResult::Status::kOk) << trans.message;
-  EXPECT_NEAR(metric(trans, "spin", "simulated_time"), 1e-3, 1e-6);
+  EXPECT_NEAR(stopTime(file, "spin", params("translational"), tmp.path() / "trans"), 1e-3, 1e-6);
   const RunResult total = runOn(file, "spin", params("total"), tmp.path() / "total");
   ASSERT_EQ(total.status, RunResult::Status::kOk) << total.message;
   EXPECT_NEAR(metric(total, "spin", "simulated_time"), 4e-3, 1e-6);
@@ -266,14 +271,10 @@ TEST_F(DemModule, SpeedCriterionStopsOnTheParticleSpeed) {
            std::string(threshold) + ", speed_measure: " + measure + ", min_duration: 2 ms";
   };
   for (const char* measure : {"max", "mean"}) {
-    const RunResult above =
-        runOn(file, "slide", params("4 mm/s", measure), tmp.path() / "above" / measure);
-    ASSERT_EQ(above.status, RunResult::Status::kOk) << above.message;
-    EXPECT_NEAR(metric(above, "slide", "simulated_time"), 2e-3, 1e-6);
-    const RunResult below =
-        runOn(file, "slide", params("2 mm/s", measure), tmp.path() / "below" / measure);
-    ASSERT_EQ(below.status, RunResult::Status::kOk) << below.message;
-    EXPECT_NEAR(metric(below, "slide", "simulated_time"), 4e-3, 1e-6);
+    EXPECT_NEAR(stopTime(file, "slide", params("4 mm/s", measure), tmp.path() / "above" / measure),
+                2e-3, 1e-6);
+    EXPECT_NEAR(stopTime(file, "slide", params("2 mm/s", measure), tmp.path() / "below" / measure),
+                4e-3, 1e-6);
   }
 }
 
@@ -294,12 +295,8 @@ TEST_F(DemModule, SpeedCriterionLeavesOutASphereRollingOnThePlate) {
            "shape: plane, material: steel_316L}], speed_threshold: 2 mm/s, speed_rolling: " +
            std::string(rolling) + ", min_duration: 2 ms";
   };
-  const RunResult left_out = runOn(file, "roll", params("leave_out"), tmp.path() / "leave_out");
-  ASSERT_EQ(left_out.status, RunResult::Status::kOk) << left_out.message;
-  EXPECT_NEAR(metric(left_out, "roll", "simulated_time"), 2e-3, 1e-6);
-  const RunResult counted = runOn(file, "roll", params("count"), tmp.path() / "count");
-  ASSERT_EQ(counted.status, RunResult::Status::kOk) << counted.message;
-  EXPECT_NEAR(metric(counted, "roll", "simulated_time"), 4e-3, 1e-6);
+  EXPECT_NEAR(stopTime(file, "roll", params("leave_out"), tmp.path() / "leave_out"), 2e-3, 1e-6);
+  EXPECT_NEAR(stopTime(file, "roll", params("count"), tmp.path() / "count"), 4e-3, 1e-6);
 }
 
 // A duration of 1e13 s used to overflow the step count and stop at t = 0 with status ok.
