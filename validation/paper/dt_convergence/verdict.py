@@ -85,7 +85,9 @@ def main():
                 print(f'  {s / spec:.2f}x: no seed run at both steps yet')
                 continue
             change = statistics.mean(diffs)
-            rel = change / statistics.mean(at_spec) * 100 if at_spec else math.nan
+            base = [float(data[(spec, k)][key]) * scale for k in seeds
+                    if (s, k) in data and (spec, k) in data]
+            rel = change / statistics.mean(base) * 100  # of the same seeds at the spec's step
             verdict = ('no verdict (no scatter yet)' if math.isnan(scatter) else
                        'changes it (more than the scatter)' if abs(change) > scatter else
                        'does not change it beyond the scatter')
