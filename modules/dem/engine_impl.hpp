@@ -470,6 +470,29 @@ struct Engine::Impl {
   // ---- walls.cpp: planes, boxes and cylinders with prescribed motion
   void elementWallForce(std::size_t e, std::size_t w, double sf[3], double st[3]);
   void clearWallContact(std::size_t k);
+  // Element e of body i touching wall W (contact c): the arm from the body's centre and
+  // from the wall's position to the contact point, and the wall's velocity there minus
+  // the body's (the contact law's vrel). elementWallForce() and rollingFreely() share it.
+  struct WallPoint {
+    double arm[3], rw[3], vrel[3];
+  };
+  WallPoint wallPoint(std::size_t e, std::int32_t i, const WallSpec& W, const double p[3],
+                      const WallContact& c) const {
+    WallPoint q;
+    const double ca = el.e_r[e] - c.overlap;
+    const double cp[3] = {p[0] + c.normal[0] * ca, p[1] + c.normal[1] * ca,
+                          p[2] + c.normal[2] * ca};
+    q.arm[0] = cp[0] - b.px[i], q.arm[1] = cp[1] - b.py[i], q.arm[2] = cp[2] - b.pz[i];
+    const double v[3] = {b.vx[i], b.vy[i], b.vz[i]}, w_body[3] = {b.wx[i], b.wy[i], b.wz[i]};
+    double va[3], vw[3];
+    pointVelocity(v, w_body, q.arm, va);
+    q.rw[0] = cp[0] - W.position[0], q.rw[1] = cp[1] - W.position[1],
+    q.rw[2] = cp[2] - W.position[2];
+    pointVelocity(W.velocity.data(), W.angular_velocity.data(), q.rw, vw);
+    for (int k = 0; k < 3; ++k)
+      q.vrel[k] = vw[k] - va[k];
+    return q;
+  }
   void sumWallLoads();
   void refreshWallFrames();
   void addWallForces();

@@ -3,7 +3,6 @@
 // rolling resistance against it, and at every wall contact their material point moves
 // with the wall's (no slip, no bounce). Such a particle rolls on at constant speed for
 // ever, so a settle criterion on particle speeds may leave it out (SettleRule).
-#include "contact_frame.hpp"
 #include "engine_impl.hpp"
 #include "wall_geometry.hpp"
 
@@ -53,18 +52,11 @@ std::vector<std::uint8_t> Engine::Impl::rollingFreely(double slip) const {
         if (!wl.w_touch[static_cast<std::size_t>(e) * nw + w]) continue;
         WallContact c;
         if (!wallContact(wl.wall_frames[w], p, el.e_r[e], c)) continue;
-        // The contact point, as elementWallForce() takes it, and both velocities there.
-        const double ca = el.e_r[e] - c.overlap;
-        const double cp[3] = {p[0] + c.normal[0] * ca, p[1] + c.normal[1] * ca,
-                              p[2] + c.normal[2] * ca};
-        const double arm[3] = {cp[0] - b.px[i], cp[1] - b.py[i], cp[2] - b.pz[i]};
-        const double v[3] = {b.vx[i], b.vy[i], b.vz[i]}, om[3] = {b.wx[i], b.wy[i], b.wz[i]};
+        // The slip at the contact point, as the contact law takes it.
         const WallSpec& W = wl.walls[w].spec;
-        const double rw[3] = {cp[0] - W.position[0], cp[1] - W.position[1], cp[2] - W.position[2]};
-        double va[3], vw[3];
-        pointVelocity(v, om, arm, va);
-        pointVelocity(W.velocity.data(), W.angular_velocity.data(), rw, vw);
-        const double d[3] = {vw[0] - va[0], vw[1] - va[1], vw[2] - va[2]};
+        const WallPoint q =
+            wallPoint(static_cast<std::size_t>(e), static_cast<std::int32_t>(i), W, p, c);
+        const double* d = q.vrel;
         // With rolling resistance on this wall it comes to rest by itself: wait for it.
         if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= slip2 ||
             mats.pair(b.material[i], W.material).rolling_friction > 0.0) {

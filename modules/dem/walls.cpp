@@ -30,17 +30,10 @@ inline void Engine::Impl::elementWallForce(std::size_t e, std::size_t w, double 
   }
   wl.w_touch[k] = 1;
   // The wall is body b: n points from the element (a) to the wall.
-  const double ca = el.e_r[e] - c.overlap;
-  const double cp[3] = {p[0] + c.normal[0] * ca, p[1] + c.normal[1] * ca, p[2] + c.normal[2] * ca};
-  const double arm[3] = {cp[0] - b.px[i], cp[1] - b.py[i], cp[2] - b.pz[i]};
-  const double v[3] = {b.vx[i], b.vy[i], b.vz[i]}, w_body[3] = {b.wx[i], b.wy[i], b.wz[i]};
-  double va[3], vw[3];
-  pointVelocity(v, w_body, arm, va);
-  const double rw[3] = {cp[0] - W.spec.position[0], cp[1] - W.spec.position[1],
-                        cp[2] - W.spec.position[2]};
+  const WallPoint q = wallPoint(e, i, W.spec, p, c);
+  const double *arm = q.arm, *rw = q.rw, *vrel = q.vrel;
+  const double w_body[3] = {b.wx[i], b.wy[i], b.wz[i]};
   const auto& om = W.spec.angular_velocity;
-  pointVelocity(W.spec.velocity.data(), om.data(), rw, vw);
-  const double vrel[3] = {vw[0] - va[0], vw[1] - va[1], vw[2] - va[2]};
   double u[3] = {wl.w_ux[k], wl.w_uy[k], wl.w_uz[k]};
   const ContactForce f =
       hertzMindlinForce(c.normal, c.overlap, vrel, el.e_r[e], b.mass[i],
