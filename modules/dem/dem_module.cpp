@@ -217,12 +217,8 @@ class DemModule final : public Module {
                                                 : -1.0);
           if ((c_.speed_mean ? v.mean : v.max) < c_.speed_threshold) {
             why_stopped = std::string(c_.speed_mean ? "mean" : "largest") +
-                          " particle speed below the threshold";
-            if (v.rolling > 0)
-              why_stopped += "; " + std::to_string(v.rolling) +
-                             (v.rolling == 1 ? " particle" : " particles") +
-                             " rolling freely on walls left out, the fastest at " +
-                             formatQuantity(v.rolling_max, UnitKind::kVelocity);
+                          " particle speed below the threshold" +
+                          dem::rollingNote(v.rolling, v.rolling_max);
             break;
           }
         }

@@ -52,14 +52,16 @@ std::vector<std::uint8_t> Engine::Impl::rollingFreely(double slip) const {
         if (!wl.w_touch[static_cast<std::size_t>(e) * nw + w]) continue;
         WallContact c;
         if (!wallContact(wl.wall_frames[w], p, el.e_r[e], c)) continue;
-        // The slip at the contact point, as the contact law takes it.
-        const WallSpec& W = wl.walls[w].spec;
-        const WallPoint q =
-            wallPoint(static_cast<std::size_t>(e), static_cast<std::int32_t>(i), W, p, c);
-        const double* d = q.vrel;
         // With rolling resistance on this wall it comes to rest by itself: wait for it.
-        if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= slip2 ||
-            mats.pair(b.material[i], W.material).rolling_friction > 0.0) {
+        // Otherwise the slip at the contact point, as the contact law takes it, decides.
+        const WallSpec& W = wl.walls[w].spec;
+        bool held = mats.pair(b.material[i], W.material).rolling_friction > 0.0;
+        if (!held) {
+          const WallPoint q =
+              wallPoint(static_cast<std::size_t>(e), static_cast<std::int32_t>(i), W, p, c);
+          held = q.vrel[0] * q.vrel[0] + q.vrel[1] * q.vrel[1] + q.vrel[2] * q.vrel[2] >= slip2;
+        }
+        if (held) {
           state[i] = kHeld;
           break;
         }

@@ -19,12 +19,15 @@ SettleRule::Reading SettleRule::read(const Engine& engine) const {
   return r;
 }
 
+std::string rollingNote(std::size_t rolling, double rolling_max) {
+  if (rolling == 0) return "";
+  return " (" + std::to_string(rolling) + (rolling == 1 ? " particle" : " particles") +
+         " rolling freely on walls left out, the fastest at " +
+         formatQuantity(rolling_max, UnitKind::kVelocity) + ")";
+}
+
 std::string SettleRule::describe(const Reading& r) const {
-  std::string rolling;
-  if (r.rolling > 0)
-    rolling = " (" + std::to_string(r.rolling) + (r.rolling == 1 ? " particle" : " particles") +
-              " rolling freely on walls left out, the fastest at " +
-              formatQuantity(r.rolling_max, UnitKind::kVelocity) + ")";
+  const std::string rolling = rollingNote(r.rolling, r.rolling_max);
   switch (measure) {
     case Measure::kMaxSpeed:
       return "largest particle speed " + formatQuantity(r.value, UnitKind::kVelocity) + rolling;

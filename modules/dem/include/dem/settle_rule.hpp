@@ -39,6 +39,10 @@ struct SettleRule {
   std::string describe(const Reading& r) const;
 };
 
+/// " (2 particles rolling freely on walls left out, the fastest at 8.6 mm/s)", or "" for
+/// none: the note every speed criterion's log line ends with.
+std::string rollingNote(std::size_t rolling, double rolling_max);
+
 /// settle_on, settle_speed, settle_ke, settle_energy, settle_min and settle_max, with
 /// `max_default` as settle_max's default; reading them gives ParamError for settle_min >
 /// settle_max and for a threshold that does not belong to settle_on.
