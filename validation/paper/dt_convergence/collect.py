@@ -1,0 +1,82 @@
+#!/usr/bin/python3
+"""Copies the finished cases of a dt convergence run into this folder (issue 15, item 5).
+
+    validation/paper/dt_convergence/collect.py RUN_DIR
+
+RUN_DIR is the run folder of `powderbed run pipelines/dt_convergence.yaml` (on this
+machine: runs/dt_convergence). For every case whose row in RUN_DIR/summary.csv has
+status ok:
+- the row goes into summary_partial.csv beside this script (replacing a row of the same
+  case; the header must be the same as the file's, or nothing is written);
+- the pass of its recoater series (RUN_DIR/CASE/spread/timeseries.csv, phase 1 rows,
+  the columns that verdict.py reads) goes into series/CASE.csv, so that the force
+  statistics beyond the summary's peak and mean can be recomputed from the repository.
+Standard library only.
+"""
+import csv
+import os
+import sys
+
+SERIES_COLUMNS = ['time [s]', 'recoater_x [m]', 'force_x [N]', 'force_z [N]', 'force [N]',
+                  'left_domain [1]']
+
+
+def read_rows(path):
+    with open(path, newline='') as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        return header, [r for r in reader if r]
+
+
+def copy_series(source, target, label):
+    with open(source, newline='') as f:
+        lines = [line for line in f if not line.startswith('#')]
+    reader = csv.DictReader(lines)
+    missing = [c for c in SERIES_COLUMNS + ['phase [1]'] if c not in reader.fieldnames]
+    if missing:
+        raise SystemExit(f'{source}: no column {", ".join(missing)}')
+    rows = [r for r in reader if float(r['phase [1]']) == 1]
+    with open(target, 'w', newline='') as f:
+        f.write(f'# the pass (phase 1) of {label}\n')
+        w = csv.writer(f, lineterminator='\n')
+        w.writerow(SERIES_COLUMNS)
+        for r in rows:
+            w.writerow([r[c] for c in SERIES_COLUMNS])
+    return len(rows)
+
+
+def main():
+    if len(sys.argv) != 2:
+        print(__doc__.strip().splitlines()[2].strip())
+        return 2
+    run = sys.argv[1]
+    here = os.path.dirname(os.path.abspath(__file__))
+    header, rows = read_rows(os.path.join(run, 'summary.csv'))
+    target = os.path.join(here, 'summary_partial.csv')
+    kept_header, kept = read_rows(target) if os.path.exists(target) else (header, [])
+    if kept_header != header:
+        print(f'{target}: its header differs from {run}/summary.csv; nothing written')
+        return 2
+    done = [r for r in rows if r[1] == 'ok']
+    by_case = {r[0]: r for r in kept}
+    os.makedirs(os.path.join(here, 'series'), exist_ok=True)
+    for r in done:
+        by_case[r[0]] = r
+    for case in sorted(by_case):
+        series = os.path.join(run, case, 'spread', 'timeseries.csv')
+        if os.path.exists(series):
+            label = '/'.join([os.path.basename(os.path.normpath(run)), case, 'spread',
+                              'timeseries.csv'])
+            n = copy_series(series, os.path.join(here, 'series', case + '.csv'), label)
+            print(f'{case}: series of the pass, {n} rows')
+    with open(target, 'w', newline='') as f:
+        w = csv.writer(f, lineterminator='\n')
+        w.writerow(header)
+        for case in sorted(by_case):
+            w.writerow(by_case[case])
+    print(f'{target}: {len(by_case)} finished cases')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
