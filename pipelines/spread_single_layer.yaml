@@ -39,6 +39,10 @@ nodes:
       width: width
       settle_max: 30 ms
       output_interval: 0.1 ms
+      # Figure 7 is the process mid-pass: bed files with the roller at about 0.2, 1.7
+      # and 3.2 mm of the substrate (the pass starts after the pile's 30 ms settle, from
+      # x = -1.3 mm at 0.1 m/s); render with `powderbed view` (docs/spreading.md).
+      snapshot_times: [45 ms, 60 ms, 75 ms]
 
   # The bed behind the pile's start, as the spec measures it (Eqs. 17-19, Figure 11),
   # exported for melt-pool codes, and drawn as Figures 7 and 10; slab y0-y1 as Fig. 7(c).

@@ -41,6 +41,7 @@ struct SpreadConfig {
   double freeze_depth = 0;
   double output_interval = 0.2e-3;
   bool snapshots = false;
+  std::vector<double> snapshot_times;  // s, increasing: a bed file at the first output after
   std::string recoater_material = "steel_316L", substrate_material = "steel_316L";
   // The back wall (feed side): none, a plane facing +x, or a box whose +x face is at
   // back_x; auto x: just behind the powder's rearmost point.
@@ -316,6 +317,47 @@ class SpreadModule final : public Module {
     for (std::size_t w = 0; w < nrec; ++w)
       rec_walls.push_back(static_cast<std::size_t>(rec) + w);
     const int recoater_loads = eng.watchLoads(rec_walls);
+    // snapshot_times: at the first output at or after each time, a bed file (the one of
+    // `snapshots` where that is on). A time that went by unseen (in a reused pile's settle)
+    // is skipped with a warning, never written late.
+    std::size_t snap_next = 0;  // the next of snapshot_times to come
+    auto timedSnapshots = [&]() {
+      const double now = eng.time(), x = phase == 0 ? start : eng.wall(rec).position[0];
+      auto ms = [](double t) {
+        char text[32];
+        std::snprintf(text, sizeof text, "%.6g ms", t * 1e3);
+        return std::string(text);
+      };
+      bool wrote = false;
+      std::string name;
+      for (; snap_next < c_.snapshot_times.size() &&
+             c_.snapshot_times[snap_next] <= now + 0.5 * eng.dt();
+           ++snap_next) {
+        const double t = c_.snapshot_times[snap_next];
+        if (now - t > c_.output_interval + eng.dt()) {
+          ctx.warn("snapshot_times " + ms(t) +
+                   " went by before this run's first output after it (t = " + ms(now) +
+                   "; in a reused pile's settle, or before a resume): no bed file for it");
+          continue;
+        }
+        if (!wrote) {
+          const int index = c_.snapshots ? snapshot - 1 : snapshot++;
+          if (!c_.snapshots) driver.snapshot(eng, index);
+          char file[32];
+          std::snprintf(file, sizeof file, "bed_%04d.h5", index);
+          name = file;
+          wrote = true;
+        }
+        char where[64];
+        if (phase == 0)
+          std::snprintf(where, sizeof where, "pile settle, the recoater not yet placed");
+        else
+          std::snprintf(where, sizeof where, "%s, recoater at x = %.1f um",
+                        phase == 1 ? "pass" : "layer settle", x * 1e6);
+        ctx.info("snapshot_times " + ms(t) + ": " + name + " at t = " + ms(now) + " (" + where +
+                 ")");
+      }
+    };
     auto record = [&]() {
       const double x = phase == 0 ? start : eng.wall(rec).position[0];
       // The recoater's load over every step of the interval: means and the peak.
@@ -350,6 +392,7 @@ class SpreadModule final : public Module {
       writeRow(row);
       csv << std::flush;
       if (c_.snapshots) driver.snapshot(eng, snapshot++);
+      timedSnapshots();
     };
     const long long per_output =
         std::max(1LL, static_cast<long long>(std::llround(c_.output_interval / eng.dt())));
@@ -362,6 +405,7 @@ class SpreadModule final : public Module {
         [&](dem::LoopState& st) {
           st.set("phase", phase);
           st.set("snapshot", snapshot);
+          st.set("snapshot_next", static_cast<double>(snap_next));
           st.set("peak", peak);
           st.set("force_sum", force_sum);
           st.set("force_steps", static_cast<double>(force_steps));
@@ -408,6 +452,13 @@ class SpreadModule final : public Module {
       const dem::LoopState& st = ck->loop;
       resumed_phase = phase = static_cast<int>(st.get("phase"));
       snapshot = static_cast<int>(st.get("snapshot"));
+      {
+        // A checkpoint older than snapshot_times: the times up to its own as gone by.
+        std::size_t gone_by = 0;
+        while (gone_by < c_.snapshot_times.size() && c_.snapshot_times[gone_by] <= eng.time())
+          ++gone_by;
+        snap_next = static_cast<std::size_t>(st.get("snapshot_next", static_cast<double>(gone_by)));
+      }
       peak = st.get("peak");
       force_sum = st.get("force_sum");
       force_steps = static_cast<long long>(st.get("force_steps"));
@@ -497,6 +548,10 @@ class SpreadModule final : public Module {
       }
       layer_rested = settle("layer", false);
       layer_time = eng.time() - settle_t0;
+      for (std::size_t k = snap_next; k < c_.snapshot_times.size(); ++k)
+        ctx.warn("snapshot_times " + formatQuantity(c_.snapshot_times[k], UnitKind::kTime) +
+                 " comes after the spread's end (t = " +
+                 formatQuantity(eng.time(), UnitKind::kTime) + "): no bed file for it");
     } catch (const dem::EngineError& e) {
       csv.flush();
       throw driver.lastGood(e);
@@ -658,6 +713,20 @@ void registerSpreadModule(ModuleRegistry& registry) {
         &C::output_interval);
   t.add(param::boolean("snapshots", "write a bed file at every output").def("false"),
         &C::snapshots);
+  t.addWith(param::realList("snapshot_times", UnitKind::kTime,
+                            "[t1, t2, ...], increasing: a bed file (bed_NNNN.h5, as snapshots "
+                            "writes them) at the first output at or after each time since the "
+                            "spread began (the pile's settle included), e.g. mid-pass views "
+                            "as the spec's Figures 7-9; unset: none")
+                .optional(),
+            [](C& c, const Params& p, const std::string& name) {
+              if (!p.isSet(name)) return;
+              c.snapshot_times = p.realList(name);
+              for (std::size_t k = 0; k < c.snapshot_times.size(); ++k)
+                if (!(c.snapshot_times[k] >= 0.0) ||
+                    (k > 0 && !(c.snapshot_times[k] > c.snapshot_times[k - 1])))
+                  throw ParamError(name, "snapshot_times must be increasing times, none negative");
+            });
   t.add(param::choice("back_wall", {"none", "plane", "box"},
                       "a wall on the feed side that holds the pile's rear while it settles and "
                       "during the pass: none, a plane facing +x (infinitely high), or a box "

@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -366,6 +368,46 @@ TEST(Spread, BladeSpreadsWithinItsGapAndConservesBodies) {
     highest = std::max(highest, p.a[2] + p.r);
   EXPECT_LT(highest, 120e-6 + 3e-6);
   EXPECT_GT(r.bed->bodies.size(), 30u);
+}
+
+// snapshot_times: a bed file at the first output at or after each time (the spec's
+// Figures 7-9 are mid-pass views): two times within one output interval share one file,
+// a time after the spread's end gets none, and the times must increase.
+TEST(Spread, SnapshotTimesWriteABedAtTheFirstOutputAtOrAfterEach) {
+  TempDir tmp("snapshot_times");
+  const SpreadRun r = runSmall(tmp, "      snapshot_times: [1.2 ms, 1.3 ms, 4.6 ms, 10 s]\n");
+  ASSERT_TRUE(r.bed && r.series);
+  const auto dir = tmp.path() / "spread";
+  const std::vector<double>& times = r.series->columns[column(*r.series, "time")];
+  const double interval = 0.5e-3;
+  const double wanted[2] = {1.2e-3, 4.6e-3};
+  for (int k = 0; k < 2; ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "bed_%04d.h5", k);
+    ASSERT_TRUE(std::filesystem::exists(dir / name)) << name;
+    MaterialTable mats;
+    const BedProduct bed = readBedFile((dir / name).string(), mats);
+    EXPECT_GE(bed.time, wanted[k] - 1e-9) << name;
+    EXPECT_LE(bed.time, wanted[k] + interval + 1e-9) << name;
+    // Written at an output: the series has a row at the bed's time, and none between the
+    // wanted time and it.
+    EXPECT_NE(std::find(times.begin(), times.end(), bed.time), times.end()) << name;
+    for (double t : times)
+      EXPECT_FALSE(t >= wanted[k] - 1e-12 && t < bed.time) << name << " row at " << t;
+    EXPECT_EQ(bed.bodies.size(), 250u) << name << ": every body, mid-run";
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "bed_0002.h5"));
+  EXPECT_LT(times.back(), 10.0);
+
+  ModuleRegistry reg;
+  initialize(reg);
+  const PipelineSpec bad = powderbed::testing::pipelineFromText(
+      std::string(kSmall) + "      snapshot_times: [2 ms, 1 ms]\n", "snapshots.yaml");
+  std::string all;
+  for (const auto& d : validatePipeline(bad, reg))
+    all += d.str() + "\n";
+  EXPECT_NE(all.find("key 'snapshot_times': snapshot_times must be increasing"), std::string::npos)
+      << all;
 }
 
 // Dosed as PBF machines dose (issue 22, item 7): every dose, the first pile's too, is
