@@ -370,7 +370,12 @@ void runFigure7(const std::string& file, long long steps, int repeat, bool check
   for (std::size_t i = 0; i < keep.size(); ++i)
     keep[i] = bed.bodies.pz[i] > -100e-6 && bed.bodies.px[i] > 0 && bed.bodies.px[i] < 5e-3;
   const BodyStore bodies = bed.bodies.select(keep);
-  const double H = 150e-6, R = 10e-3, v = 0.1, W = 650e-6, x0 = 0, x1 = 5e-3;
+  // The periodic width is the file's where it has one (a spread's checkpoint or bed of a
+  // narrower case, as the dt study's 270 um), else the spec's 650 um.
+  const double W = bed.periodic[1] && bed.domain_max[1] > bed.domain_min[1]
+                       ? bed.domain_max[1] - bed.domain_min[1]
+                       : 650e-6;
+  const double H = 150e-6, R = 10e-3, v = 0.1, x0 = 0, x1 = 5e-3;
   double start = 1e300;
   bool from_file = false;
   for (const auto& w : bed.walls)
@@ -383,14 +388,18 @@ void runFigure7(const std::string& file, long long steps, int repeat, bool check
           std::min(start, bodies.px[i] - std::sqrt(std::max(0.0, reach * reach - dz * dz)) - 2e-6);
     }
   }
+  // A spread layer (nothing above the gap): the roller past the substrate's end, as in
+  // the layer's settle.
+  const bool layer = start == 1e300;
+  if (layer) start = x1 + R;
   std::size_t elements = bodies.memberCount() + bodies.bondCount();
   for (std::size_t i = 0; i < bodies.size(); ++i)
     elements += bodies.kind[i] == BodyKind::kSphere;
   std::printf(
       "figure7 pile=%s bodies=%zu fibres=%zu contact_elements=%zu pile_time_s=%.4g "
-      "roller_x_um=%.1f (%s)\n",
-      file.c_str(), bodies.size(), bodies.fibreCount(), elements, bed.time, start * 1e6,
-      from_file ? "from the file" : "first touch");
+      "width_um=%.1f roller_x_um=%.1f (%s)\n",
+      file.c_str(), bodies.size(), bodies.fibreCount(), elements, bed.time, W * 1e6, start * 1e6,
+      from_file ? "from the file" : layer ? "a layer: past the substrate, at rest" : "first touch");
   std::fflush(stdout);
   std::vector<dem::WallSpec> walls(3);
   walls[0].name = "substrate";
@@ -407,8 +416,8 @@ void runFigure7(const std::string& file, long long steps, int repeat, bool check
   walls[2].position = {start, 0.5 * W, H + R};
   walls[2].direction = {0, 1, 0};
   walls[2].radius = R;
-  walls[2].velocity = {v, 0, 0};
-  walls[2].angular_velocity = {0, -v / R, 0};
+  walls[2].velocity = {layer ? 0.0 : v, 0, 0};
+  walls[2].angular_velocity = {0, layer ? 0.0 : -v / R, 0};
   if (checkpoint_cost) {
     // What a checkpoint of the dem/spread/aor modules costs on this job: the engine's
     // whole state and a loop state the size of a Figure 7 spread's (300 series rows of
