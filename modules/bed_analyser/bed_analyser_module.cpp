@@ -32,6 +32,7 @@ struct AnalyserConfig {
   std::array<double, 2> profile_y{};
   double ray_spacing = 0.0;  // 0: the voxel size
   double porosity_window = 15e-6;
+  double packing_window = 250e-6;  // m: the packing profile along x
   double void_min_diameter = 30e-6;
   double void_voxel = 0.0;  // 0: auto
   double void_min_volume = 0.0;
@@ -150,6 +151,7 @@ class BedAnalyserModule final : public Module {
     const auto por = vdb::porosityFields(*grids->fraction, c_.voxel.voxel_um, box, window);
     grids->porosity = por.porosity;
     grids->porosity_voxel_um = por.window_um;
+    const auto along = vdb::packingProfileX(por, box, c_.packing_window * kUm);
     t_grid = lap();
     for (auto* g : {grids->sdf.get(), grids->fraction.get(), grids->porosity.get()}) {
       g->insertMeta("units", openvdb::StringMetadata("um"));
@@ -232,6 +234,16 @@ class BedAnalyserModule final : public Module {
       f.commit();
     }
     {
+      OutputFile f(dir / "packing_profile.csv");
+      f << "# Eq. (17) in windows along x over the box's y-z section, from the voxel solid "
+           "fraction\n";
+      f << "x_from [um],x_to [um],packing_density [1]\n";
+      f.precision(10);
+      for (std::size_t k = 0; k < along.packing.size(); ++k)
+        f << along.x0_um[k] << "," << along.x1_um[k] << "," << along.packing[k] << "\n";
+      f.commit();
+    }
+    {
       OutputFile f(dir / "voids.csv");
       f << "# empty regions a sphere of diameter " << 2 * r_void << " um can occupy, in the box\n";
       f << "volume [um^3],equivalent_diameter [um],centroid_x [um],centroid_y [um],centroid_z "
@@ -261,6 +273,10 @@ class BedAnalyserModule final : public Module {
     // Metrics.
     ctx.metric("packing_density", exact.packing_density, "1");
     ctx.metric("packing_density_voxel", por.packing_density, "1");
+    // Along x (packing_profile.csv): the thinnest and the densest window, and their spread.
+    ctx.metric("packing_density_window_min", along.min, "1");
+    ctx.metric("packing_density_window_max", along.max, "1");
+    ctx.metric("packing_density_window_cv", along.cv, "1");
     ctx.metric("surface_roughness_um", rough, "um");
     ctx.metric("mean_height_um", mean_h - box.lo[2], "um");
     ctx.metric("sa_um", areal[0], "um");
@@ -435,6 +451,12 @@ void registerBedAnalyserModule(ModuleRegistry& registry) {
             .def("15 um")
             .positive(),
         &C::porosity_window);
+  t.add(param::real("packing_window", UnitKind::kLength,
+                    "window of the packing density profile along x (packing_profile.csv; the "
+                    "box's length cut into equal windows of about this, whole voxels)")
+            .def("250 um")
+            .positive(),
+        &C::packing_window);
   t.add(param::choice("grid_region", {"box", "all"},
                       "voxelise the solid near the analysis box (x-y plus a margin, all heights "
                       "above its bottom), or the whole bed")

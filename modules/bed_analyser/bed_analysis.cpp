@@ -169,6 +169,7 @@ PorosityResult porosityFields(const openvdb::FloatGrid& fraction, double h, cons
                               (n[2] + window - 1) / window};
   std::vector<double> block_solid(static_cast<std::size_t>(nc[0]) * nc[1] * nc[2], 0.0);
   std::vector<double> z_solid(static_cast<std::size_t>(n[2]), 0.0);
+  std::vector<double> x_solid(static_cast<std::size_t>(n[0]), 0.0);
   const double v1 = h * h * h;
   // Serial over leaves in tree order: the sums do not depend on the thread count.
   for (auto leaf = fraction.tree().cbeginLeaf(); leaf; ++leaf)
@@ -179,11 +180,16 @@ PorosityResult porosityFields(const openvdb::FloatGrid& fraction, double h, cons
       const double s = static_cast<double>(*it) * w[0][static_cast<std::size_t>(a)] *
                        w[1][static_cast<std::size_t>(b)] * w[2][static_cast<std::size_t>(c)] * v1;
       z_solid[static_cast<std::size_t>(c)] += s;
+      x_solid[static_cast<std::size_t>(a)] += s;
       block_solid[(static_cast<std::size_t>(c / window) * nc[1] + b / window) * nc[0] +
                   a / window] += s;
     }
   PorosityResult out;
   out.window_um = window * h;
+  out.solid_x_um3 = x_solid;
+  for (int a = 0; a < n[0]; ++a)
+    out.x_lo_um.push_back(std::max(box.lo[0], (i0[0] + a - 0.5) * h));
+  out.x_lo_um.push_back(box.hi[0]);
   for (double s : z_solid)
     out.solid_volume_um3 += s;
   out.packing_density = out.solid_volume_um3 / box.volume();
@@ -218,6 +224,36 @@ PorosityResult porosityFields(const openvdb::FloatGrid& fraction, double h, cons
         const double s = block_solid[(static_cast<std::size_t>(c) * nc[1] + b) * nc[0] + a];
         acc.setValueOn(openvdb::Coord(a, b, c), static_cast<float>(vol > 0 ? 1.0 - s / vol : 1.0));
       }
+  return out;
+}
+
+PackingProfile packingProfileX(const PorosityResult& por, const BoxUm& box, double window_um) {
+  if (!(window_um > 0.0)) throw std::invalid_argument("packing profile window must be positive");
+  PackingProfile out;
+  const std::size_t cols = por.solid_x_um3.size();
+  if (cols == 0) return out;
+  const double length = box.hi[0] - box.lo[0];
+  const std::size_t windows =
+      std::clamp<std::size_t>(static_cast<std::size_t>(std::lround(length / window_um)), 1, cols);
+  const double section = (box.hi[1] - box.lo[1]) * (box.hi[2] - box.lo[2]);
+  for (std::size_t k = 0; k < windows; ++k) {
+    const std::size_t a0 = cols * k / windows, a1 = cols * (k + 1) / windows;
+    double solid = 0.0;
+    for (std::size_t a = a0; a < a1; ++a)
+      solid += por.solid_x_um3[a];
+    const double x0 = por.x_lo_um[a0], x1 = por.x_lo_um[a1];
+    out.x0_um.push_back(x0);
+    out.x1_um.push_back(x1);
+    out.packing.push_back(x1 > x0 ? solid / (section * (x1 - x0)) : 0.0);
+  }
+  const auto [lo, hi] = std::minmax_element(out.packing.begin(), out.packing.end());
+  out.min = *lo, out.max = *hi;
+  double mean = 0.0, var = 0.0;
+  for (double p : out.packing)
+    mean += p / static_cast<double>(windows);
+  for (double p : out.packing)
+    var += (p - mean) * (p - mean) / static_cast<double>(windows);
+  out.cv = mean > 0.0 ? std::sqrt(var) / mean : 0.0;
   return out;
 }
 

@@ -54,6 +54,17 @@ struct SpreadConfig {
   dem::EngineSettings engine;
 };
 
+// The p-quantile of `v` by linear interpolation between the closest ranks (numpy's
+// default, Python's statistics.quantiles(method='inclusive')); 0 for no value.
+double quantileOf(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double at = p * static_cast<double>(v.size() - 1);
+  const auto k = static_cast<std::size_t>(at);
+  if (k + 1 >= v.size()) return v.back();
+  return v[k] + (at - static_cast<double>(k)) * (v[k + 1] - v[k]);
+}
+
 double bodyTop(const BodyStore& b, std::size_t i) {
   return b.pz[i] + b.radius[i];  // bounding radius for clumps
 }
@@ -587,6 +598,19 @@ class SpreadModule final : public Module {
     // Time averages over every step of the pass.
     ctx.metric("recoater_force_mean",
                force_steps ? force_sum / static_cast<double>(force_steps) : 0.0, "N");
+    {
+      // The pass's load as its 0.1-ms means (the series' `force`) spread: the median and
+      // the 90th percentile, which one jammed particle of a few milliseconds does not move
+      // as it moves the peak and the mean (the dt study's seed 2: a 0.38 mN bump over
+      // 1.1 ms of a 63 ms pass, validation/paper/dt_convergence/README.md).
+      std::vector<double> f;
+      const auto& ph = series->columns[1];
+      const auto& mag = series->columns[7];
+      for (std::size_t k = 0; k < ph.size(); ++k)
+        if (ph[k] == 1.0) f.push_back(mag[k]);
+      ctx.metric("recoater_force_median", quantileOf(f, 0.5), "N");
+      ctx.metric("recoater_force_p90", quantileOf(f, 0.9), "N");
+    }
     ctx.metric("recoater_start_x", start, "m");
     ctx.metric("pile_reused", reuse ? 1.0 : 0.0, "1");
     if (c_.back_wall != SpreadConfig::BackWall::kNone) ctx.metric("back_wall_x", back_x, "m");

@@ -3,6 +3,7 @@
 // a sinusoid, a hand-counted coordination number, a cavity of known size.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -109,6 +110,75 @@ TEST(VdbAnalysis, FccLatticeGivesItsPackingFraction) {
   }
   EXPECT_GT(n, 500);
   EXPECT_NEAR(sum / n, 1.0 - theory, 0.01);
+}
+
+// The packing profile along x: on an FCC lattice, windows of whole unit cells hold the
+// lattice's fraction. With the spheres past x = 3.25 a taken away, the window [3 a, 4 a]
+// holds what the last planes' spheres (2 per a^2 in a plane, r = a / (2 sqrt 2)) reach
+// into it, the integral of pi (r^2 - (x - x_c)^2) over it; the last window is empty, the
+// profile's minimum says so, and the windows still add up to the box's packing density.
+TEST(VdbAnalysis, PackingProfileAlongXShowsWhereTheBedEnds) {
+  BodyStore full;
+  LatticeSpec spec;
+  spec.type = LatticeType::kFaceCentredCubic;
+  spec.radius = 20e-6;
+  spec.cells = {6, 6, 6};
+  buildLattice(spec, 0, 1000.0, full);
+  const double a = touchingLatticeConstant(spec.type, spec.radius) * 1e6;
+  const BoxUm box{{a, a, a}, {5 * a, 5 * a, 5 * a}};
+  const double theory = kPi / (3.0 * std::sqrt(2.0));
+  const PeriodicFrame frame;
+  auto profileOf = [&](const BodyStore& bodies, PorosityResult& por) {
+    const auto vb = voxelise(solidPrimitives(bodies, frame), VoxelOptions{});
+    por = porosityFields(*vb.fraction, 1.5, box, 10);
+    return packingProfileX(por, box, a);
+  };
+  PorosityResult por;
+  const PackingProfile whole = profileOf(full, por);
+  ASSERT_EQ(whole.packing.size(), 4u);
+  for (std::size_t k = 0; k < 4; ++k) {
+    EXPECT_NEAR(whole.x0_um[k], a * static_cast<double>(k + 1), 1.5) << k;
+    EXPECT_NEAR(whole.packing[k] / theory, 1.0, 0.005) << "window " << k;
+  }
+  EXPECT_LT(whole.cv, 0.005);
+
+  std::vector<char> keep(full.size());
+  for (std::size_t i = 0; i < full.size(); ++i)
+    keep[i] = full.px[i] * 1e6 < 3.25 * a;  // the lattice planes lie a / 2 apart
+  const PackingProfile cut = profileOf(full.select(keep), por);
+  ASSERT_EQ(cut.packing.size(), 4u);
+  EXPECT_NEAR(cut.packing[0] / theory, 1.0, 0.005);
+  EXPECT_NEAR(cut.packing[1] / theory, 1.0, 0.005);
+  std::vector<double> planes;  // the x of the lattice planes left, um
+  for (std::size_t i = 0; i < full.size(); ++i)
+    if (keep[i] && std::none_of(planes.begin(), planes.end(),
+                                [&](double x) { return std::abs(x - full.px[i] * 1e6) < 1e-6; }))
+      planes.push_back(full.px[i] * 1e6);
+  // The window's own edges (whole voxel columns: within a voxel of 3 a and 4 a).
+  const double r = spec.radius * 1e6, w0 = cut.x0_um[2], w1 = cut.x1_um[2];
+  EXPECT_NEAR(w0, 3 * a, 1.5);
+  EXPECT_NEAR(w1, 4 * a, 1.5);
+  double in_window = 0.0;  // um^3 per a^2 of a plane
+  for (double xc : planes) {
+    const double lo = std::max(w0, xc - r), hi = std::min(w1, xc + r);
+    if (hi <= lo) continue;
+    auto F = [&](double x) {
+      return kPi * (r * r * (x - xc) - (x - xc) * (x - xc) * (x - xc) / 3.0);
+    };
+    in_window += 2.0 * (F(hi) - F(lo)) / (a * a);
+  }
+  ASSERT_GT(in_window, 0.0);
+  EXPECT_NEAR(cut.packing[2] / (in_window / (w1 - w0)), 1.0, 0.005);
+  std::printf(
+      "measured: window [%.2f, %.2f] um %.5f, analytic %.5f; whole cells %.5f, theory %.5f\n", w0,
+      w1, cut.packing[2], in_window / (w1 - w0), cut.packing[0], theory);
+  EXPECT_EQ(cut.packing[3], 0.0);
+  EXPECT_EQ(cut.min, 0.0);
+  EXPECT_NEAR(cut.max / theory, 1.0, 0.005);
+  double sum = 0.0;
+  for (std::size_t k = 0; k < 4; ++k)
+    sum += cut.packing[k] * (cut.x1_um[k] - cut.x0_um[k]);
+  EXPECT_NEAR(sum / (box.hi[0] - box.lo[0]), por.packing_density, 1e-12);
 }
 
 TEST(VdbAnalysis, MonolayerHeightMapMatchesClosedForm) {

@@ -178,6 +178,20 @@ TEST(Spread, RollerKinematicsGapConservationAndTheLayer) {
     if (ph[k] == 1) peak = std::max(peak, fp[k]);
   EXPECT_EQ(r.metrics.at("recoater_force_peak"), peak);
   EXPECT_LT(r.metrics.at("recoater_force_mean"), peak);
+  // The spread of the pass's interval means: the median is the middle one (or the mean of
+  // the middle two), the 90th percentile lies between the ranks either side of 0.9 (n - 1).
+  std::vector<double> pass;
+  for (std::size_t k = 0; k < t.size(); ++k)
+    if (ph[k] == 1) pass.push_back(f[k]);
+  std::sort(pass.begin(), pass.end());
+  const std::size_t n = pass.size();
+  ASSERT_GT(n, 10u);
+  EXPECT_DOUBLE_EQ(r.metrics.at("recoater_force_median"),
+                   n % 2 ? pass[n / 2] : 0.5 * (pass[n / 2 - 1] + pass[n / 2]));
+  const double at = 0.9 * static_cast<double>(n - 1);
+  EXPECT_GE(r.metrics.at("recoater_force_p90"), pass[static_cast<std::size_t>(std::floor(at))]);
+  EXPECT_LE(r.metrics.at("recoater_force_p90"), pass[static_cast<std::size_t>(std::ceil(at))]);
+  EXPECT_LE(r.metrics.at("recoater_force_median"), r.metrics.at("recoater_force_p90"));
   EXPECT_DOUBLE_EQ(r.metrics.at("recoater_lowest_z"), H);
   // The roller did touch the powder.
   EXPECT_GT(r.metrics.at("recoater_force_peak"), 0.0);

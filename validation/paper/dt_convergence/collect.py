@@ -2,6 +2,7 @@
 """Copies the finished cases of a dt convergence run into this folder (issue 15, item 5).
 
     validation/paper/dt_convergence/collect.py RUN_DIR
+    validation/paper/dt_convergence/collect.py --profiles REANALYSE_DIR
 
 RUN_DIR is the run folder of `powderbed run pipelines/dt_convergence.yaml` (on this
 machine: runs/dt_convergence). For every case whose row in RUN_DIR/summary.csv has
@@ -11,6 +12,8 @@ status ok:
 - the pass of its recoater series (RUN_DIR/CASE/spread/timeseries.csv, phase 1 rows,
   the columns that verdict.py reads) goes into series/CASE.csv, so that the force
   statistics beyond the summary's peak and mean can be recomputed from the repository.
+With --profiles, REANALYSE_DIR is a run of reanalyse.yaml (the finished beds analysed
+again), and each bed's packing density in windows along x goes into packing_profiles.csv.
 Standard library only.
 """
 import csv
@@ -45,7 +48,35 @@ def copy_series(source, target, label):
     return len(rows)
 
 
+def collect_profiles(folder, here):
+    """packing_profiles.csv from a run of reanalyse.yaml: each case's bed file and its
+    packing density in windows along x (bed_analyser's packing_profile.csv)."""
+    rows = []
+    for case in sorted(os.listdir(folder)):
+        profile = os.path.join(folder, case, 'analyse', 'packing_profile.csv')
+        config = os.path.join(folder, case, 'config.resolved.yaml')
+        if not (os.path.exists(profile) and os.path.exists(config)):
+            continue
+        with open(config) as f:
+            bed = next((line.split(':', 1)[1].strip() for line in f
+                        if line.strip().startswith('file:')), '')
+        with open(profile, newline='') as f:
+            for r in csv.DictReader(line for line in f if not line.startswith('#')):
+                rows.append([bed, r['x_from [um]'], r['x_to [um]'], r['packing_density [1]']])
+    target = os.path.join(here, 'packing_profiles.csv')
+    with open(target, 'w', newline='') as f:
+        f.write('# validation/paper/dt_convergence/reanalyse.yaml: Eq. (17) in 250 um windows '
+                'along x\n')
+        w = csv.writer(f, lineterminator='\n')
+        w.writerow(['bed', 'x_from [um]', 'x_to [um]', 'packing_density [1]'])
+        w.writerows(rows)
+    print(f'{target}: {len(rows)} windows')
+    return 0
+
+
 def main():
+    if len(sys.argv) == 3 and sys.argv[1] == '--profiles':
+        return collect_profiles(sys.argv[2], os.path.dirname(os.path.abspath(__file__)))
     if len(sys.argv) != 2:
         print(__doc__.strip().splitlines()[2].strip())
         return 2

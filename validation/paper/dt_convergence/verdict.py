@@ -6,9 +6,10 @@ step (5.07e-9 s) against the seed-to-seed scatter.
     validation/paper/dt_convergence/verdict.py [SUMMARY_CSV]
 
 SUMMARY_CSV is a sweep summary of pipelines/dt_convergence.yaml (default: summary.csv
-beside this script, else summary_partial.csv). Only rows with status ok are used. Where
-series/CASE.csv lies beside the summary (collect.py writes it), the roller force's median
-and 90th percentile over the pass come from it too.
+beside this script, else summary_partial.csv). Only rows with status ok are used. The
+roller force's median and 90th percentile over the pass are the spread module's metrics;
+rows from before them take them from series/CASE.csv beside the summary (collect.py
+writes it).
 
 For a larger step k and a metric m, the change is the mean over seeds of the paired
 difference m(k, seed) - m(spec, seed): each seed is one powder, run at every step. The
@@ -31,27 +32,33 @@ METRICS = [
     ('analyse.coordination_number [1]', 'coordination number (box)', 1.0, '{:.3f}'),
     ('spread.recoater_force_peak [N]', 'roller force peak (uN)', 1e6, '{:.3f}'),
     ('spread.recoater_force_mean [N]', 'roller force mean (uN)', 1e6, '{:.4f}'),
-    ('series.force_median [N]', 'roller force median of the pass samples (uN)', 1e6, '{:.4f}'),
-    ('series.force_p90 [N]', 'roller force 90th percentile of the pass samples (uN)', 1e6,
+    ('spread.recoater_force_median [N]', 'roller force median of the pass samples (uN)', 1e6,
      '{:.4f}'),
+    ('spread.recoater_force_p90 [N]', 'roller force 90th percentile of the pass samples (uN)',
+     1e6, '{:.4f}'),
 ]
 SERIES_FORCE = 'force [N]'
 
 
 def add_series(row, folder):
-    """The pass's force samples (series/CASE.csv, written by collect.py), when there: the
-    median and 90th percentile of the load's means over each output interval (0.1 ms),
-    which one jam of a few milliseconds does not move as it moves the peak and the mean."""
+    """The pass's median and 90th percentile of the load's means over each output interval
+    (0.1 ms), which one jam of a few milliseconds does not move as it moves the peak and
+    the mean: the spread module's own metrics since 2026-12-18; for rows without them
+    (the cases started before), from series/CASE.csv (written by collect.py), computed as
+    the module does (linear between the closest ranks)."""
+    keys = ('spread.recoater_force_median [N]', 'spread.recoater_force_p90 [N]')
+    if all(row.get(k) not in (None, '') for k in keys):
+        return
     path = os.path.join(folder, 'series', row['case'] + '.csv')
     if not os.path.exists(path):
         return
     with open(path, newline='') as f:
         values = sorted(float(r[SERIES_FORCE])
                         for r in csv.DictReader(line for line in f if not line.startswith('#')))
-    if not values:
+    if len(values) < 2:
         return
-    row['series.force_median [N]'] = str(statistics.median(values))
-    row['series.force_p90 [N]'] = str(statistics.quantiles(values, n=10)[-1])
+    row[keys[0]] = str(statistics.median(values))
+    row[keys[1]] = str(statistics.quantiles(values, n=10, method='inclusive')[-1])
 
 
 def step_of(text):

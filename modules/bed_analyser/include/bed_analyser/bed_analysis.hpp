@@ -47,11 +47,24 @@ struct PorosityResult {
   double solid_volume_um3 = 0.0;
   double packing_density = 0.0;
   std::vector<double> z_um, porosity_z;  // profile: voxel-layer centres and porosity
+  // Along x: the fine voxel columns' lower edges clipped to the box (x_lo_um[a], the box's
+  // upper edge last, one more entry) and the solid volume of each column.
+  std::vector<double> x_lo_um, solid_x_um3;
   openvdb::FloatGrid::Ptr porosity;      // coarse grid, active over the box
   double window_um = 0.0;
 };
 PorosityResult porosityFields(const openvdb::FloatGrid& fraction, double voxel_um, const BoxUm& box,
                               int window);
+
+/// The packing density along x (Eq. 17 over the box's y-z section) in windows of about
+/// `window_um` (the box's length cut into equal windows of whole voxel columns), from
+/// porosityFields' columns: a bed that thins out or has a gap inside the box shows here
+/// before it shows in the box's one number.
+struct PackingProfile {
+  std::vector<double> x0_um, x1_um, packing;
+  double min = 0.0, max = 0.0, cv = 0.0;  // cv: standard deviation / mean over the windows
+};
+PackingProfile packingProfileX(const PorosityResult& por, const BoxUm& box, double window_um);
 
 /// Heights of the top surface from rays cast straight down onto the level set (OpenVDB's
 /// LevelSetRayIntersector), on a regular grid over the box's x-y range; a ray that meets
