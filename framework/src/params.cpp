@@ -453,4 +453,16 @@ std::string commentedDefaults(const std::vector<ParamSpec>& specs, int indent) {
   return o.str();
 }
 
+std::filesystem::path inputPath(const Params& p, const std::string& name) {
+  std::filesystem::path f = p.string(name);
+  if (f.is_relative()) {
+    const std::filesystem::path from = p.markOf(name).file;
+    if (!from.empty()) {
+      const std::filesystem::path near = from.parent_path() / f;
+      if (std::filesystem::exists(near)) return near;
+    }
+  }
+  return f;
+}
+
 }  // namespace powderbed

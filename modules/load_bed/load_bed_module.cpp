@@ -36,8 +36,13 @@ void registerLoadBedModule(ModuleRegistry& registry) {
     std::string file;
   };
   ParamTable<Settings> t;
-  t.add(param::string("file", "bed file written by powderbed (e.g. a dem node's bed_final.h5)"),
-        &Settings::file);
+  t.addWith(param::string("file",
+                          "bed file written by powderbed (e.g. a dem node's bed_final.h5); a "
+                          "relative path from the pipeline file's folder, else from the "
+                          "working folder"),
+            [](Settings& s, const Params& p, const std::string& name) {
+              s.file = p.string(name).empty() ? std::string() : inputPath(p, name).string();
+            });
   t.check([](const Settings& s) {
     if (s.file.empty()) throw ParamError("file", "give the bed file to read");
     if (!std::filesystem::is_regular_file(s.file))

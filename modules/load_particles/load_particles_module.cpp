@@ -107,7 +107,12 @@ void registerLoadParticlesModule(ModuleRegistry& registry) {
                  &TypeMaterial::type);
   type_table.add(param::string("material", "its material").material(), &TypeMaterial::material);
   ParamTable<C> t;
-  t.add(param::string("file", "the particle file"), &C::file);
+  t.addWith(param::string("file",
+                          "the particle file; a relative path from the pipeline file's folder, "
+                          "else from the working folder"),
+            [](C& c, const Params& p, const std::string& name) {
+              c.file = p.string(name).empty() ? std::string() : inputPath(p, name).string();
+            });
   t.check([](const C& c) {
     if (c.file.empty()) throw ParamError("file", "give the particle file to read");
     if (!std::filesystem::is_regular_file(c.file))

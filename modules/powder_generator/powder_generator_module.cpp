@@ -68,14 +68,12 @@ struct GeneratorSpec {
   PlacementOptions placement;
 };
 
+// Next to the pipeline file (inputPath), then in powderbed's data folder (the shipped size
+// tables and shapes), then from the working folder.
 std::filesystem::path resolvePath(const Params& p, const std::string& key) {
-  std::filesystem::path f = p.string(key);
-  if (f.is_relative()) {
-    const std::filesystem::path cfg = p.markOf(key).file;
-    const std::filesystem::path near = cfg.parent_path() / f;
-    if (!cfg.empty() && std::filesystem::exists(near)) return near;
-    if (std::filesystem::exists(dataDir() / f)) return dataDir() / f;
-  }
+  const std::filesystem::path f = p.string(key), near = inputPath(p, key);
+  if (near != f) return near;
+  if (f.is_relative() && std::filesystem::exists(dataDir() / f)) return dataDir() / f;
   return f;
 }
 

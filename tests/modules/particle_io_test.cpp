@@ -4,6 +4,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 
@@ -186,4 +187,38 @@ TEST(ParticleFile, LoadParticlesMapsTypesShiftsWrapsAndKeepsTheBox) {
                       "steel_316L; define others under 'materials')"),
             std::string::npos)
       << slurp((tmp.path() / "bad.err").string());
+}
+
+// A relative file path is taken next to the pipeline that names it (a sweep's values
+// too), not from wherever the command runs; where no such file lies next to it, from the
+// working folder as before.
+TEST(ParticleFile, RelativePathsAreFoundNextToThePipeline) {
+  TempDir tmp("relpaths");
+  std::filesystem::create_directories(tmp.path() / "study" / "lists");
+  for (const char* name : {"a.xyz", "b.xyz"})
+    std::ofstream(tmp.path() / "study" / "lists" / name) << "1e-5 1e-5 5e-5 5e-6\n";
+  std::ofstream(tmp.path() / "study" / "p.yaml")
+      << "nodes:\n  load: {module: load_particles, params: {file: lists/a.xyz}}\n"
+         "sweep:\n  mode: grid\n  parameters:\n    load.file: [lists/a.xyz, lists/b.xyz]\n";
+  std::filesystem::create_directories(tmp.path() / "elsewhere");
+  const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
+  auto validate = [&](const std::string& folder, const std::string& pipeline) {
+    return WEXITSTATUS(std::system(("cd " + (tmp.path() / folder).string() + " && " + bin +
+                                    " validate " + pipeline + " > out.txt 2>&1")
+                                       .c_str()));
+  };
+  EXPECT_EQ(validate("elsewhere", (tmp.path() / "study" / "p.yaml").string()), 0)
+      << slurp((tmp.path() / "elsewhere" / "out.txt").string());
+  // From the working folder where the pipeline's folder has no such file.
+  std::filesystem::create_directories(tmp.path() / "here" / "lists");
+  std::ofstream(tmp.path() / "here" / "lists" / "c.xyz") << "1e-5 1e-5 5e-5 5e-6\n";
+  std::ofstream(tmp.path() / "study" / "q.yaml")
+      << "nodes:\n  load: {module: load_particles, params: {file: lists/c.xyz}}\n";
+  EXPECT_EQ(validate("here", (tmp.path() / "study" / "q.yaml").string()), 0)
+      << slurp((tmp.path() / "here" / "out.txt").string());
+  EXPECT_EQ(validate("elsewhere", (tmp.path() / "study" / "q.yaml").string()), 2);
+  EXPECT_NE(slurp((tmp.path() / "elsewhere" / "out.txt").string())
+                .find("key 'file': no particle file at 'lists/c.xyz'"),
+            std::string::npos)
+      << slurp((tmp.path() / "elsewhere" / "out.txt").string());
 }

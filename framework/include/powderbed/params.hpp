@@ -6,6 +6,7 @@
 #pragma once
 
 #include <array>
+#include <filesystem>
 #include <limits>
 #include <map>
 #include <memory>
@@ -146,6 +147,11 @@ class Params {
   std::string node_;
   std::map<std::string, ParamValue> values_;
 };
+
+/// The file a string parameter names: a relative path is taken next to the file that set
+/// it (the pipeline, or the file of the sweep line that gave the value) where it exists
+/// there, else as given (from the working folder, as a value from the command line).
+std::filesystem::path inputPath(const Params& p, const std::string& name);
 
 /// Thrown by a module factory when a combination of values is invalid; the runner turns
 /// it into a diagnostic pointing at the key.

@@ -1,8 +1,7 @@
 # The dt study's finished beds analysed again (validation/paper/dt_convergence/README.md):
 # the same box as pipelines/dt_convergence.yaml's analyser, with the packing profile
 # along x. One case per finished case of the study (the git-ignored run folder of this
-# machine; load_bed reads its file relative to the working folder); run from the
-# repository root:
+# machine, relative to this file):
 #   build/bin/powderbed run validation/paper/dt_convergence/reanalyse.yaml --out /tmp/dt_reanalyse
 pipeline:
   name: dt_reanalyse
@@ -12,7 +11,7 @@ nodes:
   bed:
     module: load_bed
     params:
-      file: runs/dt_convergence/case_000/spread/bed_final.h5
+      file: ../../../runs/dt_convergence/case_000/spread/bed_final.h5
   analyse:
     module: bed_analyser
     inputs:
@@ -26,7 +25,7 @@ sweep:
   mode: grid
   parameters:
     bed.file:
-      - runs/dt_convergence/case_000/spread/bed_final.h5
-      - runs/dt_convergence/case_001/spread/bed_final.h5
-      - runs/dt_convergence/case_002/spread/bed_final.h5
-      - runs/dt_convergence/case_005/spread/bed_final.h5
+      - ../../../runs/dt_convergence/case_000/spread/bed_final.h5
+      - ../../../runs/dt_convergence/case_001/spread/bed_final.h5
+      - ../../../runs/dt_convergence/case_002/spread/bed_final.h5
+      - ../../../runs/dt_convergence/case_005/spread/bed_final.h5
