@@ -301,10 +301,13 @@ ViewResult drawBedView(const BedProduct& bed, const ViewOptions& o, const std::s
                              (slabbed ? " in the slab)" : ")"));
 
   // Colour range.
+  // color_max 0 is auto: the largest value in the scene. (Until 2026-12-18 the test was
+  // cmax > cmin, so a bed reaching below z = 0, as any pressed onto its substrate, kept a
+  // height scale topped at 0 and drew every body in its top colour.)
   double cmax = o.color_max;
   double cmin = 0.0;
   if (o.color_by == "height") cmin = s.lo[2];
-  if (!(cmax > cmin)) {
+  if (!(cmax > 0.0) || !(cmax > cmin)) {
     cmax = cmin;
     for (vtkIdType i = 0; i < s.sphere_c->GetNumberOfTuples(); ++i)
       cmax = std::max(cmax, s.sphere_c->GetValue(i));

@@ -79,6 +79,25 @@ TEST(RenderDisplay, MissingXvfbIsOneClearSentence) {
       ::testing::ExitedWithCode(3), "Xvfb is not installed \\(Debian package xvfb\\)");
 }
 
+// Coloured by height, a bed whose lowest sphere reaches below z = 0 (pressed into its
+// substrate) gets the scale from that lowest point to its highest sphere centre, not one
+// that ends at 0 (which drew every body in the top colour).
+TEST(Render, HeightScaleOfABedBelowZeroRunsToItsTop) {
+  BedProduct bed;
+  bed.bodies.addSphere({-50e-6, 0, 19e-6}, 20e-6, 0, 1000);  // 1 um into the substrate
+  bed.bodies.addSphere({50e-6, 0, 120e-6}, 20e-6, 0, 1000);
+  const testing::TempDir tmp("render_height");
+  ViewOptions o;
+  o.view = "top";
+  o.width = 320;
+  o.height = 200;
+  o.walls = false;
+  o.color_by = "height";
+  const auto r = renderBedView(bed, o, (tmp.path() / "top.png").string());
+  EXPECT_NEAR(r.color_range[0], -1.0, 1e-9);
+  EXPECT_NEAR(r.color_range[1], 120.0, 1e-9);
+}
+
 TEST(Render, KnownSceneHasItsParticlesWhereAndInTheColourTheyMustBe) {
   // Two spheres on the x axis seen from above: the slow one (0 m/s, the bottom of the
   // blue-to-red scale) at x = -50 um, the fast one (1 m/s, the top) at x = +50 um.
