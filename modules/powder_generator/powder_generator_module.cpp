@@ -45,6 +45,7 @@ struct GeneratorSpec {
   SizeBasis basis = SizeBasis::kVolume;
   double median = 0, sigma = 0, size_lo = 0, size_hi = 0, fixed_size = 0;
   std::optional<double> table_max;  // table: sizes above it cut off (size_max)
+  double table_scale = 1.0;         // table: every size times this (size_scale)
   double table_top = 0;             // table: its largest size, as read when validated
   bool default_shapes = true;
   std::vector<ShapeEntry> shapes;
@@ -141,6 +142,7 @@ void PowderGenerator::run(RunContext& ctx, PortData& io) {
   std::optional<SizeDistribution> dist;
   if (s_.distribution == "table") {
     dist = SizeDistribution::fromCsv(s_.size_file, s_.basis);
+    if (s_.table_scale != 1.0) dist = dist->scaled(s_.table_scale);
     if (s_.table_max) dist = dist->truncatedAbove(*s_.table_max);
   } else if (s_.distribution == "lognormal") {
     dist = SizeDistribution::lognormal(s_.median, s_.sigma, s_.basis, s_.size_lo, s_.size_hi);
@@ -569,6 +571,7 @@ struct GeneratorInput {
   std::filesystem::path size_file_path;
   SizeBasis basis = SizeBasis::kVolume;
   std::optional<double> d10, d50, d90, sigma, size_min, size_max, size;
+  double size_scale = 1.0;
   std::optional<std::vector<ShapeInput>> shapes;
   double small_size_limit = 0;
   long long small_size_shapes = 0;
@@ -648,6 +651,13 @@ ParamTable<GeneratorInput> generatorTable() {
                           "file, then to powderbed's data folder)")
                 .def("psd/pa12_default.csv"),
             fileKey(&G::size_file, &G::size_file_path));
+  t.add(param::real("size_scale", UnitKind::kDimensionless,
+                    "table: every size of the table times this, its shape kept (particle "
+                    "volumes scale^3; e.g. so that a count of particles has a given mass); "
+                    "size_max applies to the scaled sizes")
+            .def("1")
+            .positive(),
+        &G::size_scale);
   t.add(param::choice(
             "size_basis", {"volume", "number"},
             "what the table or the log-normal's quantiles count (laser diffraction: volume)")
@@ -808,6 +818,10 @@ GeneratorSpec generatorSpec(const GeneratorInput& in) {
   onlyFor(in.sigma, "sigma", "lognormal");
   onlyFor(in.size_min, "size_min", "lognormal");
   onlyFor(in.size, "size", "fixed");
+  if (in.size_scale != 1.0 && s.distribution != "table")
+    throw ParamError("size_scale",
+                     "size_scale applies only to size_distribution: table (a "
+                     "log-normal takes its d50, a fixed size its size)");
   if (s.distribution == "table") {
     s.size_file = in.size_file_path;
     if (!std::filesystem::exists(s.size_file))
@@ -821,6 +835,8 @@ GeneratorSpec generatorSpec(const GeneratorInput& in) {
     } catch (const std::exception& e) {
       throw ParamError("size_file", e.what());
     }
+    s.table_scale = in.size_scale;
+    if (s.table_scale != 1.0) table = table->scaled(s.table_scale);
     s.table_top = table->maxSize();
     if (in.size_max) {
       s.table_max = in.size_max;

@@ -77,6 +77,14 @@ SizeDistribution SizeDistribution::truncatedAbove(double hi) const {
   return fromKnots(size, cumulative, static_cast<SizeBasis>(basis_), source_);
 }
 
+SizeDistribution SizeDistribution::scaled(double factor) const {
+  if (!(factor > 0.0)) throw std::invalid_argument(source_ + ": a size scale must be positive");
+  std::vector<double> size, cumulative;
+  for (double d : d_)
+    size.push_back(d * factor), cumulative.push_back(cdf(d, basis_));
+  return fromKnots(size, cumulative, static_cast<SizeBasis>(basis_), source_);
+}
+
 SizeDistribution SizeDistribution::fromCsv(const std::filesystem::path& file, SizeBasis basis) {
   std::ifstream in(file);
   if (!in) throw std::invalid_argument(file.string() + ": cannot open the size distribution file");

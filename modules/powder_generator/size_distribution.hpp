@@ -39,6 +39,9 @@ class SizeDistribution {
   /// same basis, renormalised): the same shape below hi. Itself where hi is at or above
   /// the largest size. Throws std::invalid_argument where hi is at or below the smallest.
   SizeDistribution truncatedAbove(double hi) const;
+  /// Every size times `factor` (> 0), the cumulative fractions kept: the same shape on a
+  /// scale `factor` times larger (particle volumes factor^3 larger).
+  SizeDistribution scaled(double factor) const;
   /// Cumulative number fraction Q0(d) and volume fraction Q3(d).
   double cdfNumber(double d) const { return cdf(d, 0); }
   double cdfVolume(double d) const { return cdf(d, 3); }

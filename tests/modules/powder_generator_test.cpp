@@ -269,6 +269,22 @@ TEST(SizeDistribution, ATableCutAboveASizeKeepsItsShapeBelow) {
   EXPECT_THROW(d.truncatedAbove(0.5 * d.minSize()), std::invalid_argument);
 }
 
+TEST(SizeDistribution, AScaledTableKeepsItsShapeAtTheNewScale) {
+  const auto d =
+      SizeDistribution::fromCsv(dataDir() / "psd" / "pa12_default.csv", SizeBasis::kVolume);
+  const double k = 1.27;
+  const auto c = d.scaled(k);
+  EXPECT_NEAR(c.minSize(), k * d.minSize(), 1e-18);
+  EXPECT_NEAR(c.maxSize(), k * d.maxSize(), 1e-18);
+  for (double x : {20e-6, 40e-6, 56e-6, 80e-6, 100e-6}) {
+    EXPECT_NEAR(c.cdfVolume(k * x), d.cdfVolume(x), 1e-12) << x;
+    EXPECT_NEAR(c.cdfNumber(k * x), d.cdfNumber(x), 1e-12) << x;
+  }
+  for (double q : {0.1, 0.5, 0.9})
+    EXPECT_NEAR(c.quantile(q, 3) / d.quantile(q, 3), k, 1e-9) << q;
+  EXPECT_THROW(d.scaled(0.0), std::invalid_argument);
+}
+
 TEST(SizeDistribution, BadTablesAreRefusedWithTheirLine) {
   TempDir t("psd");
   auto err = [&](const std::string& body) {
@@ -481,6 +497,35 @@ TEST(PowderGenerator, SizeMaxCutsTheTable) {
       generateError("polymer_count: 200\nsolid_fraction: 10 %\nsize_distribution: fixed\nsize: 50 "
                     "um\nsize_max: 60 um\nregion_x: [0 um, 300 um]\nregion_y: [0 um, 300 um]\n"),
       "no error");
+}
+
+// size_scale: the table's sizes times k, so the same count of particles has k^3 the mass
+// (the spec's 4,500 PA12 particles and 4,561 fibres at w = 20 % imply particles 1.27
+// times our table's: docs/paper-reproduction.md). size_max cuts the scaled sizes.
+TEST(PowderGenerator, SizeScaleGrowsTheParticlesAndTheirMassByItsCube) {
+  const std::string region = "region_x: [0 um, 2000 um]\nregion_y: [0 um, 650 um]\n";
+  const std::string base = "polymer_count: 800\nsolid_fraction: 10 %\n" + region;
+  const GenRun one = generate(base);
+  const GenRun big = generate(base + "size_scale: 1.27\n");
+  EXPECT_EQ(big.metrics.at("polymer_count"), 800);
+  EXPECT_NEAR(big.metrics.at("polymer_mass") / one.metrics.at("polymer_mass"), 1.27 * 1.27 * 1.27,
+              0.1);
+  EXPECT_NEAR(big.metrics.at("size_d50_volume") / one.metrics.at("size_d50_volume"), 1.27, 0.05);
+  EXPECT_LT(big.metrics.at("size_ks_statistic"), big.metrics.at("size_ks_critical_1pct"));
+  const GenRun cut = generate(base + "size_scale: 1.27\nsize_max: 105 um\n");
+  // A clump's bounding radius is taken about its centre of mass, which lies off its
+  // enclosing sphere's centre: up to a few tenths of a per cent more than half its size.
+  double largest = 0.0;
+  for (std::size_t i = 0; i < cut.bodies.size(); ++i)
+    largest = std::max(largest, cut.bodies.radius[i]);
+  EXPECT_LE(largest, 52.5e-6 * 1.01);
+  EXPECT_GT(largest, 50e-6);  // the scaled table holds much of its volume near the cut
+  EXPECT_LE(cut.metrics.at("size_d90_volume"), 105e-6);
+  EXPECT_NE(generateError("polymer_count: 10\nsize_distribution: fixed\nsize: 50 um\n"
+                          "size_scale: 2\n" +
+                          region)
+                .find("size_scale applies only to size_distribution: table"),
+            std::string::npos);
 }
 
 // A shape template file is read when the node is built, so that `validate` names a bad
