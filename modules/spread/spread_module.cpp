@@ -41,7 +41,8 @@ struct SpreadConfig {
   double freeze_depth = 0;
   double output_interval = 0.2e-3;
   bool snapshots = false;
-  std::vector<double> snapshot_times;  // s, increasing: a bed file at the first output after
+  std::vector<double> snapshot_times;  // s, increasing: a bed file at the first output at or
+                                       // after each
   std::string recoater_material = "steel_316L", substrate_material = "steel_316L";
   // The back wall (feed side): none, a plane facing +x, or a box whose +x face is at
   // back_x; auto x: just behind the powder's rearmost point.
@@ -63,6 +64,13 @@ double quantileOf(std::vector<double> v, double p) {
   const auto k = static_cast<std::size_t>(at);
   if (k + 1 >= v.size()) return v.back();
   return v[k] + (at - static_cast<double>(k)) * (v[k + 1] - v[k]);
+}
+
+// "12.5 ms": the snapshot times' log text.
+std::string msText(double t) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g ms", t * 1e3);
+  return text;
 }
 
 double bodyTop(const BodyStore& b, std::size_t i) {
@@ -334,11 +342,7 @@ class SpreadModule final : public Module {
     std::size_t snap_next = 0;  // the next of snapshot_times to come
     auto timedSnapshots = [&]() {
       const double now = eng.time(), x = phase == 0 ? start : eng.wall(rec).position[0];
-      auto ms = [](double t) {
-        char text[32];
-        std::snprintf(text, sizeof text, "%.6g ms", t * 1e3);
-        return std::string(text);
-      };
+      const auto ms = msText;
       bool wrote = false;
       std::string name;
       for (; snap_next < c_.snapshot_times.size() &&
@@ -560,9 +564,9 @@ class SpreadModule final : public Module {
       layer_rested = settle("layer", false);
       layer_time = eng.time() - settle_t0;
       for (std::size_t k = snap_next; k < c_.snapshot_times.size(); ++k)
-        ctx.warn("snapshot_times " + formatQuantity(c_.snapshot_times[k], UnitKind::kTime) +
-                 " comes after the spread's end (t = " +
-                 formatQuantity(eng.time(), UnitKind::kTime) + "): no bed file for it");
+        ctx.warn("snapshot_times " + msText(c_.snapshot_times[k]) +
+                 " comes after the spread's end (t = " + msText(eng.time()) +
+                 "): no bed file for it");
     } catch (const dem::EngineError& e) {
       csv.flush();
       throw driver.lastGood(e);
@@ -603,9 +607,13 @@ class SpreadModule final : public Module {
       // the 90th percentile, which one jammed particle of a few milliseconds does not move
       // as it moves the peak and the mean (the dt study's seed 2: a 0.38 mN bump over
       // 1.1 ms of a 63 ms pass, validation/paper/dt_convergence/README.md).
+      auto columnOf = [&](const char* name) -> const std::vector<double>& {
+        const auto at = std::find(series->names.begin(), series->names.end(), name);
+        return series->columns[static_cast<std::size_t>(at - series->names.begin())];
+      };
       std::vector<double> f;
-      const auto& ph = series->columns[1];
-      const auto& mag = series->columns[7];
+      const auto& ph = columnOf("phase");
+      const auto& mag = columnOf("force");
       for (std::size_t k = 0; k < ph.size(); ++k)
         if (ph[k] == 1.0) f.push_back(mag[k]);
       ctx.metric("recoater_force_median", quantileOf(f, 0.5), "N");
