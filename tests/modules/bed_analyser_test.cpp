@@ -77,14 +77,26 @@ TEST(VdbVoxelise, ResultDoesNotDependOnThreadCount) {
   EXPECT_EQ(a.sdf->activeVoxelCount(), b.sdf->activeVoxelCount());
 }
 
-TEST(VdbAnalysis, FccLatticeGivesItsPackingFraction) {
-  BodyStore bodies;
+// A 6 x 6 x 6 cell FCC lattice of touching 20 um spheres, and its cell edge in um.
+struct Fcc {
   LatticeSpec spec;
-  spec.type = LatticeType::kFaceCentredCubic;
-  spec.radius = 20e-6;
-  spec.cells = {6, 6, 6};
-  buildLattice(spec, 0, 1000.0, bodies);
-  const double a = touchingLatticeConstant(spec.type, spec.radius) * 1e6;
+  BodyStore bodies;
+  double a = 0.0;
+};
+Fcc fccLattice() {
+  Fcc f;
+  f.spec.type = LatticeType::kFaceCentredCubic;
+  f.spec.radius = 20e-6;
+  f.spec.cells = {6, 6, 6};
+  buildLattice(f.spec, 0, 1000.0, f.bodies);
+  f.a = touchingLatticeConstant(f.spec.type, f.spec.radius) * 1e6;
+  return f;
+}
+
+TEST(VdbAnalysis, FccLatticeGivesItsPackingFraction) {
+  const Fcc fcc = fccLattice();
+  const BodyStore& bodies = fcc.bodies;
+  const double a = fcc.a;
   // Whole unit cells well inside the lattice.
   BoxUm box{{a, a, a}, {5 * a, 5 * a, 5 * a}};
   MaterialTable mats;
@@ -118,13 +130,9 @@ TEST(VdbAnalysis, FccLatticeGivesItsPackingFraction) {
 // into it, the integral of pi (r^2 - (x - x_c)^2) over it; the last window is empty, the
 // profile's minimum says so, and the windows still add up to the box's packing density.
 TEST(VdbAnalysis, PackingProfileAlongXShowsWhereTheBedEnds) {
-  BodyStore full;
-  LatticeSpec spec;
-  spec.type = LatticeType::kFaceCentredCubic;
-  spec.radius = 20e-6;
-  spec.cells = {6, 6, 6};
-  buildLattice(spec, 0, 1000.0, full);
-  const double a = touchingLatticeConstant(spec.type, spec.radius) * 1e6;
+  const Fcc fcc = fccLattice();
+  const BodyStore& full = fcc.bodies;
+  const double a = fcc.a;
   const BoxUm box{{a, a, a}, {5 * a, 5 * a, 5 * a}};
   const double theory = kPi / (3.0 * std::sqrt(2.0));
   const PeriodicFrame frame;
@@ -155,7 +163,7 @@ TEST(VdbAnalysis, PackingProfileAlongXShowsWhereTheBedEnds) {
                                 [&](double x) { return std::abs(x - full.px[i] * 1e6) < 1e-6; }))
       planes.push_back(full.px[i] * 1e6);
   // The window's own edges (whole voxel columns: within a voxel of 3 a and 4 a).
-  const double r = spec.radius * 1e6, w0 = cut.x0_um[2], w1 = cut.x1_um[2];
+  const double r = fcc.spec.radius * 1e6, w0 = cut.x0_um[2], w1 = cut.x1_um[2];
   EXPECT_NEAR(w0, 3 * a, 1.5);
   EXPECT_NEAR(w1, 4 * a, 1.5);
   double in_window = 0.0;  // um^3 per a^2 of a plane

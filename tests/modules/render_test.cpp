@@ -79,6 +79,16 @@ TEST(RenderDisplay, MissingXvfbIsOneClearSentence) {
       ::testing::ExitedWithCode(3), "Xvfb is not installed \\(Debian package xvfb\\)");
 }
 
+// The top view of a width x height image without walls.
+ViewOptions topView(int width, int height) {
+  ViewOptions o;
+  o.view = "top";
+  o.width = width;
+  o.height = height;
+  o.walls = false;
+  return o;
+}
+
 // Coloured by height, a bed whose lowest sphere reaches below z = 0 (pressed into its
 // substrate) gets the scale from that lowest point to its highest sphere centre, not one
 // that ends at 0 (which drew every body in the top colour).
@@ -87,11 +97,7 @@ TEST(Render, HeightScaleOfABedBelowZeroRunsToItsTop) {
   bed.bodies.addSphere({-50e-6, 0, 19e-6}, 20e-6, 0, 1000);  // 1 um into the substrate
   bed.bodies.addSphere({50e-6, 0, 120e-6}, 20e-6, 0, 1000);
   const testing::TempDir tmp("render_height");
-  ViewOptions o;
-  o.view = "top";
-  o.width = 320;
-  o.height = 200;
-  o.walls = false;
+  ViewOptions o = topView(320, 200);
   o.color_by = "height";
   const auto r = renderBedView(bed, o, (tmp.path() / "top.png").string());
   EXPECT_NEAR(r.color_range[0], -1.0, 1e-9);
@@ -106,11 +112,7 @@ TEST(Render, KnownSceneHasItsParticlesWhereAndInTheColourTheyMustBe) {
   bed.bodies.addSphere({50e-6, 0, 20e-6}, 20e-6, 0, 1000);
   bed.bodies.vx[1] = 1.0;
   const testing::TempDir tmp("render_known");
-  ViewOptions o;
-  o.view = "top";
-  o.width = 640;
-  o.height = 400;
-  o.walls = false;
+  const ViewOptions o = topView(640, 400);
   const std::string png = (tmp.path() / "top.png").string();
   const auto r = renderBedView(bed, o, png);
   EXPECT_EQ(r.spheres, 2u);
