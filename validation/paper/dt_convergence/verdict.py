@@ -9,7 +9,8 @@ SUMMARY_CSV is a sweep summary of pipelines/dt_convergence.yaml (default: summar
 beside this script, else summary_partial.csv). Only rows with status ok are used. The
 roller force's median and 90th percentile over the pass are the spread module's metrics;
 rows from before them take them from series/CASE.csv beside the summary (collect.py
-writes it).
+writes it). With packing_profiles.csv beside it (collect.py --profiles), the packing
+density over each seed's full windows along x is compared as well.
 
 For a larger step k and a metric m, the change is the mean over seeds of the paired
 difference m(k, seed) - m(spec, seed): each seed is one powder, run at every step. The
@@ -61,6 +62,42 @@ def add_series(row, folder):
     row[keys[1]] = str(statistics.quantiles(values, n=10, method='inclusive')[-1])
 
 
+FULL_KEY = 'profile.packing_density_full_windows [1]'
+FULL_METRIC = (FULL_KEY, "packing density over the seed's full windows", 1.0, '{:.4f}')
+
+
+def add_profiles(rows, folder, spec_case_of_seed):
+    """packing_profiles.csv (collect.py --profiles) beside the summary, when there: for
+    each seed, the windows along x that are full in its case at the spec's step (at least
+    half the median window, bed_analyser's warning rule), and for every case of that seed
+    its mean packing density over those same windows; so a bed that ran out of powder,
+    or a jam's streak, weighs the same at every step. Returns whether any row got it."""
+    path = os.path.join(folder, 'packing_profiles.csv')
+    if not os.path.exists(path):
+        return False
+    windows = {}  # case -> [packing, ...] in x order
+    with open(path, newline='') as f:
+        for r in csv.DictReader(line for line in f if not line.startswith('#')):
+            case = next((p for p in r['bed'].split('/') if p.startswith('case_')), None)
+            if case:
+                windows.setdefault(case, []).append(float(r['packing_density [1]']))
+    full = {}
+    for seed, case in spec_case_of_seed.items():
+        w = windows.get(case)
+        if not w:
+            continue
+        median = statistics.median(w)
+        full[seed] = [i for i, p in enumerate(w) if p >= 0.5 * median]
+    got = False
+    for r in rows:
+        seed = int(float(r['pipeline.seed']))
+        w = windows.get(r['case'])
+        if w and full.get(seed) and len(w) == len(windows[spec_case_of_seed[seed]]):
+            r[FULL_KEY] = str(statistics.mean(w[i] for i in full[seed]))
+            got = True
+    return got
+
+
 def step_of(text):
     """'(5.07e-9) * 1 s' or '5.07e-09 s' -> 5.07e-9."""
     t = text.replace('*', ' ').replace('(', ' ').replace(')', ' ').split()
@@ -93,31 +130,38 @@ def main():
             step = SPEC_STEP
         data[(step, int(float(r['pipeline.seed'])))] = r
     spec = SPEC_STEP
+    metrics = list(METRICS)
+    if add_profiles(rows, os.path.dirname(os.path.abspath(path)),
+                    {k: r['case'] for (st, k), r in data.items() if st == spec}):
+        metrics.append(FULL_METRIC)
     steps = sorted({s for s, _ in data} | {spec})
     seeds = sorted({k for _, k in data})
     print(f'{path}: {len(rows)} finished cases; steps (x the spec\'s {spec:.4g} s): '
           + ', '.join(f'{s / spec:.2f}' for s in steps) + '; seeds: '
           + ', '.join(map(str, seeds)))
     print()
-    for key, name, scale, fmt in METRICS:
+    for key, name, scale, fmt in metrics:
         print(f'{name}:')
         for s in steps:
-            vals = [fmt.format(float(data[(s, k)][key]) * scale) if (s, k) in data else '-'
-                    for k in seeds]
+            vals = [fmt.format(float(data[(s, k)][key]) * scale)
+                    if (s, k) in data and key in data[(s, k)] else '-' for k in seeds]
             print(f'  {s / spec:.2f}x: ' + '  '.join(f'seed {k} {v}' for k, v in zip(seeds, vals)))
-        at_spec = [float(data[(spec, k)][key]) * scale for k in seeds if (spec, k) in data]
+        def has(s, k):
+            return (s, k) in data and key in data[(s, k)]
+
+        at_spec = [float(data[(spec, k)][key]) * scale for k in seeds if has(spec, k)]
         scatter = statistics.stdev(at_spec) if len(at_spec) > 1 else math.nan
         print(f'  seed-to-seed scatter at the spec\'s step (sd of {len(at_spec)} seeds): '
               + (fmt.format(scatter) if len(at_spec) > 1 else 'none yet'))
         for s in steps[1:]:
             diffs = [float(data[(s, k)][key]) * scale - float(data[(spec, k)][key]) * scale
-                     for k in seeds if (s, k) in data and (spec, k) in data]
+                     for k in seeds if has(s, k) and has(spec, k)]
             if not diffs:
                 print(f'  {s / spec:.2f}x: no seed run at both steps yet')
                 continue
             change = statistics.mean(diffs)
             base = [float(data[(spec, k)][key]) * scale for k in seeds
-                    if (s, k) in data and (spec, k) in data]
+                    if has(s, k) and has(spec, k)]
             rel = change / statistics.mean(base) * 100  # of the same seeds at the spec's step
             verdict = ('no verdict (no scatter yet)' if math.isnan(scatter) else
                        'changes it (more than the scatter)' if abs(change) > scatter else
