@@ -19,6 +19,11 @@ variables:
   w: 20 %
   width: 650 um - 325 um * reduced
   polymers: 4500 - 2250 * reduced
+  # The dose (docs/paper-reproduction.md, "The dose"): 1 keeps the size table as it is,
+  # which at the spec's particle count gives half the spec's powder, spent by x = 3.5 mm;
+  # 1.27 gives the spec's mass per PA12 particle (and so its powder and, at a weight
+  # fraction, its fibre count). Not chosen yet: the studies wait on it.
+  size_scale: 1
 
 nodes:
   cloud:
@@ -29,7 +34,10 @@ nodes:
       # neighbour cells across 325 um and a 120 um fibre segment meets one image of
       # it only (uncut, the table's 190.55 um needs 382 um); full: 200 um, above the
       # table (no cut). (Cut at 105 um until 2026-12-17, when the search needed 3 cells.)
-      size_max: 200 um - 50 um * reduced
+      # With size_scale, the full variant's bound scales with the table (still no cut);
+      # the reduced one keeps its 150 um, which the neighbour cells need.
+      size_max: (1 - reduced) * 200 um * size_scale + reduced * 150 um
+      size_scale: size_scale
       fibre_weight_fraction: w
       fibre_diameter: 8 um
       fibre_length_min: 80 um
