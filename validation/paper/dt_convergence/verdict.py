@@ -10,7 +10,7 @@ beside this script, else summary_partial.csv). Only rows with status ok are used
 roller force's median and 90th percentile over the pass are the spread module's metrics;
 rows from before them take them from series/CASE.csv beside the summary (collect.py
 writes it). With packing_profiles.csv beside it (collect.py --profiles), the packing
-density over each seed's full windows along x is compared as well.
+density over each case's full windows along x is compared as well.
 
 For a larger step k and a metric m, the change is the mean over seeds of the paired
 difference m(k, seed) - m(spec, seed): each seed is one powder, run at every step. The
@@ -63,15 +63,17 @@ def add_series(row, folder):
 
 
 FULL_KEY = 'profile.packing_density_full_windows [1]'
-FULL_METRIC = (FULL_KEY, "packing density over the seed's full windows", 1.0, '{:.4f}')
+FULL_METRIC = (FULL_KEY, "packing density over the case's full windows", 1.0, '{:.4f}')
 
 
-def add_profiles(rows, folder, spec_case_of_seed):
-    """packing_profiles.csv (collect.py --profiles) beside the summary, when there: for
-    each seed, the windows along x that are full in its case at the spec's step (at least
-    half the median window, bed_analyser's warning rule), and for every case of that seed
-    its mean packing density over those same windows; so a bed that ran out of powder,
-    or a jam's streak, weighs the same at every step. Returns whether any row got it."""
+def add_profiles(rows, folder):
+    """packing_profiles.csv (collect.py --profiles) beside the summary, when there: each
+    case's mean packing density over its own full windows along x (those holding at least
+    half its median window, bed_analyser's warning rule), so that where its powder ran
+    out, or a jam left a streak, does not count: the bed the roller made where it made
+    one. (The same windows for every step of a seed were tried first: seed 2 jammed at
+    the spec's step and not at 2x, so its windows compared a full bed with a spent one.)
+    Returns whether any row got it."""
     path = os.path.join(folder, 'packing_profiles.csv')
     if not os.path.exists(path):
         return False
@@ -81,20 +83,14 @@ def add_profiles(rows, folder, spec_case_of_seed):
             case = next((p for p in r['bed'].split('/') if p.startswith('case_')), None)
             if case:
                 windows.setdefault(case, []).append(float(r['packing_density [1]']))
-    full = {}
-    for seed, case in spec_case_of_seed.items():
-        w = windows.get(case)
+    got = False
+    for r in rows:
+        w = windows.get(r['case'])
         if not w:
             continue
         median = statistics.median(w)
-        full[seed] = [i for i, p in enumerate(w) if p >= 0.5 * median]
-    got = False
-    for r in rows:
-        seed = int(float(r['pipeline.seed']))
-        w = windows.get(r['case'])
-        if w and full.get(seed) and len(w) == len(windows[spec_case_of_seed[seed]]):
-            r[FULL_KEY] = str(statistics.mean(w[i] for i in full[seed]))
-            got = True
+        r[FULL_KEY] = str(statistics.mean(p for p in w if p >= 0.5 * median))
+        got = True
     return got
 
 
@@ -131,8 +127,7 @@ def main():
         data[(step, int(float(r['pipeline.seed'])))] = r
     spec = SPEC_STEP
     metrics = list(METRICS)
-    if add_profiles(rows, os.path.dirname(os.path.abspath(path)),
-                    {k: r['case'] for (st, k), r in data.items() if st == spec}):
+    if add_profiles(rows, os.path.dirname(os.path.abspath(path))):
         metrics.append(FULL_METRIC)
     steps = sorted({s for s, _ in data} | {spec})
     seeds = sorted({k for _, k in data})
