@@ -5,6 +5,7 @@
 #include <fstream>
 #include <iomanip>
 #include <map>
+#include <mutex>
 #include <optional>
 #include <sstream>
 
@@ -47,6 +48,7 @@ struct GeneratorSpec {
   std::optional<double> table_max;  // table: sizes above it cut off (size_max)
   double table_scale = 1.0;         // table: every size times this (size_scale)
   double table_top = 0;             // table: its largest size, as read when validated
+  bool equivalent_size = false;     // a drawn size is the volume-equivalent diameter
   bool default_shapes = true;
   std::vector<ShapeEntry> shapes;
   double small_size_limit = 35e-6;
@@ -96,6 +98,16 @@ struct Planned {
   V3 axis{1, 0, 0};
   double volume = 0, mass = 0;
 };
+
+// Each template's enclosing diameter over the diameter of the sphere of its volume:
+// (pi / 6 / V)^(1/3) at unit enclosing diameter; 1 for a sphere.
+std::vector<double> enclosingPerEquivalentDiameter(const std::vector<ShapeTemplate>& shapes) {
+  std::vector<double> r;
+  r.reserve(shapes.size());
+  for (const ShapeTemplate& t : shapes)
+    r.push_back(t.isSphere() ? 1.0 : std::cbrt(M_PI / 6 / t.volume));
+  return r;
+}
 
 class PowderGenerator final : public Module {
  public:
@@ -257,7 +269,11 @@ void PowderGenerator::run(RunContext& ctx, PortData& io) {
   }
 
   // ---- polymer particles ---------------------------------------------------------------
-  std::vector<double> sizes;
+  // A drawn size d is the enclosing diameter, or (size_measure: equivalent) the diameter of
+  // the sphere of the particle's volume: template k is then drawn d * stretch[k] across.
+  const std::vector<double> stretch = s_.equivalent_size ? enclosingPerEquivalentDiameter(shapes)
+                                                         : std::vector<double>(shapes.size(), 1.0);
+  std::vector<double> sizes;  // as drawn, in the distribution's measure
   std::vector<long long> shape_count(shapes.size(), 0), fallback_count(1, 0);
   std::map<std::vector<int>, long long> rotation;  // round robin per allowed set
   double polymer_mass = 0, polymer_volume = 0;
@@ -265,10 +281,12 @@ void PowderGenerator::run(RunContext& ctx, PortData& io) {
     checkStop();
     const double d = dist ? dist->sample(rng) : s_.fixed_size;
     std::vector<int> allowed;
-    for (int k = 0; k < static_cast<int>(shapes.size()); ++k)
-      if (d >= shape_min_size[k] &&
-          (shapes[k].isSphere() || shapes[k].min_member_radius * d >= s_.min_member_radius))
+    for (int k = 0; k < static_cast<int>(shapes.size()); ++k) {
+      const double dk = d * stretch[k];
+      if (dk >= shape_min_size[k] &&
+          (shapes[k].isSphere() || shapes[k].min_member_radius * dk >= s_.min_member_radius))
         allowed.push_back(k);
+    }
     Planned b;
     b.size = d;
     if (allowed.empty()) {
@@ -280,9 +298,11 @@ void PowderGenerator::run(RunContext& ctx, PortData& io) {
       const int k = allowed[static_cast<std::size_t>(rotation[allowed]++ %
                                                      static_cast<long long>(allowed.size()))];
       b.shape = k;
+      b.size = d * stretch[k];
       ++shape_count[k];
       b.kind = shapes[k].isSphere() ? Planned::kSphere : Planned::kClump;
-      b.volume = b.kind == Planned::kSphere ? M_PI / 6 * d * d * d : shapes[k].volume * d * d * d;
+      b.volume = b.kind == Planned::kSphere ? M_PI / 6 * b.size * b.size * b.size
+                                            : shapes[k].volume * b.size * b.size * b.size;
       b.q = randomQuaternion(rng);
     }
     b.mass = rho_p * b.volume;
@@ -447,7 +467,8 @@ void PowderGenerator::run(RunContext& ctx, PortData& io) {
   };
   {
     OutputFile csv(ctx.nodeDir() / "size_distribution.csv");
-    csv << "# realised polymer size distribution against the target; size = enclosing diameter\n"
+    csv << "# realised polymer size distribution against the target; size = "
+        << (s_.equivalent_size ? "volume-equivalent" : "enclosing") << " diameter\n"
         << "# Q0 cumulative by number, Q3 by volume (d^3 weights)\n"
         << "size_um,target_Q0,realised_Q0,target_Q3,realised_Q3\n";
     std::vector<double> s = sizes;
@@ -572,6 +593,7 @@ struct GeneratorInput {
   SizeBasis basis = SizeBasis::kVolume;
   std::optional<double> d10, d50, d90, sigma, size_min, size_max, size;
   double size_scale = 1.0;
+  std::string size_measure;
   std::optional<std::vector<ShapeInput>> shapes;
   double small_size_limit = 0;
   long long small_size_shapes = 0;
@@ -658,6 +680,13 @@ ParamTable<GeneratorInput> generatorTable() {
             .def("1")
             .positive(),
         &G::size_scale);
+  t.add(param::choice("size_measure", {"enclosing", "equivalent"},
+                      "what a drawn size is: enclosing = the diameter of the smallest sphere "
+                      "enclosing the particle (the spec's size); equivalent = the diameter of "
+                      "the sphere of the particle's volume (what laser diffraction reports), "
+                      "each shape then made that volume")
+            .def("enclosing"),
+        &G::size_measure);
   t.add(param::choice(
             "size_basis", {"volume", "number"},
             "what the table or the log-normal's quantiles count (laser diffraction: volume)")
@@ -822,6 +851,7 @@ GeneratorSpec generatorSpec(const GeneratorInput& in) {
     throw ParamError("size_scale",
                      "size_scale applies only to size_distribution: table (a "
                      "log-normal takes its d50, a fixed size its size)");
+  s.equivalent_size = in.size_measure == "equivalent";
   if (s.distribution == "table") {
     s.size_file = in.size_file_path;
     if (!std::filesystem::exists(s.size_file))
@@ -1020,9 +1050,30 @@ GeneratorSpec generatorSpec(const GeneratorInput& in) {
   return s;
 }
 
+// The shipped library's largest member radius over the volume-equivalent diameter, over
+// its shapes (the sphere's is 1/2; a clump's member is smaller against its enclosing
+// diameter but the clump is drawn larger). Loaded once per resolution: `validate` asks
+// for it for every case of a sweep.
+double largestMemberPerEquivalentDiameter(int resolution) {
+  static std::mutex mutex;
+  static std::map<int, double> known;
+  const std::lock_guard<std::mutex> lock(mutex);
+  const auto it = known.find(resolution);
+  if (it != known.end()) return it->second;
+  const std::vector<ShapeTemplate> shapes =
+      loadShapeLibrary(dataDir() / "shapes" / "pa12", resolution);
+  const std::vector<double> stretch = enclosingPerEquivalentDiameter(shapes);
+  double best = 0.0;
+  for (std::size_t k = 0; k < shapes.size(); ++k)
+    for (const ClumpMember& m : shapes[k].members)
+      best = std::max(best, m.radius * stretch[k]);
+  return known[resolution] = best;
+}
+
 // The largest contact sphere the node's new bodies may hold, where the settings bound it:
 // a clump's members lie inside its enclosing sphere, and the shipped library's sphere is
-// used at every size, so half the largest size the distribution can draw; a fibre's
+// used at every size, so half the largest size the distribution can draw (with
+// size_measure: equivalent, that size's largest member over the library); a fibre's
 // radius. Unknown (none) for own shape templates and for fibre diameters drawn from a
 // normal distribution.
 std::optional<double> largestContactRadius(const GeneratorSpec& s) {
@@ -1035,6 +1086,7 @@ std::optional<double> largestContactRadius(const GeneratorSpec& s) {
       d = s.table_max ? std::min(s.table_top, *s.table_max) : s.table_top;
     }
     r = 0.5 * d;
+    if (s.equivalent_size) r = d * largestMemberPerEquivalentDiameter(s.shape_resolution);
   }
   if (s.weight_fraction > 0 || (s.fibre_count && *s.fibre_count > 0)) {
     if (s.fibre_diameter_sd > 0) return std::nullopt;

@@ -528,6 +528,58 @@ TEST(PowderGenerator, SizeScaleGrowsTheParticlesAndTheirMassByItsCube) {
             std::string::npos);
 }
 
+// size_measure: equivalent reads a drawn size as the diameter of the sphere of the
+// particle's volume (what laser diffraction reports): every shape then has the volume of
+// that sphere, so every polymer body of a fixed size has the mass of the library's sphere
+// of that size, and each clump is wider than the size across its enclosing sphere. Read
+// as the enclosing diameter (the default, the spec's size), a clump has less volume than
+// its enclosing sphere.
+TEST(PowderGenerator, EquivalentSizesGiveEveryShapeTheVolumeOfItsSphere) {
+  const std::string base =
+      "polymer_count: 90\nsize_distribution: fixed\nsize: 60 um\nsolid_fraction: 5 %\n"
+      "region_x: [0 um, 1500 um]\nregion_y: [0 um, 650 um]\n";
+  const GenRun enclosing = generate(base);
+  const GenRun equivalent = generate(base + "size_measure: equivalent\n");
+  ASSERT_EQ(equivalent.bodies.size(), 90u);
+  double sphere_mass = 0.0;
+  int spheres = 0;
+  for (std::size_t i = 0; i < enclosing.bodies.size(); ++i)
+    if (enclosing.bodies.kind[i] == BodyKind::kSphere) {
+      sphere_mass = enclosing.bodies.mass[i];
+      ++spheres;
+    }
+  ASSERT_EQ(spheres, 10);  // one of the nine shapes, in turn
+  for (std::size_t i = 0; i < enclosing.bodies.size(); ++i) {
+    if (enclosing.bodies.kind[i] != BodyKind::kSphere) {
+      EXPECT_LT(enclosing.bodies.mass[i], 0.9 * sphere_mass) << "body " << i;
+    }
+  }
+  // The same shapes in the same order (the draws are the same): each clump is the
+  // enclosing one grown until it has the sphere's mass, so its size grows by the cube root
+  // of the mass ratio.
+  ASSERT_EQ(enclosing.bodies.size(), equivalent.bodies.size());
+  int clumps = 0;
+  for (std::size_t i = 0; i < equivalent.bodies.size(); ++i) {
+    EXPECT_NEAR(equivalent.bodies.mass[i], sphere_mass, 1e-12 * sphere_mass) << "body " << i;
+    ASSERT_EQ(equivalent.bodies.kind[i], enclosing.bodies.kind[i]);
+    if (equivalent.bodies.kind[i] == BodyKind::kSphere) continue;
+    EXPECT_NEAR(equivalent.bodies.radius[i] / enclosing.bodies.radius[i],
+                std::cbrt(sphere_mass / enclosing.bodies.mass[i]), 1e-9)
+        << "body " << i;
+    ++clumps;
+  }
+  EXPECT_EQ(clumps, 80);
+  EXPECT_NEAR(equivalent.metrics.at("polymer_mass"), 90 * sphere_mass, 1e-10 * sphere_mass);
+  // Drawn sizes are reported, and tested against the table, in the table's measure.
+  const GenRun table = generate(
+      "polymer_count: 400\nsolid_fraction: 10 %\nsize_measure: equivalent\n"
+      "region_x: [0 um, 2000 um]\nregion_y: [0 um, 650 um]\n");
+  EXPECT_LT(table.metrics.at("size_ks_statistic"), table.metrics.at("size_ks_critical_1pct"));
+  EXPECT_NEAR(table.metrics.at("size_d50_volume"), 56e-6, 8e-6);
+  EXPECT_NE(generateError(base + "size_measure: projected\n").find("size_measure"),
+            std::string::npos);
+}
+
 // A shape template file is read when the node is built, so that `validate` names a bad
 // row by file and line before anything runs (it used to pass validate and fail at run
 // time, naming no key).
