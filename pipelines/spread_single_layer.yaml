@@ -1,8 +1,9 @@
 # The spec's Figure 7 case (Section 3.2): 4,500 PA12 particles with glass fibres at
-# w = 20 % as a cloud at solid fraction 0.45, dropped onto a steel substrate into a pile,
-# spread by a counter-rotating roller (R = 10 mm, v = 0.1 m/s, omega = v / R) at a gap of
-# H = 150 um, periodic in y over the spec's 0.65 mm width. A long run: see the estimate
-# in docs/spreading.md (about 20 h on one thread of this machine).
+# w = 20 % (the spec's 4,561; 4,448 here) as a cloud at solid fraction 0.45, dropped
+# onto a steel substrate into a pile, spread by a counter-rotating roller (R = 10 mm,
+# v = 0.1 m/s, omega = v / R) at a gap of H = 150 um, periodic in y over the spec's
+# 0.65 mm width. A long run: see the estimate in docs/paper-reproduction.md (15-22 h on
+# one thread of this machine with the spec's powder).
 pipeline:
   name: spread_single_layer
   seed: 1
@@ -16,6 +17,10 @@ nodes:
     module: powder_generator
     params:
       polymer_count: 4500
+      # The spec's mass per PA12 particle (docs/paper-reproduction.md, "The dose"): the
+      # table's sizes times 1.27, so that 4,500 particles hold the spec's powder and
+      # w = 20 % makes about its 4,561 fibres (4,448).
+      size_scale: 1.27
       fibre_weight_fraction: 20 %
       fibre_diameter: 8 um
       fibre_length_min: 80 um

@@ -21,11 +21,13 @@ variables:
   v: 0.1 m/s
   width: 650 um - 325 um * reduced
   polymers: 4500 - 2250 * reduced
-  # The dose (docs/paper-reproduction.md, "The dose"): 1 keeps the size table as it is,
-  # which at the spec's particle count gives half the spec's powder, spent by x = 3.5 mm;
-  # 1.27 gives the spec's mass per PA12 particle (and so its powder and, at a weight
-  # fraction, its fibre count). Not chosen yet: the studies wait on it.
-  size_scale: 1
+  # The dose (docs/paper-reproduction.md, "The dose"; chosen 2026-12-18): 1.27 gives
+  # the spec's mass per PA12 particle, so its count holds the spec's powder and, at a
+  # weight fraction, about its fibre count (4,448 of the spec's 4,561 at w = 20 %). The
+  # table read as laser diffraction's volume-equivalent sizes instead (size_measure:
+  # equivalent, each shape given its sphere's volume) gives the same mass per particle.
+  # 1 (the table as it is) gives half the spec's powder, spent by x = 3.5 mm.
+  size_scale: 1.27
   fibres: 4561            # at full scale; the reduced variant has half
 
 nodes:
@@ -38,7 +40,8 @@ nodes:
       # it only (uncut, the table's 190.55 um needs 382 um); full: 200 um, above the
       # table (no cut). (Cut at 105 um until 2026-12-17, when the search needed 3 cells.)
       # With size_scale, the full variant's bound scales with the table (still no cut);
-      # the reduced one keeps its 150 um, which the neighbour cells need.
+      # the reduced one keeps its 150 um, which the neighbour cells need (at 1.27 it
+      # leaves out the scaled table's top 2.0 % by volume).
       size_max: (1 - reduced) * 200 um * size_scale + reduced * 150 um
       size_scale: size_scale
       fibre_count: fibres * (1 - 0.5 * reduced)

@@ -90,14 +90,16 @@ void expectColumns(const std::vector<std::string>& cols, const std::vector<std::
   }
 }
 
-// A spreading study's case made tiny: 200 PA12 particles of one size (60 um; no fibres
-// and no small particles, whose steps are 4-15 times shorter), a 250 um periodic width,
-// a 1.2 mm substrate, a 1 mm roller at 0.3 m/s, 1 ms settles: a few seconds.
+// A spreading study's case made tiny: 200 PA12 particles of one size (60 um, so no table
+// to scale; no fibres and no small particles, whose steps are 4-15 times shorter), a
+// 250 um periodic width, a 1.2 mm substrate, a 1 mm roller at 0.3 m/s, 1 ms settles: a
+// few seconds.
 std::vector<std::string> tinySpread(bool set_w, bool set_v = true) {
   std::vector<std::string> s = {"polymers=200",
                                 "width=250 um",
                                 "cloud.size_distribution=fixed",
                                 "cloud.size=60 um",
+                                "size_scale=1",  // the dose's table scale: no table here
                                 "cloud.small_size_limit=100 um",
                                 "cloud.region_x=[150 um, 600 um]",
                                 "spread.domain_x=[0 um, 1200 um]",
