@@ -23,6 +23,7 @@ add_library(powderbed_framework
   src/output_file.cpp
   src/product_codecs.cpp
   src/progress.cpp
+  src/quantile.cpp
   src/resume_records.cpp
   src/runner.cpp
   src/units.cpp

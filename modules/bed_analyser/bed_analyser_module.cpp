@@ -277,21 +277,14 @@ class BedAnalyserModule final : public Module {
     ctx.metric("packing_density_window_min", along.min, "1");
     ctx.metric("packing_density_window_max", along.max, "1");
     ctx.metric("packing_density_window_cv", along.cv, "1");
-    if (along.packing.size() >= 3) {
-      // A window under half the median one: the bed thins out or breaks inside the box.
-      std::vector<double> sorted = along.packing;
-      std::sort(sorted.begin(), sorted.end());
-      const double median = sorted[sorted.size() / 2];
-      const auto k = static_cast<std::size_t>(
-          std::min_element(along.packing.begin(), along.packing.end()) - along.packing.begin());
-      if (along.min < 0.5 * median) {
-        std::snprintf(line, sizeof line,
-                      "the packing density along x falls to %.3f at x = %.0f-%.0f um, under half "
-                      "the median window's %.3f: the bed thins out or breaks inside the analysis "
-                      "box (packing_profile.csv); a fixed dose may have run out before its end",
-                      along.min, along.x0_um[k], along.x1_um[k], median);
-        ctx.warn(line);
-      }
+    if (along.thin >= 0) {
+      const auto k = static_cast<std::size_t>(along.thin);
+      std::snprintf(line, sizeof line,
+                    "the packing density along x falls to %.3f at x = %.0f-%.0f um, under half "
+                    "the median window's %.3f: the bed thins out or breaks inside the analysis "
+                    "box (packing_profile.csv); a fixed dose may have run out before its end",
+                    along.min, along.x0_um[k], along.x1_um[k], along.median);
+      ctx.warn(line);
     }
     ctx.metric("surface_roughness_um", rough, "um");
     ctx.metric("mean_height_um", mean_h - box.lo[2], "um");

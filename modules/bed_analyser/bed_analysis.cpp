@@ -12,6 +12,7 @@
 #include <tbb/parallel_for.h>
 
 #include "powderbed/geometry.hpp"
+#include "powderbed/quantile.hpp"
 
 namespace powderbed::vdb {
 
@@ -254,6 +255,9 @@ PackingProfile packingProfileX(const PorosityResult& por, const BoxUm& box, doub
   for (double p : out.packing)
     var += (p - mean) * (p - mean) / static_cast<double>(windows);
   out.cv = mean > 0.0 ? std::sqrt(var) / mean : 0.0;
+  out.median = quantile(out.packing, 0.5);
+  if (windows >= 3 && out.min < 0.5 * out.median)
+    out.thin = static_cast<int>(lo - out.packing.begin());
   return out;
 }
 

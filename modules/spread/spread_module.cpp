@@ -14,6 +14,7 @@
 #include "pile_cache.hpp"
 #include "powderbed/interrupt.hpp"
 #include "powderbed/param_table.hpp"
+#include "powderbed/quantile.hpp"
 #include "spread/spread.hpp"
 
 namespace powderbed {
@@ -54,17 +55,6 @@ struct SpreadConfig {
   double checkpoint_interval = 600.0;
   dem::EngineSettings engine;
 };
-
-// The p-quantile of `v` by linear interpolation between the closest ranks (numpy's
-// default, Python's statistics.quantiles(method='inclusive')); 0 for no value.
-double quantileOf(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double at = p * static_cast<double>(v.size() - 1);
-  const auto k = static_cast<std::size_t>(at);
-  if (k + 1 >= v.size()) return v.back();
-  return v[k] + (at - static_cast<double>(k)) * (v[k + 1] - v[k]);
-}
 
 // "12.5 ms": the snapshot times' log text.
 std::string msText(double t) {
@@ -342,7 +332,6 @@ class SpreadModule final : public Module {
     std::size_t snap_next = 0;  // the next of snapshot_times to come
     auto timedSnapshots = [&]() {
       const double now = eng.time(), x = phase == 0 ? start : eng.wall(rec).position[0];
-      const auto ms = msText;
       bool wrote = false;
       std::string name;
       for (; snap_next < c_.snapshot_times.size() &&
@@ -350,8 +339,8 @@ class SpreadModule final : public Module {
            ++snap_next) {
         const double t = c_.snapshot_times[snap_next];
         if (now - t > c_.output_interval + eng.dt()) {
-          ctx.warn("snapshot_times " + ms(t) +
-                   " went by before this run's first output after it (t = " + ms(now) +
+          ctx.warn("snapshot_times " + msText(t) +
+                   " went by before this run's first output after it (t = " + msText(now) +
                    "; in a reused pile's settle, or before a resume): no bed file for it");
           continue;
         }
@@ -369,8 +358,8 @@ class SpreadModule final : public Module {
         else
           std::snprintf(where, sizeof where, "%s, recoater at x = %.1f um",
                         phase == 1 ? "pass" : "layer settle", x * 1e6);
-        ctx.info("snapshot_times " + ms(t) + ": " + name + " at t = " + ms(now) + " (" + where +
-                 ")");
+        ctx.info("snapshot_times " + msText(t) + ": " + name + " at t = " + msText(now) + " (" +
+                 where + ")");
       }
     };
     auto record = [&]() {
@@ -616,8 +605,8 @@ class SpreadModule final : public Module {
       const auto& mag = columnOf("force");
       for (std::size_t k = 0; k < ph.size(); ++k)
         if (ph[k] == 1.0) f.push_back(mag[k]);
-      ctx.metric("recoater_force_median", quantileOf(f, 0.5), "N");
-      ctx.metric("recoater_force_p90", quantileOf(f, 0.9), "N");
+      ctx.metric("recoater_force_median", quantile(f, 0.5), "N");
+      ctx.metric("recoater_force_p90", quantile(f, 0.9), "N");
     }
     ctx.metric("recoater_start_x", start, "m");
     ctx.metric("pile_reused", reuse ? 1.0 : 0.0, "1");

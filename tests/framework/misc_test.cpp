@@ -10,6 +10,7 @@
 #include "powderbed/log.hpp"
 #include "powderbed/module.hpp"
 #include "powderbed/progress.hpp"
+#include "powderbed/quantile.hpp"
 #include "test_util.hpp"
 
 using namespace powderbed;
@@ -131,4 +132,22 @@ TEST(Progress, NoteIsShownAfterTheLineUntilTheNextStage) {
   const auto settle = text.find("settle:");
   ASSERT_NE(settle, std::string::npos) << text;
   EXPECT_EQ(text.find("competing", settle), std::string::npos) << text;
+}
+
+// numpy.quantile / statistics.quantiles(method='inclusive') of the same values, worked by
+// hand: rank p (n - 1), linear between the neighbours.
+TEST(Quantile, InterpolatesBetweenTheClosestRanksAsNumpy) {
+  const std::vector<double> odd = {5, 1, 4, 2, 3};  // sorted 1..5
+  EXPECT_DOUBLE_EQ(quantile(odd, 0.5), 3.0);
+  EXPECT_DOUBLE_EQ(quantile(odd, 0.9), 4.6);  // rank 3.6
+  EXPECT_DOUBLE_EQ(quantile(odd, 0.0), 1.0);
+  EXPECT_DOUBLE_EQ(quantile(odd, 1.0), 5.0);
+  // An even count: the median is the mean of the two middle values (12 windows: the
+  // 6th and 7th, not the upper middle one alone).
+  const std::vector<double> even = {0.40, 0.05, 0.37, 0.30, 0.02, 0.36,
+                                    0.41, 0.28, 0.15, 0.33, 0.21, 0.03};
+  EXPECT_DOUBLE_EQ(quantile(even, 0.5), 0.5 * (0.28 + 0.30));
+  EXPECT_DOUBLE_EQ(quantile(even, 0.25), 0.05 + 0.75 * (0.15 - 0.05));  // rank 2.75
+  EXPECT_EQ(quantile({}, 0.5), 0.0);
+  EXPECT_EQ(quantile({7.0}, 0.9), 7.0);
 }

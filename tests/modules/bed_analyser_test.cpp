@@ -149,6 +149,7 @@ TEST(VdbAnalysis, PackingProfileAlongXShowsWhereTheBedEnds) {
     EXPECT_NEAR(whole.packing[k] / theory, 1.0, 0.005) << "window " << k;
   }
   EXPECT_LT(whole.cv, 0.005);
+  EXPECT_EQ(whole.thin, -1);  // no window under half the median
 
   std::vector<char> keep(full.size());
   for (std::size_t i = 0; i < full.size(); ++i)
@@ -157,6 +158,11 @@ TEST(VdbAnalysis, PackingProfileAlongXShowsWhereTheBedEnds) {
   ASSERT_EQ(cut.packing.size(), 4u);
   EXPECT_NEAR(cut.packing[0] / theory, 1.0, 0.005);
   EXPECT_NEAR(cut.packing[1] / theory, 1.0, 0.005);
+  // Four windows: the median is the mean of the middle two (the cut one and a full one),
+  // and the empty last window is under half of it.
+  EXPECT_DOUBLE_EQ(cut.median, 0.5 * (std::min(cut.packing[0], cut.packing[1]) + cut.packing[2]));
+  EXPECT_EQ(cut.thin, 3);
+  EXPECT_LT(cut.packing[3], 1e-12);
   std::vector<double> planes;  // the x of the lattice planes left, um
   for (std::size_t i = 0; i < full.size(); ++i)
     if (keep[i] && std::none_of(planes.begin(), planes.end(),

@@ -60,9 +60,14 @@ PorosityResult porosityFields(const openvdb::FloatGrid& fraction, double voxel_u
 /// `window_um` (the box's length cut into equal windows of whole voxel columns), from
 /// porosityFields' columns: a bed that thins out or has a gap inside the box shows here
 /// before it shows in the box's one number.
+/// `thin` is the thinnest window where it holds under half the median window (with 3
+/// windows or more; the median by powderbed::quantile), else -1: where the bed thins out
+/// or breaks, or a fixed dose ran out, inside the box.
 struct PackingProfile {
   std::vector<double> x0_um, x1_um, packing;
   double min = 0.0, max = 0.0, cv = 0.0;  // cv: standard deviation / mean over the windows
+  double median = 0.0;
+  int thin = -1;
 };
 PackingProfile packingProfileX(const PorosityResult& por, const BoxUm& box, double window_um);
 
