@@ -13,7 +13,8 @@ status ok:
   the columns that verdict.py reads) goes into series/CASE.csv, so that the force
   statistics beyond the summary's peak and mean can be recomputed from the repository.
 With --profiles, REANALYSE_DIR is a run of reanalyse.yaml (the finished beds analysed
-again), and each bed's packing density in windows along x goes into packing_profiles.csv.
+again), and each bed's packing density in windows along x goes into packing_profiles.csv
+(replacing that bed's rows, keeping the other beds').
 Standard library only.
 """
 import csv
@@ -64,6 +65,14 @@ def collect_profiles(folder, here):
             for r in csv.DictReader(line for line in f if not line.startswith('#')):
                 rows.append([bed, r['x_from [um]'], r['x_to [um]'], r['packing_density [1]']])
     target = os.path.join(here, 'packing_profiles.csv')
+    # The beds analysed again replace their own rows; the others' rows are kept (their run
+    # folders may be gone: a later checkout need not have them).
+    if os.path.exists(target):
+        new_beds = {r[0] for r in rows}
+        with open(target, newline='') as f:
+            kept = [r for r in csv.reader(line for line in f if not line.startswith('#'))][1:]
+        rows = [r for r in kept if r and r[0] not in new_beds] + rows
+        rows.sort(key=lambda r: (r[0], float(r[1])))
     with open(target, 'w', newline='') as f:
         f.write('# validation/paper/dt_convergence/reanalyse.yaml: Eq. (17) in 250 um windows '
                 'along x\n')
