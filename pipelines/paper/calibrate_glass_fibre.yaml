@@ -2,8 +2,9 @@
 # coefficient of friction, which cannot be measured on the fibres themselves, are fitted
 # so that the angle of repose of the composite powder matches the experiment at
 # w = 10, 20 and 30 %. The set-up is figure5_aor.yaml's (the calibration fibres,
-# 11 um x 122 um; PA12 from the log-normal through D10/D50/D90; the tube lifted off a
-# circular plate); --set reduced=1 takes its reduced variant.
+# 11 um x 122 um; PA12 from the log-normal through D10/D50/D90, times 1.27 at full
+# scale; the tube lifted off a circular plate); --set reduced=1 takes its reduced
+# variant.
 #
 # The spec gives its measured angles only as photographs (Figure 5), so the targets are
 # required variables: give the angles you measured, in degrees, and their error:
@@ -23,7 +24,13 @@ variables:
   tube: 1 mm - 750 um * reduced
   plate: 3 mm - 1 mm * reduced
   polymers: 2000 - 1250 * reduced
-  cap: 190 um - 90 um * reduced
+  # The spec's mass per PA12 particle (the dose, docs/paper-reproduction.md): the
+  # log-normal through the default table's d10/d50/d90 times 1.27 at full scale, as the
+  # spreading studies' table. The reduced variant keeps the table's sizes (its tube caps
+  # them at 100 um), so that its finished study (validation/paper/figure5_aor_reduced)
+  # stays what this pipeline makes.
+  size_scale: 1.27 - 0.27 * reduced
+  cap: (1 - reduced) * 190 um * size_scale + reduced * 100 um
   lift: 10 mm/s + 40 mm/s * reduced
   w: 20 %
   aor_w10: required                # measured angle of repose at w = 10 %, deg
@@ -37,9 +44,9 @@ nodes:
     params:
       polymer_count: polymers
       size_distribution: lognormal
-      d10: 35.2 um
-      d50: 56 um
-      d90: 89 um
+      d10: 35.2 um * size_scale
+      d50: 56 um * size_scale
+      d90: 89 um * size_scale
       size_max: cap
       fibre_weight_fraction: w
       fibre_diameter: 11 um

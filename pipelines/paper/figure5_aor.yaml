@@ -2,11 +2,13 @@
 # fibre fraction w = 0, 10, 20, 30 % for the calibration fibres (11 um x 122 um mean),
 # PA12 filled into a tube on a circular plate, the tube lifted, the angle fitted in 8
 # sectors. The size distribution is the log-normal through the default table's
-# D10/D50/D90 (35.2/56/89 um), capped at size_max, in both variants.
+# D10/D50/D90 (35.2/56/89 um), times 1.27 at full scale (the spreading studies' dose),
+# capped at size_max.
 #
 # The reduced variant: --set reduced=1 narrows the tube (radius 1 mm -> 250 um) and the
 # plate (3 -> 2 mm), fills it with 750 PA12 particles instead of 2,000 (a taller fill),
-# caps the sizes at 100 um instead of 190 um so that every clump fits the narrow tube,
+# keeps the table's sizes (not times 1.27) and caps them at 100 um instead of 242 um so
+# that every clump fits the narrow tube,
 # and lifts at 50 mm/s instead of 10 mm/s: pipelines/aor_reduced.yaml's scale. The piles
 # are then about 10 D50 across: read the angles with their errors. Every case shares
 # every parameter but w; the seed is a sweep axis (3 seeds).
@@ -19,7 +21,13 @@ variables:
   tube: 1 mm - 750 um * reduced
   plate: 3 mm - 1 mm * reduced
   polymers: 2000 - 1250 * reduced
-  cap: 190 um - 90 um * reduced
+  # The spec's mass per PA12 particle (the dose, docs/paper-reproduction.md): the
+  # log-normal through the default table's d10/d50/d90 times 1.27 at full scale, as the
+  # spreading studies' table. The reduced variant keeps the table's sizes (its tube caps
+  # them at 100 um), so that its finished study (validation/paper/figure5_aor_reduced)
+  # stays what this pipeline makes.
+  size_scale: 1.27 - 0.27 * reduced
+  cap: (1 - reduced) * 190 um * size_scale + reduced * 100 um
   lift: 10 mm/s + 40 mm/s * reduced
   w: 20 %
 
@@ -29,9 +37,9 @@ nodes:
     params:
       polymer_count: polymers
       size_distribution: lognormal
-      d10: 35.2 um
-      d50: 56 um
-      d90: 89 um
+      d10: 35.2 um * size_scale
+      d50: 56 um * size_scale
+      d90: 89 um * size_scale
       size_max: cap
       fibre_weight_fraction: w
       fibre_diameter: 11 um
