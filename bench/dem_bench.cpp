@@ -378,8 +378,12 @@ void runFigure7(const std::string& file, long long steps, int repeat, bool check
   const double H = 150e-6, R = 10e-3, v = 0.1, x0 = 0, x1 = 5e-3;
   double start = 1e300;
   bool from_file = false;
+  // The file's roller where it is at work; a roller parked above the pile (the spread's
+  // pile settle keeps it 1 m up, so a bed file of that phase has it there) is not placed
+  // yet: the first touch, as for a file without one.
   for (const auto& w : bed.walls)
-    if (w.name == "roller") start = w.position[0], from_file = true;
+    if (w.name == "roller" && w.position[2] - w.radius < 0.1)
+      start = w.position[0], from_file = true;
   if (!from_file) {
     for (std::size_t i = 0; i < bodies.size(); ++i) {
       if (bodies.pz[i] + bodies.radius[i] <= H) continue;

@@ -2,7 +2,7 @@
 # w = 20 % (the spec's 4,561; 4,448 here) as a cloud at solid fraction 0.45, dropped
 # onto a steel substrate into a pile, spread by a counter-rotating roller (R = 10 mm,
 # v = 0.1 m/s, omega = v / R) at a gap of H = 150 um, periodic in y over the spec's
-# 0.65 mm width. A long run: see the estimate in docs/paper-reproduction.md (15-22 h on
+# 0.65 mm width. A long run: see the estimate in docs/paper-reproduction.md (12-20 h on
 # one thread of this machine with the spec's powder).
 pipeline:
   name: spread_single_layer
