@@ -1,5 +1,5 @@
 # The spec's Figure 7 powder (Section 3.2): 4,500 PA12 multi-sphere particles from the
-# default size distribution and the nine shipped shapes, plus glass fibres (d = 8 um,
+# default size distribution times 1.27 (the spec's powder) and the nine shipped shapes, plus glass fibres (d = 8 um,
 # 80-120 um long) at w = 20 wt%, as a cloud at solid fraction 0.45 in a box 1 mm long
 # and 0.65 mm wide (the spec's periodic width). See docs/powder-generator.md.
 pipeline:
@@ -15,6 +15,8 @@ nodes:
       size_distribution: table
       size_file: psd/pa12_default.csv
       size_basis: volume
+      # The spec's mass per PA12 particle (docs/paper-reproduction.md, "The dose").
+      size_scale: 1.27
       fibre_weight_fraction: 20 %
       fibre_material: glass_fibre
       fibre_diameter: 8 um
