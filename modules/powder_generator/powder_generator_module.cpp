@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <iomanip>
 #include <map>
@@ -107,6 +108,32 @@ std::vector<double> enclosingPerEquivalentDiameter(const std::vector<ShapeTempla
   for (const ShapeTemplate& t : shapes)
     r.push_back(t.isSphere() ? 1.0 : std::cbrt(M_PI / 6 / t.volume));
   return r;
+}
+
+// For size_measure: equivalent with the shipped library, over its shapes: the largest
+// enclosing diameter and the largest member radius, each over the drawn (volume-
+// equivalent) diameter (the sphere's are 1 and 1/2; a clump is drawn wider than the size,
+// its members smaller against its enclosing diameter). Loaded once per resolution:
+// `validate` asks for it for every case of a sweep.
+struct EquivalentReach {
+  double across = 1.0, member = 0.5;
+};
+EquivalentReach libraryReachPerEquivalentDiameter(int resolution) {
+  static std::mutex mutex;
+  static std::map<int, EquivalentReach> known;
+  const std::lock_guard<std::mutex> lock(mutex);
+  const auto it = known.find(resolution);
+  if (it != known.end()) return it->second;
+  const std::vector<ShapeTemplate> shapes =
+      loadShapeLibrary(dataDir() / "shapes" / "pa12", resolution);
+  const std::vector<double> stretch = enclosingPerEquivalentDiameter(shapes);
+  EquivalentReach r{0.0, 0.0};
+  for (std::size_t k = 0; k < shapes.size(); ++k) {
+    r.across = std::max(r.across, stretch[k]);
+    for (const ClumpMember& m : shapes[k].members)
+      r.member = std::max(r.member, m.radius * stretch[k]);
+  }
+  return known[resolution] = r;
 }
 
 class PowderGenerator final : public Module {
@@ -1021,10 +1048,20 @@ GeneratorSpec generatorSpec(const GeneratorInput& in) {
                                   " does not fit in the region's " + footprint + " footprint");
     };
     const double narrow = std::min(dx, dy), wide = std::max(dx, dy);
-    if (s.distribution == "fixed") mustFit(s.fixed_size, narrow, "size", "a particle");
+    // Drawn as volume-equivalent sizes, the library's longest shape is wider than the size.
+    const double across = s.equivalent_size && s.default_shapes
+                              ? libraryReachPerEquivalentDiameter(s.shape_resolution).across
+                              : 1.0;
+    char drawn[96] = "";
+    if (across > 1.0)
+      std::snprintf(drawn, sizeof drawn,
+                    " (its longest shape, %.3g times its volume-equivalent size)", across);
+    if (s.distribution == "fixed")
+      mustFit(across * s.fixed_size, narrow, "size", (std::string("a particle") + drawn).c_str());
     if (s.distribution == "lognormal")
-      mustFit(s.size_hi, narrow, in.size_max ? "size_max" : "d50",
-              "the largest particle (size_max, or d50 x exp(3.09 sigma))");
+      mustFit(across * s.size_hi, narrow, in.size_max ? "size_max" : "d50",
+              (std::string("the largest particle (size_max, or d50 x exp(3.09 sigma))") + drawn)
+                  .c_str());
     if (s.weight_fraction > 0 || (s.fibre_count && *s.fibre_count > 0))
       mustFit(s.length_distribution == "fixed" ? s.length_mean : s.length_max, wide,
               s.length_distribution == "fixed" ? "fibre_length_mean" : "fibre_length_max",
@@ -1050,26 +1087,6 @@ GeneratorSpec generatorSpec(const GeneratorInput& in) {
   return s;
 }
 
-// The shipped library's largest member radius over the volume-equivalent diameter, over
-// its shapes (the sphere's is 1/2; a clump's member is smaller against its enclosing
-// diameter but the clump is drawn larger). Loaded once per resolution: `validate` asks
-// for it for every case of a sweep.
-double largestMemberPerEquivalentDiameter(int resolution) {
-  static std::mutex mutex;
-  static std::map<int, double> known;
-  const std::lock_guard<std::mutex> lock(mutex);
-  const auto it = known.find(resolution);
-  if (it != known.end()) return it->second;
-  const std::vector<ShapeTemplate> shapes =
-      loadShapeLibrary(dataDir() / "shapes" / "pa12", resolution);
-  const std::vector<double> stretch = enclosingPerEquivalentDiameter(shapes);
-  double best = 0.0;
-  for (std::size_t k = 0; k < shapes.size(); ++k)
-    for (const ClumpMember& m : shapes[k].members)
-      best = std::max(best, m.radius * stretch[k]);
-  return known[resolution] = best;
-}
-
 // The largest contact sphere the node's new bodies may hold, where the settings bound it:
 // a clump's members lie inside its enclosing sphere, and the shipped library's sphere is
 // used at every size, so half the largest size the distribution can draw (with
@@ -1086,7 +1103,7 @@ std::optional<double> largestContactRadius(const GeneratorSpec& s) {
       d = s.table_max ? std::min(s.table_top, *s.table_max) : s.table_top;
     }
     r = 0.5 * d;
-    if (s.equivalent_size) r = d * largestMemberPerEquivalentDiameter(s.shape_resolution);
+    if (s.equivalent_size) r = d * libraryReachPerEquivalentDiameter(s.shape_resolution).member;
   }
   if (s.weight_fraction > 0 || (s.fibre_count && *s.fibre_count > 0)) {
     if (s.fibre_diameter_sd > 0) return std::nullopt;

@@ -578,6 +578,17 @@ TEST(PowderGenerator, EquivalentSizesGiveEveryShapeTheVolumeOfItsSphere) {
   EXPECT_NEAR(table.metrics.at("size_d50_volume"), 56e-6, 8e-6);
   EXPECT_NE(generateError(base + "size_measure: projected\n").find("size_measure"),
             std::string::npos);
+  // A region that holds a 60 um enclosing size but not the library's longest shape drawn
+  // with a 60 um sphere's volume (its banana, 1.84 times across).
+  const std::string narrow =
+      "polymer_count: 5\nsize_distribution: fixed\nsize: 60 um\nsolid_fraction: 1 %\n"
+      "region_x: [0 um, 100 um]\nregion_y: [0 um, 100 um]\n";
+  EXPECT_EQ(generateError(narrow), "no error");
+  const std::string refused = generateError(narrow + "size_measure: equivalent\n");
+  EXPECT_NE(refused.find("a particle (its longest shape, 1.84 times its volume-equivalent size)"
+                         " of 110.6"),
+            std::string::npos)
+      << refused;
 }
 
 // A shape template file is read when the node is built, so that `validate` names a bad
