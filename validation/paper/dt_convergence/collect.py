@@ -2,6 +2,7 @@
 """Copies the finished cases of a dt convergence run into this folder (issue 15, item 5).
 
     validation/paper/dt_convergence/collect.py RUN_DIR
+    validation/paper/dt_convergence/collect.py RUN_DIR --as case_000=case_003,case_001=case_006
     validation/paper/dt_convergence/collect.py --profiles REANALYSE_DIR
 
 RUN_DIR is the run folder of `powderbed run pipelines/dt_convergence.yaml` (on this
@@ -15,6 +16,8 @@ status ok:
 With --profiles, REANALYSE_DIR is a run of reanalyse.yaml (the finished beds analysed
 again), and each bed's packing density in windows along x goes into packing_profiles.csv
 (replacing that bed's rows, keeping the other beds').
+With --as, RUN_DIR is a run of some of the study's cases alone (a sweep of its own, its
+cases numbered from case_000), and its cases are collected under the study's names.
 Standard library only.
 """
 import csv
@@ -83,15 +86,35 @@ def collect_profiles(folder, here):
     return 0
 
 
+def parse_names(text):
+    """'case_000=case_003,case_001=case_006' -> {'case_000': 'case_003', ...}"""
+    names = {}
+    for pair in text.split(','):
+        old, sep, new = pair.partition('=')
+        if not sep or not old or not new:
+            raise SystemExit(f'--as: "{pair}" is not OLD=NEW (case_000=case_003)')
+        names[old] = new
+    return names
+
+
 def main():
     if len(sys.argv) == 3 and sys.argv[1] == '--profiles':
         return collect_profiles(sys.argv[2], os.path.dirname(os.path.abspath(__file__)))
-    if len(sys.argv) != 2:
+    names = {}
+    if len(sys.argv) == 4 and sys.argv[2] == '--as':
+        names = parse_names(sys.argv[3])
+    elif len(sys.argv) != 2:
         print(__doc__.strip().splitlines()[2].strip())
+        print(__doc__.strip().splitlines()[3].strip())
+        print(__doc__.strip().splitlines()[4].strip())
         return 2
     run = sys.argv[1]
     here = os.path.dirname(os.path.abspath(__file__))
     header, rows = read_rows(os.path.join(run, 'summary.csv'))
+    # A run of some of the study's cases (a sweep of its own, cases numbered from 0) is
+    # collected under the study's case names.
+    folders = {names.get(r[0], r[0]): r[0] for r in rows}
+    rows = [[names.get(r[0], r[0])] + r[1:] for r in rows]
     target = os.path.join(here, 'summary_partial.csv')
     kept_header, kept = read_rows(target) if os.path.exists(target) else (header, [])
     if kept_header != header:
@@ -103,9 +126,11 @@ def main():
     for r in done:
         by_case[r[0]] = r
     for case in sorted(by_case):
-        series = os.path.join(run, case, 'spread', 'timeseries.csv')
+        if case not in folders:  # kept from the file, not a case of this run
+            continue
+        series = os.path.join(run, folders[case], 'spread', 'timeseries.csv')
         if os.path.exists(series):
-            label = '/'.join([os.path.basename(os.path.normpath(run)), case, 'spread',
+            label = '/'.join([os.path.basename(os.path.normpath(run)), folders[case], 'spread',
                               'timeseries.csv'])
             n = copy_series(series, os.path.join(here, 'series', case + '.csv'), label)
             print(f'{case}: series of the pass, {n} rows')
