@@ -28,5 +28,7 @@ sweep:
       - ../../../runs/dt_convergence/case_000/spread/bed_final.h5
       - ../../../runs/dt_convergence/case_001/spread/bed_final.h5
       - ../../../runs/dt_convergence/case_002/spread/bed_final.h5
+      - ../../../runs/dt_convergence/case_003/spread/bed_final.h5
       - ../../../runs/dt_convergence/case_004/spread/bed_final.h5
       - ../../../runs/dt_convergence/case_005/spread/bed_final.h5
+      - ../../../runs/dt_convergence/case_006/spread/bed_final.h5
