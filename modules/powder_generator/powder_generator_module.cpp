@@ -116,7 +116,7 @@ std::vector<double> enclosingPerEquivalentDiameter(const std::vector<ShapeTempla
 // its members smaller against its enclosing diameter). Loaded once per resolution:
 // `validate` asks for it for every case of a sweep.
 struct EquivalentReach {
-  double across = 1.0, member = 0.5;
+  double across = 0.0, member = 0.0;
 };
 EquivalentReach libraryReachPerEquivalentDiameter(int resolution) {
   static std::mutex mutex;
@@ -127,7 +127,7 @@ EquivalentReach libraryReachPerEquivalentDiameter(int resolution) {
   const std::vector<ShapeTemplate> shapes =
       loadShapeLibrary(dataDir() / "shapes" / "pa12", resolution);
   const std::vector<double> stretch = enclosingPerEquivalentDiameter(shapes);
-  EquivalentReach r{0.0, 0.0};
+  EquivalentReach r;
   for (std::size_t k = 0; k < shapes.size(); ++k) {
     r.across = std::max(r.across, stretch[k]);
     for (const ClumpMember& m : shapes[k].members)
