@@ -1062,6 +1062,14 @@ GeneratorSpec generatorSpec(const GeneratorInput& in) {
       mustFit(across * s.size_hi, narrow, in.size_max ? "size_max" : "d50",
               (std::string("the largest particle (size_max, or d50 x exp(3.09 sigma))") + drawn)
                   .c_str());
+    // A table can draw up to its last class (times size_scale), or to size_max.
+    if (s.distribution == "table")
+      mustFit(across * (s.table_max ? std::min(s.table_top, *s.table_max) : s.table_top), narrow,
+              s.table_max ? "size_max" : "size_file",
+              (std::string("the table's largest particle (its last size, times size_scale; or "
+                           "size_max)") +
+               drawn)
+                  .c_str());
     if (s.weight_fraction > 0 || (s.fibre_count && *s.fibre_count > 0))
       mustFit(s.length_distribution == "fixed" ? s.length_mean : s.length_max, wide,
               s.length_distribution == "fixed" ? "fibre_length_mean" : "fibre_length_max",

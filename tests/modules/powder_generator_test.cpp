@@ -69,6 +69,17 @@ std::string generateError(const std::string& params) {
   return "no error";
 }
 
+// The key a bad input is refused on ("" when it is not a parameter's error).
+std::string generateErrorKey(const std::string& params) {
+  try {
+    generate(params);
+  } catch (const ParamError& e) {
+    return e.key();
+  } catch (const std::exception&) {
+  }
+  return "";
+}
+
 // Independent check of a member set: a fine grid of its own (not clumpMassProperties),
 // volume and principal moments about the centre of mass, unit density.
 struct Fine {
@@ -662,6 +673,18 @@ TEST(PowderGenerator, BadInputsGetOneClearSentence) {
       "400 um\n" +
       region);
   EXPECT_NE(broad.find("the largest particle (size_max"), std::string::npos) << broad;
+  // The default table's last class ends at 190.55 um: wider than a 150 um region, though a
+  // few draws from it may all be small. Capped by size_max it fits.
+  const std::string narrow = "region_x: [0 um, 150 um]\nregion_y: [0 um, 150 um]\n";
+  const std::string table = generateError("polymer_count: 10\n" + narrow);
+  EXPECT_EQ(generateErrorKey("polymer_count: 10\n" + narrow), "size_file");
+  EXPECT_NE(table.find("the table's largest particle"), std::string::npos) << table;
+  EXPECT_NE(table.find("does not fit in the region's 150 um x 150 um footprint"), std::string::npos)
+      << table;
+  const std::string scaled =
+      generateError("polymer_count: 10\nsize_scale: 1.27\nsize_max: 200 um\n" + region);
+  EXPECT_EQ(scaled.find("largest particle"), std::string::npos) << scaled;
+  EXPECT_EQ(generateErrorKey("polymer_count: 10\nsize_max: 160 um\n" + narrow), "size_max");
   const std::string pole =
       generateError("polymer_count: 10\nfibre_count: 3\nfibre_length_max: 1 mm\n" + region);
   EXPECT_NE(pole.find("a fibre of 1000 um does not fit"), std::string::npos) << pole;
