@@ -54,8 +54,30 @@ std::string joinDiagnostics(const std::vector<Diagnostic>& d) {
 }
 }  // namespace
 
+namespace {
+// Leaves out the diagnostics that only repeat a required variable's missing value: every
+// "unknown variable 'x'" where the list also says that x has no value in the file.
+std::vector<Diagnostic>& dropFollowOns(std::vector<Diagnostic>& d) {
+  std::vector<std::string> quoted;
+  for (const Diagnostic& x : d)
+    if (!x.key.empty() && std::string_view(x.message).substr(0, kRequiredVariableMessage.size()) ==
+                              kRequiredVariableMessage)
+      quoted.push_back("unknown variable '" + x.key + "'");
+  if (quoted.empty()) return d;
+  d.erase(std::remove_if(d.begin(), d.end(),
+                         [&](const Diagnostic& x) {
+                           return std::any_of(quoted.begin(), quoted.end(), [&](const auto& q) {
+                             return x.message.find(q) != std::string::npos;
+                           });
+                         }),
+          d.end());
+  return d;
+}
+}  // namespace
+
 ConfigError::ConfigError(std::vector<Diagnostic> diagnostics)
-    : std::runtime_error(joinDiagnostics(diagnostics)), diagnostics_(std::move(diagnostics)) {}
+    : std::runtime_error(joinDiagnostics(dropFollowOns(diagnostics))),
+      diagnostics_(std::move(diagnostics)) {}
 
 namespace {
 std::vector<Diagnostic> one(SourceMark mark, std::string node, std::string key,

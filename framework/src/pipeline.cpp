@@ -648,8 +648,9 @@ void evaluateInto(const std::vector<ConfigNode::Entry>& vars, VariableScope& sco
   for (const auto& v : vars) {
     if (v.value.isScalar() && !v.value.quoted() && v.value.text() == "required") {
       // A value the file cannot know (a measured angle): the user gives it.
-      errors.push_back({v.value.mark(), node, v.key,
-                        "has no value in the file: give it with --set " + v.key + "=VALUE"});
+      errors.push_back(
+          {v.value.mark(), node, v.key,
+           std::string(kRequiredVariableMessage) + ": give it with --set " + v.key + "=VALUE"});
       continue;
     }
     try {

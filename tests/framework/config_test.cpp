@@ -59,6 +59,27 @@ TEST(ConfigTree, DuplicateKeysAreErrors) {
   }
 }
 
+// A value the user must give (`x: required`) is named once, where the file defines it:
+// the uses of x that fail for want of it are left out, other unknown variables are not.
+TEST(ConfigTree, ARequiredVariableIsNamedOnceNotAtEachUse) {
+  const SourceMark at{"p.yaml", 3, 4};
+  std::vector<Diagnostic> d;
+  d.push_back({at, "", "angle",
+               std::string(kRequiredVariableMessage) + ": give it with --set angle=VALUE"});
+  d.push_back({at, "aor", "target", "unknown variable 'angle' in 'angle + 1'"});
+  d.push_back({at, "aor", "tolerance", "unknown variable 'angles'"});
+  d.push_back({at, "aor", "lift", "unknown variable 'speed'"});
+  const ConfigError e(d);
+  ASSERT_EQ(e.diagnostics().size(), 3u) << e.what();
+  EXPECT_EQ(e.diagnostics()[0].key, "angle");
+  EXPECT_EQ(e.diagnostics()[1].message, "unknown variable 'angles'");
+  EXPECT_EQ(e.diagnostics()[2].message, "unknown variable 'speed'");
+  EXPECT_EQ(std::string(e.what()).find("'angle + 1'"), std::string::npos) << e.what();
+  // Without a required variable in the list, nothing is left out.
+  d.erase(d.begin());
+  EXPECT_EQ(ConfigError(d).diagnostics().size(), 3u);
+}
+
 TEST(ConfigTree, MissingFileIsNamed) {
   try {
     loadConfigFile("/nonexistent/pipeline.yaml");

@@ -174,6 +174,11 @@ TEST(PaperPipelines, GlassFibreCalibrationNeedsTheMeasuredAngles) {
       EXPECT_NE(all.find(std::string(v) + "': has no value in the file: give it with --set"),
                 std::string::npos)
           << all;
+    // One line per missing value, and none for the targets that use them (each used to
+    // add "unknown variable 'aor_w10'" and the like: six lines more).
+    EXPECT_EQ(std::count(all.begin(), all.end(), '\n'), 3) << all;
+    EXPECT_EQ(all.find("unknown variable"), std::string::npos) << all;
+    EXPECT_EQ(e.diagnostics().size(), 4u);
   }
   for (const char* reduced : {"reduced=0", "reduced=1"}) {
     const PipelineSpec spec =

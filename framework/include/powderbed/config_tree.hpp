@@ -5,6 +5,7 @@
 
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace powderbed {
@@ -25,6 +26,11 @@ struct Diagnostic {
   std::string message;
   std::string str() const;  // "file:line:col: node 'n', key 'k': message"
 };
+
+/// The start of the message on a variable the user must give (`name: required` in
+/// `variables:`). A ConfigError leaves out the "unknown variable 'name'" diagnostics that
+/// follow from one: the line that says which value to give is the one that helps.
+inline constexpr std::string_view kRequiredVariableMessage = "has no value in the file";
 
 /// Bad input: one or more diagnostics. what() joins them one per line.
 class ConfigError : public std::runtime_error {
