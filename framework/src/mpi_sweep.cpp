@@ -208,7 +208,9 @@ std::vector<std::optional<RunResult>> runCasesOverRanks(const std::vector<SweepC
                                                         const RunOptions& options,
                                                         const MpiWorld& world,
                                                         const CasesDone& on_done) {
-  if (!world.active()) return runCasesOnThreads(cases, registry, options, on_done);
+  if (!world.active())
+    return runCasesOnThreads(cases, registry, options, planCases(cases, registry, options.threads),
+                             on_done);
   const int threads = std::max(1, options.threads);
   std::vector<std::optional<RunResult>> results(cases.size());
   if (world.rank != 0) {
@@ -438,7 +440,8 @@ std::vector<std::optional<RunResult>> runCasesOverRanks(const std::vector<SweepC
                                                         const ModuleRegistry& registry,
                                                         const RunOptions& options, const MpiWorld&,
                                                         const CasesDone& on_done) {
-  return runCasesOnThreads(cases, registry, options, on_done);
+  return runCasesOnThreads(cases, registry, options, planCases(cases, registry, options.threads),
+                           on_done);
 }
 }  // namespace sweep_detail
 

@@ -754,16 +754,39 @@ void finish(const ModuleRegistry& registry, const RunOptions& options) {
 
 namespace sweep_detail {
 
+CasePlan planCases(const std::vector<SweepCase>& cases, const ModuleRegistry& registry,
+                   int threads) {
+  CasePlan p;
+  threads = std::max(1, threads);
+  p.workers = std::max(1, std::min<int>(threads, static_cast<int>(cases.size())));
+  p.per_case = std::max(1, threads / p.workers);
+  // Longest first by the cost hints, as the MPI ranks take them: a sweep of mixed cost
+  // then ends on its short cases instead of waiting on a long one started last.
+  p.order = caseOrder(cases, registry);
+  return p;
+}
+
+std::string CasePlan::describe(const std::vector<SweepCase>& cases) const {
+  std::string how = std::to_string(cases.size()) + " cases, " + std::to_string(workers) +
+                    " at a time, " + std::to_string(per_case) + " thread(s) each";
+  bool ordered = true;
+  for (std::size_t k = 0; k < order.size(); ++k)
+    ordered = ordered && order[k] == k;
+  if (!ordered) {
+    how += ", longest first by the cost hints:";
+    for (std::size_t c : order)
+      how += " " + cases[c].name;
+  }
+  return how;
+}
+
 std::vector<std::optional<RunResult>> runCasesOnThreads(const std::vector<SweepCase>& cases,
                                                         const ModuleRegistry& registry,
                                                         const RunOptions& options,
+                                                        const CasePlan& plan,
                                                         const CasesDone& on_done) {
-  const int threads = std::max(1, options.threads);
-  const int workers = std::max(1, std::min<int>(threads, static_cast<int>(cases.size())));
-  const int per_case = std::max(1, threads / workers);
-  // Longest first by the cost hints, as the MPI ranks take them: a sweep of mixed cost
-  // then ends on its short cases instead of waiting on a long one started last.
-  const std::vector<std::size_t> order = caseOrder(cases, registry);
+  const int workers = plan.workers, per_case = plan.per_case;
+  const std::vector<std::size_t>& order = plan.order;
   std::mutex mutex;
   std::vector<std::optional<RunResult>> results(cases.size());
   std::atomic<std::size_t> next{0};
@@ -792,24 +815,11 @@ std::vector<std::optional<RunResult>> runCasesOnThreads(const std::vector<SweepC
 
 RunResult runSweep(const PipelineSpec& spec, const std::vector<SweepCase>& cases,
                    const ModuleRegistry& registry, const RunOptions& options) {
-  const int threads = std::max(1, options.threads);
-  const int workers = std::max(1, std::min<int>(threads, static_cast<int>(cases.size())));
-  std::string how = std::to_string(cases.size()) + " cases, " + std::to_string(workers) +
-                    " at a time, " + std::to_string(std::max(1, threads / workers)) +
-                    " thread(s) each";
-  const std::vector<std::size_t> order = caseOrder(cases, registry);
-  bool ordered = true;
-  for (std::size_t k = 0; k < order.size(); ++k)
-    ordered = ordered && order[k] == k;
-  if (!ordered) {
-    how += ", longest first by the cost hints:";
-    for (std::size_t c : order)
-      how += " " + cases[c].name;
-  }
-  options.logger->info("sweep", how);
+  const sweep_detail::CasePlan plan = sweep_detail::planCases(cases, registry, options.threads);
+  options.logger->info("sweep", plan.describe(cases));
   sweep_detail::writeResolved(spec, options.run_dir);
   const auto results = sweep_detail::runCasesOnThreads(
-      cases, registry, options,
+      cases, registry, options, plan,
       [&](const auto& so_far) { sweep_detail::writeSummary(options.run_dir, cases, so_far); });
   RunResult total = sweep_detail::total(cases, results);
   if (std::any_of(results.begin(), results.end(), [](const auto& r) { return r.has_value(); })) {

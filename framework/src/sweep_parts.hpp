@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <functional>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "powderbed/mpi_sweep.hpp"
@@ -18,12 +19,22 @@ RunResult runCase(const SweepCase& sc, const ModuleRegistry& registry, const Run
                   int threads, ProgressReporter* progress);
 /// Called (under a lock) each time a case finishes, with every result so far.
 using CasesDone = std::function<void(const std::vector<std::optional<RunResult>>&)>;
-/// Runs the cases on threads of this process, longest first (caseOrder()), options.threads
-/// shared out among the cases run side by side; a case that did not start (the run was
-/// interrupted) has no result.
+/// How a process runs its cases side by side: `threads` shared out among `workers` cases
+/// at a time, `per_case` threads each, started longest first (caseOrder()).
+struct CasePlan {
+  int workers = 1, per_case = 1;
+  std::vector<std::size_t> order;
+  /// For the log: "N cases, W at a time, T thread(s) each[, longest first ...: names]".
+  std::string describe(const std::vector<SweepCase>& cases) const;
+};
+CasePlan planCases(const std::vector<SweepCase>& cases, const ModuleRegistry& registry,
+                   int threads);
+/// Runs the cases on threads of this process as `plan` says; a case that did not start
+/// (the run was interrupted) has no result.
 std::vector<std::optional<RunResult>> runCasesOnThreads(const std::vector<SweepCase>& cases,
                                                         const ModuleRegistry& registry,
                                                         const RunOptions& options,
+                                                        const CasePlan& plan,
                                                         const CasesDone& on_done);
 /// The same over the ranks of an MPI launch (on threads without one): rank 0 hands the
 /// cases out, longest first, and calls on_done; every rank returns every result. Every
