@@ -3,6 +3,10 @@
 # fibres beside the PA12: 0, 960, 2,027, 4,561, 12,163 for w = 0, 5, 10, 20, 40 %. The
 # generator's w, as it comes out, is the metric cloud.fibre_weight_fraction. (Even
 # counts, 2,028 and 4,562 and 12,164, so that the reduced variant's half is whole.)
+# With the dose (size_scale 1.27) these counts and figure15_fibre_fraction.yaml's w give
+# the same powder to within the seed-to-seed scatter, so that file is the one run as the
+# study; this one checks the count against w (docs/paper-reproduction.md, "The fibre
+# count").
 #
 # The reduced variant: --set reduced=1 halves the periodic width (650 -> 325 um, still
 # 2.7 of the longest fibres) and the particle count with it, so the pile keeps its
