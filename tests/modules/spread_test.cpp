@@ -565,8 +565,8 @@ TEST(Spread, SettleParametersThatDoNotBelongTogetherAreRefused) {
   initialize(reg);
   auto errors = [&](const std::string& params) {
     const PipelineSpec s = powderbed::testing::pipelineFromText(
-        "nodes:\n  pile: {module: powder_generator, params: {polymer_count: 10, region_x: [0 um, "
-        "100 um], region_y: [0 um, 100 um]}}\n"
+        "nodes:\n  pile: {module: powder_generator, params: {polymer_count: 10, size_max: 90 um, "
+        "region_x: [0 um, 100 um], region_y: [0 um, 100 um]}}\n"
         "  spread:\n    module: spread\n    inputs: {powder: pile.particles}\n"
         "    params: {domain_x: [0 um, 600 um], " +
             params + "}\n",
