@@ -86,6 +86,31 @@ ReposeAngle measureReposeAngle(const BodyStore& bodies, double cx, double cy, do
   return out;
 }
 
+double fillHeight(const BodyStore& bodies, double tube_radius, double cell) {
+  const int n = std::max(1, static_cast<int>(std::ceil(tube_radius / cell)));
+  const int side = 2 * n;  // cells [-n, n) on each axis cover the tube's square
+  std::vector<double> top(static_cast<std::size_t>(side * side), 0.0);
+  for (std::size_t i = 0; i < bodies.size(); ++i) {
+    const int cx = static_cast<int>(std::floor(bodies.px[i] / cell)) + n;
+    const int cy = static_cast<int>(std::floor(bodies.py[i] / cell)) + n;
+    if (cx < 0 || cy < 0 || cx >= side || cy >= side) continue;
+    double& t = top[static_cast<std::size_t>(cy * side + cx)];
+    t = std::max(t, bodies.pz[i] + bodies.radius[i]);
+  }
+  double sum = 0.0;
+  int cells = 0;
+  for (int cy = 0; cy < side; ++cy)
+    for (int cx = 0; cx < side; ++cx) {
+      // Cells whose centre a body's centre can reach: half a cell in from the wall (the
+      // ring against it is part empty, as no centre lies within a radius of the wall).
+      if (std::hypot((cx - n + 0.5) * cell, (cy - n + 0.5) * cell) >= tube_radius - 0.5 * cell)
+        continue;
+      sum += top[static_cast<std::size_t>(cy * side + cx)];
+      ++cells;
+    }
+  return cells ? sum / cells : 0.0;
+}
+
 PileAngle measurePile(const BodyStore& bodies, double plate_radius, double bin, double fit_lo,
                       double fit_hi, int sectors) {
   PileAngle out;
@@ -201,6 +226,7 @@ class AorModule final : public Module {
     int phase = 0;
     double settle_t0 = 0.0;
     long long lift_k = 0;
+    double fill_h = -1.0;  // the settled fill's height in the tube (fillHeight), once known
     std::vector<std::vector<double>> rows;  // the series as written, for a checkpoint
     std::size_t gone = 0;
     auto writeRow = [&](const std::vector<double>& row) {
@@ -230,6 +256,7 @@ class AorModule final : public Module {
           st.set("phase", phase);
           st.set("settle_t0", settle_t0);
           st.set("lift_k", static_cast<double>(lift_k));
+          st.set("fill_height", fill_h);
           st.rows = rows;
         },
         [&]() {
@@ -254,6 +281,7 @@ class AorModule final : public Module {
       resumed_phase = phase = static_cast<int>(ck->loop.get("phase"));
       settle_t0 = ck->loop.get("settle_t0");
       lift_k = static_cast<long long>(ck->loop.get("lift_k"));
+      fill_h = ck->loop.get("fill_height", -1.0);  // absent from older checkpoints
       settle_resumed = phase != 1;
       for (const auto& row : ck->loop.rows)
         writeRow(row);
@@ -264,6 +292,15 @@ class AorModule final : public Module {
       if (!ck) record();
       if (resumed_phase <= 0) {
         settle("filled tube", std::min(rule.max_time, std::max(rule.min_time, fall_wait)));
+        fill_h = fillHeight(eng.snapshot().bodies, c_.tube_radius, 2 * mean_r);
+        // A pile no higher than h over a base of the tube's radius R or more is no steeper
+        // than atan(h / R): below half the radius (26.6 deg) a powder's angle cannot show.
+        if (fill_h < 0.5 * c_.tube_radius)
+          ctx.warn("the powder stands " + formatQuantity(fill_h, UnitKind::kLength) +
+                   " high in the tube, less than half its radius " +
+                   formatQuantity(c_.tube_radius, UnitKind::kLength) +
+                   ": its pile can be no steeper than 26.6 deg, whatever the powder; fill the "
+                   "tube to about its diameter (more powder, or a narrower tube)");
         driver.setExpected(
             static_cast<std::uint64_t>(driver.doneSteps() + lift_steps + settle_steps));
         phase = 1;
@@ -310,11 +347,22 @@ class AorModule final : public Module {
                   a.angle * deg, a.standard_error * deg, a.sector_angle.size(), pile_r * 1e6, gone,
                   n_in);
     ctx.info(msg);
+    // Powder that did not run out of the tube keeps its footprint: the slope measured is
+    // the rim of the fill the tube held, not an angle the powder formed.
+    if (pile_r < 1.25 * c_.tube_radius)
+      ctx.warn("the pile reaches " + formatQuantity(pile_r, UnitKind::kLength) +
+               " from the axis, under 1.25 tube radii (" +
+               formatQuantity(c_.tube_radius, UnitKind::kLength) +
+               "): the powder barely ran out of the tube, and the angle is its fill's rim "
+               "rather than an angle of repose");
     ctx.metric("angle_of_repose", a.angle, "rad");
     ctx.metric("angle_of_repose_deg", a.angle * deg, "1");
     ctx.metric("angle_of_repose_error_deg", a.standard_error * deg, "1");
     ctx.metric("pile_radius", pile_r, "m");
     ctx.metric("bodies_left_plate", static_cast<double>(gone), "1");
+    // The filled tube's powder height before the lift (fillHeight); unknown (absent) on a
+    // resume from a checkpoint older than this metric.
+    if (fill_h >= 0.0) ctx.metric("fill_height", fill_h, "m");
     // How long the pile settled after the lift, and whether it came to rest before
     // settle_max (1) or was cut there (0), as the spread module reports its settles.
     ctx.metric("pile_settle_time", eng.time() - settle_t0, "s");

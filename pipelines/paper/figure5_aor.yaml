@@ -5,8 +5,9 @@
 # D10/D50/D90 (35.2/56/89 um), times 1.27 at full scale (the spreading studies' dose),
 # capped at size_max.
 #
-# The reduced variant: --set reduced=1 narrows the tube (radius 1 mm -> 250 um) and the
-# plate (3 -> 2 mm), fills it with 750 PA12 particles instead of 2,000 (a taller fill),
+# The reduced variant: --set reduced=1 narrows the tube (radius 500 -> 250 um) and the
+# plate (3 -> 2 mm), fills it with 750 PA12 particles instead of 8,500 (0.7 of its radius
+# high instead of about its diameter),
 # keeps the table's sizes (not times 1.27) and caps them at 100 um instead of 242 um so
 # that every clump fits the narrow tube,
 # and lifts at 50 mm/s instead of 10 mm/s: pipelines/aor_reduced.yaml's scale. The piles
@@ -18,9 +19,21 @@ pipeline:
 
 variables:
   reduced: 0                       # 1: the reduced variant
-  tube: 1 mm - 750 um * reduced
+  # The full variant fills a 0.5 mm radius tube to about its diameter: 8,500 PA12
+  # particles of 5.07e-14 m3 (the dose below) are 0.55 mm of solid over the tube's
+  # 0.785 mm2, about 1 mm of powder at 0.55. Until 2026-12-18 it put 2,000 into a 1 mm
+  # radius tube: a slab 0.25 mm thick in the middle that never reached the tube's wall
+  # (59 um if spread over the tube). It settled to a plateau 0.2 mm high, and lifting the
+  # tube changed nothing: the slab's slumped rim (pile radius 961 um) read 19.05 +- 0.52
+  # deg at w = 0, an angle set by the slab, not by the powder (the aor module now warns
+  # of a fill under half the tube's radius and of a pile under 1.25 of it). The reduced
+  # variant is unchanged (174 um in its 250 um tube), so that its finished study stays
+  # what this pipeline makes.
+  tube: 500 um - 250 um * reduced
   plate: 3 mm - 1 mm * reduced
-  polymers: 2000 - 1250 * reduced
+  polymers: 8500 - 7750 * reduced
+  # The cloud's square inside the tube: 0.7 of its radius at full scale, 0.5 reduced.
+  half: 0.5 * tube + 0.2 * tube * (1 - reduced)
   # The spec's mass per PA12 particle (the dose, docs/paper-reproduction.md): the
   # log-normal through the default table's d10/d50/d90 times 1.27 at full scale, as the
   # spreading studies' table. The reduced variant keeps the table's sizes (its tube caps
@@ -48,8 +61,8 @@ nodes:
       fibre_length_sd: 15 um
       fibre_length_min: 80 um
       fibre_length_max: 160 um
-      region_x: [-0.5 * tube, 0.5 * tube]
-      region_y: [-0.5 * tube, 0.5 * tube]
+      region_x: [-half, half]
+      region_y: [-half, half]
       region_z_min: 0 um
       solid_fraction: 40 %
 

@@ -54,6 +54,30 @@ TEST(Aor, LoneParticlesFarOutDoNotMoveThePileEdge) {
   EXPECT_NEAR(p.angle.angle * 180 / M_PI, 30.0, 1.0);
 }
 
+// The fill's height in the tube: a square layer of spheres (one per cell, tops at 2 r)
+// reads 2 r; stacked two high, 4 r; with the half x < 0 empty, the mean over the cells
+// inside the tube counts those as 0; spheres outside the tube (and in the ring half a
+// cell wide against its wall) do not count.
+TEST(Aor, FillHeightIsTheMeanTopOverTheTubesCrossSection) {
+  const double R = 250e-6, r = 10e-6, cell = 2 * r;
+  auto layer = [&](int rows, bool left) {
+    BodyStore b;
+    for (double x = -R - cell; x < R + cell; x += cell)
+      for (double y = -R - cell; y < R + cell; y += cell) {
+        if (!left && x + r < 0) continue;
+        for (int k = 0; k < rows; ++k)
+          b.addSphere({x + r, y + r, r + 2 * r * k}, r, 0, 1000.0);
+      }
+    return b;
+  };
+  EXPECT_NEAR(fillHeight(layer(1, true), R, cell), 2 * r, 1e-15);
+  EXPECT_NEAR(fillHeight(layer(2, true), R, cell), 4 * r, 1e-15);
+  // Half the disc's cells, by symmetry about x = 0 (the cells' centres are at +-(k + 1/2)
+  // cells): exactly half.
+  EXPECT_NEAR(fillHeight(layer(1, false), R, cell), r, 1e-15);
+  EXPECT_EQ(fillHeight(BodyStore{}, R, cell), 0.0);
+}
+
 TEST(Aor, LiftedTubeLeavesAPileWhoseAngleIsMeasured) {
   powderbed::testing::TempDir tmp("aor");
   const std::string file = tmp.write("aor.yaml", R"(pipeline: {name: aor_small, seed: 5}
@@ -98,6 +122,20 @@ nodes:
   EXPECT_LT(angle, 70.0);
   EXPECT_GT(m["pile_radius"]["value"].as<double>(), 250e-6);
   EXPECT_TRUE(std::filesystem::exists(out + "/aor/profile.csv"));
+  // The fill before the lift: 200 spheres of 30 um radius (2.26e-11 m3) in the tube's
+  // 1.96e-7 m2 stand, packed at 0.55-0.64, 180-209 um high; the surface's tops lie up to
+  // a diameter above that (the highest top in each 60 um cell).
+  const double solid = 200 * 4.0 / 3.0 * M_PI * std::pow(30e-6, 3), area = M_PI * 250e-6 * 250e-6;
+  const double fill = m["fill_height"]["value"].as<double>();
+  EXPECT_GT(fill, solid / (0.64 * area)) << fill;
+  EXPECT_LT(fill, solid / (0.55 * area) + 60e-6) << fill;
+  // Below half the tube's radius, and for a pile under 1.25 tube radii, the run says that
+  // its slope is not an angle of repose; this fill and this pile are neither.
+  std::ifstream log(out + "/run.log");
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(text.find("less than half its radius") != std::string::npos, fill < 125e-6) << fill;
+  EXPECT_EQ(text.find("barely ran out of the tube") != std::string::npos,
+            m["pile_radius"]["value"].as<double>() < 1.25 * 250e-6);
   // The pile's settle: from the lift's last row (phase 1) to the series' end, at most
   // settle_max, and "settled" exactly when it ended before that.
   std::ifstream series(out + "/aor/timeseries.csv");
@@ -115,6 +153,53 @@ nodes:
   EXPECT_NEAR(settle_time, t_end - t_lifted, 1e-9);
   EXPECT_LT(settle_time, 5e-3 + 1e-4);
   EXPECT_EQ(m["pile_settled"]["value"].as<double>(), settle_time < 5e-3 - 1e-9 ? 1.0 : 0.0);
+}
+
+// A tube filled about one sphere deep (150 spheres of 60 um over a 400 um radius: 34 um of
+// solid height) cannot make a pile steeper than atan(fill / R): the run says so, and
+// still measures and reports what is there (and says whether it ran out of the tube).
+TEST(Aor, AFillTooLowForAnAngleIsNamed) {
+  powderbed::testing::TempDir tmp("aor");
+  const std::string file = tmp.write("aor.yaml", R"(pipeline: {name: aor_thin, seed: 5}
+nodes:
+  fill:
+    module: powder_generator
+    params:
+      polymer_count: 150
+      size_distribution: fixed
+      size: 60 um
+      small_size_limit: 100 um
+      region_x: [-250 um, 250 um]
+      region_y: [-250 um, 250 um]
+      region_z_min: 0 um
+      solid_fraction: 40 %
+  aor:
+    module: aor
+    inputs: {powder: fill.particles}
+    params:
+      tube_radius: 400 um
+      plate_radius: 1.2 mm
+      lift_speed: 50 mm/s
+      settle_max: 3 ms
+      settle_on: kinetic_energy
+      settle_ke: 1e-12 J
+)");
+  const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
+  const std::string out = (tmp.path() / "run").string();
+  const int rc =
+      std::system((bin + " run " + file + " --out " + out + " --log-level error").c_str());
+  ASSERT_EQ(WEXITSTATUS(rc), 0);
+  const YAML::Node m = YAML::LoadFile(out + "/metrics.json")["metrics"]["aor"];
+  const double fill = m["fill_height"]["value"].as<double>();
+  EXPECT_LT(fill, 200e-6);
+  std::ifstream log(out + "/run.log");
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("less than half its radius 400 um: its pile can be no steeper than 26.6 deg"),
+            std::string::npos)
+      << text;
+  EXPECT_EQ(text.find("barely ran out of the tube") != std::string::npos,
+            m["pile_radius"]["value"].as<double>() < 1.25 * 400e-6)
+      << m["pile_radius"]["value"].as<double>();
 }
 
 namespace {

@@ -34,6 +34,12 @@ struct PileAngle {
 PileAngle measurePile(const BodyStore& bodies, double plate_radius, double bin, double fit_lo,
                       double fit_hi, int sectors);
 
+/// How high the powder stands in a tube of radius `tube_radius` about the z axis: the
+/// highest body top (centre z + radius, from z = 0) in square cells of `cell` side, over
+/// the cells whose centre lies more than half a cell inside the tube's wall, averaged with
+/// empty cells as 0.
+double fillHeight(const BodyStore& bodies, double tube_radius, double cell);
+
 void registerAorModule(ModuleRegistry& registry);
 
 }  // namespace powderbed
