@@ -78,39 +78,74 @@ TEST(Aor, FillHeightIsTheMeanTopOverTheTubesCrossSection) {
   EXPECT_EQ(fillHeight(BodyStore{}, R, cell), 0.0);
 }
 
-TEST(Aor, LiftedTubeLeavesAPileWhoseAngleIsMeasured) {
-  powderbed::testing::TempDir tmp("aor");
-  const std::string file = tmp.write("aor.yaml", R"(pipeline: {name: aor_small, seed: 5}
+namespace {
+
+// A tube of 60 um PA12 spheres lifted off a plate, through the real binary: `count`
+// spheres in a cloud of half-width `half` inside a tube of radius `tube`. The aor node's
+// metrics and the run's log.
+struct TubeRun {
+  YAML::Node metrics;
+  std::string log;
+  std::string out;
+};
+TubeRun runTube(const powderbed::testing::TempDir& tmp, int count, const std::string& half,
+                const std::string& tube, const std::string& plate, const std::string& lift,
+                const std::string& settle_max) {
+  std::string yaml = R"(pipeline: {name: aor_small, seed: 5}
 nodes:
   fill:
     module: powder_generator
     params:
-      polymer_count: 200
+      polymer_count: COUNT
       size_distribution: fixed
       size: 60 um
       small_size_limit: 100 um
-      region_x: [-170 um, 170 um]
-      region_y: [-170 um, 170 um]
+      region_x: [-HALF, HALF]
+      region_y: [-HALF, HALF]
       region_z_min: 0 um
       solid_fraction: 40 %
   aor:
     module: aor
     inputs: {powder: fill.particles}
     params:
-      tube_radius: 250 um
-      plate_radius: 900 um
-      lift_speed: 20 mm/s
-      settle_max: 5 ms
+      tube_radius: TUBE
+      plate_radius: PLATE
+      lift_speed: LIFT
+      settle_max: SETTLE
       settle_on: kinetic_energy
       settle_ke: 1e-12 J
-)");
+)";
+  for (const auto& [key, value] :
+       {std::pair<std::string, std::string>{"COUNT", std::to_string(count)},
+        {"HALF", half},
+        {"TUBE", tube},
+        {"PLATE", plate},
+        {"LIFT", lift},
+        {"SETTLE", settle_max}})
+    for (std::size_t at = yaml.find(key); at != std::string::npos; at = yaml.find(key))
+      yaml.replace(at, key.size(), value);
+  const std::string file = tmp.write("aor.yaml", yaml);
   const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
-  const std::string out = (tmp.path() / "run").string();
+  TubeRun r;
+  r.out = (tmp.path() / "run").string();
   const int rc =
-      std::system((bin + " run " + file + " --out " + out + " --log-level warn").c_str());
-  ASSERT_EQ(WEXITSTATUS(rc), 0);
-  const YAML::Node j = YAML::LoadFile(out + "/metrics.json");
-  const auto m = j["metrics"]["aor"];
+      std::system((bin + " run " + file + " --out " + r.out + " --log-level error").c_str());
+  EXPECT_EQ(WEXITSTATUS(rc), 0);
+  if (WEXITSTATUS(rc) != 0) return r;
+  r.metrics = YAML::LoadFile(r.out + "/metrics.json")["metrics"]["aor"];
+  std::ifstream log(r.out + "/run.log");
+  r.log.assign((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  return r;
+}
+
+}  // namespace
+
+TEST(Aor, LiftedTubeLeavesAPileWhoseAngleIsMeasured) {
+  powderbed::testing::TempDir tmp("aor");
+  const TubeRun run = runTube(tmp, 200, "170 um", "250 um", "900 um", "20 mm/s", "5 ms");
+  ASSERT_TRUE(run.metrics);
+  const std::string& out = run.out;
+  const YAML::Node& m = run.metrics;
   const double angle = m["angle_of_repose_deg"]["value"].as<double>();
   std::printf("small AoR run: %.2f deg +- %.2f, pile radius %.0f um, %g bodies off the plate\n",
               angle, m["angle_of_repose_error_deg"]["value"].as<double>(),
@@ -131,8 +166,7 @@ nodes:
   EXPECT_LT(fill, solid / (0.55 * area) + 60e-6) << fill;
   // Below half the tube's radius, and for a pile under 1.25 tube radii, the run says that
   // its slope is not an angle of repose; this fill and this pile are neither.
-  std::ifstream log(out + "/run.log");
-  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  const std::string& text = run.log;
   EXPECT_EQ(text.find("less than half its radius") != std::string::npos, fill < 125e-6) << fill;
   EXPECT_EQ(text.find("barely ran out of the tube") != std::string::npos,
             m["pile_radius"]["value"].as<double>() < 1.25 * 250e-6);
@@ -160,40 +194,12 @@ nodes:
 // still measures and reports what is there (and says whether it ran out of the tube).
 TEST(Aor, AFillTooLowForAnAngleIsNamed) {
   powderbed::testing::TempDir tmp("aor");
-  const std::string file = tmp.write("aor.yaml", R"(pipeline: {name: aor_thin, seed: 5}
-nodes:
-  fill:
-    module: powder_generator
-    params:
-      polymer_count: 150
-      size_distribution: fixed
-      size: 60 um
-      small_size_limit: 100 um
-      region_x: [-250 um, 250 um]
-      region_y: [-250 um, 250 um]
-      region_z_min: 0 um
-      solid_fraction: 40 %
-  aor:
-    module: aor
-    inputs: {powder: fill.particles}
-    params:
-      tube_radius: 400 um
-      plate_radius: 1.2 mm
-      lift_speed: 50 mm/s
-      settle_max: 3 ms
-      settle_on: kinetic_energy
-      settle_ke: 1e-12 J
-)");
-  const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
-  const std::string out = (tmp.path() / "run").string();
-  const int rc =
-      std::system((bin + " run " + file + " --out " + out + " --log-level error").c_str());
-  ASSERT_EQ(WEXITSTATUS(rc), 0);
-  const YAML::Node m = YAML::LoadFile(out + "/metrics.json")["metrics"]["aor"];
+  const TubeRun run = runTube(tmp, 150, "250 um", "400 um", "1.2 mm", "50 mm/s", "3 ms");
+  ASSERT_TRUE(run.metrics);
+  const YAML::Node& m = run.metrics;
   const double fill = m["fill_height"]["value"].as<double>();
   EXPECT_LT(fill, 200e-6);
-  std::ifstream log(out + "/run.log");
-  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  const std::string& text = run.log;
   EXPECT_NE(text.find("less than half its radius 400 um: its pile can be no steeper than 26.6 deg"),
             std::string::npos)
       << text;
