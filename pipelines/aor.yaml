@@ -4,18 +4,24 @@
 # fitted to the pile's surface in 8 sectors. One case per fibre weight fraction
 # w = 0, 10, 20, 30 %; summary.csv gathers angle_of_repose_deg per case. Long runs
 # (fibres need dt ~ 7e-9 s).
+#
+# The tube is filled to about its diameter: 8,500 clumps of the default table (2.55e-14
+# m3 each) are 0.43 mm of solid over the 400 um tube's 0.50 mm2, some 0.8 mm of powder.
+# Until 2026-12-18 it put 2,000 into a 1 mm tube: a slab under 0.1 mm thick that no lift
+# could turn into a pile (docs/paper-reproduction.md, "The full AoR variant's tube"; the
+# aor module warns of such a fill).
 pipeline:
   name: aor
   seed: 1
 
 variables:
-  tube: 1 mm
+  tube: 400 um
 
 nodes:
   fill:
     module: powder_generator
     params:
-      polymer_count: 2000
+      polymer_count: 8500
       fibre_weight_fraction: 20 %
       fibre_diameter: 11 um
       fibre_length_distribution: normal
@@ -23,8 +29,8 @@ nodes:
       fibre_length_sd: 15 um
       fibre_length_min: 80 um
       fibre_length_max: 160 um
-      region_x: [-0.6 * tube, 0.6 * tube]   # corners inside the tube with room for 190 um particles
-      region_y: [-0.6 * tube, 0.6 * tube]
+      region_x: [-0.5 * tube, 0.5 * tube]   # corners (283 um) inside the tube with room for 190 um particles
+      region_y: [-0.5 * tube, 0.5 * tube]
       region_z_min: 0 um
       solid_fraction: 40 %
 
@@ -34,7 +40,7 @@ nodes:
       powder: fill.particles
     params:
       tube_radius: tube
-      plate_radius: 3 * tube
+      plate_radius: 4 * tube
       lift_speed: 10 mm/s
       settle_max: 50 ms
 
