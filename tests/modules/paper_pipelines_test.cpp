@@ -377,3 +377,24 @@ nodes:
 )")),
             "");
 }
+
+// Every pipeline the project ships validates as a user would check it, through the
+// binary (`powderbed validate`, exit 0), including each sweep case; the glass-fibre
+// calibration with its required angles given. (aor.yaml and the other examples under
+// pipelines/ had no test that read them.)
+TEST(ShippedPipelines, EveryOneValidatesThroughTheBinary) {
+  const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
+  std::vector<fs::path> files;
+  for (const char* dir : {"/pipelines", "/pipelines/paper"})
+    for (const auto& e : fs::directory_iterator(std::string(POWDERBED_SOURCE_DIR) + dir))
+      if (e.path().extension() == ".yaml") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  ASSERT_GE(files.size(), 17u);
+  for (const auto& f : files) {
+    std::string cmd = bin + " validate " + f.string();
+    if (f.filename() == "calibrate_glass_fibre.yaml")
+      cmd += " --set aor_w10=31.5 --set aor_w20=34 --set aor_w30=36.5 --set aor_error=1";
+    const int rc = std::system((cmd + " > /dev/null 2>&1").c_str());
+    EXPECT_EQ(WEXITSTATUS(rc), 0) << cmd;
+  }
+}
