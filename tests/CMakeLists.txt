@@ -7,8 +7,20 @@ target_include_directories(powderbed_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_
 target_link_libraries(powderbed_test_support PUBLIC powderbed::framework GTest::gtest yaml-cpp
   PRIVATE powderbed_warnings)
 
+# PASSIVE_WAIT: the executable's tests run engines on fixed teams of two threads (the
+# bit-for-bit checks across thread counts, which must not fall back to one). libgomp's
+# threads spin at a barrier by default, and while other processes hold the cores each
+# barrier then waits out a time slice: with two busy processes beside it a 0.2 s test took
+# 8.5 s, and a CI run took 561 s and 600 s (timeout) for tests of 9 s. Sleeping at once
+# (OMP_WAIT_POLICY=PASSIVE) took 0.8 s there and costs dem_tests 5 % on an idle machine.
+# Tests check results, never speed; the engine itself adapts its team (ThreadTeam).
 function(powderbed_add_test name)
-  add_executable(${name} ${ARGN})
+  cmake_parse_arguments(PARSE_ARGV 1 arg "PASSIVE_WAIT" "" "")
+  set(${name}_env "")
+  if(arg_PASSIVE_WAIT)
+    set(${name}_env ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
+  endif()
+  add_executable(${name} ${arg_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE powderbed_test_support GTest::gtest_main powderbed_warnings)
   # Tests see a module's private headers too (modules/<name>/*.hpp); everything else sees
   # only its public ones (modules/<name>/include/<name>/).
@@ -16,7 +28,7 @@ function(powderbed_add_test name)
   target_compile_definitions(${name} PRIVATE
     POWDERBED_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     POWDERBED_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ${${name}_env})
 endfunction()
 
 powderbed_add_test(framework_tests
@@ -54,7 +66,7 @@ target_link_libraries(particle_io_tests PRIVATE powderbed::particle_io)
 add_dependencies(particle_io_tests powderbed)
 target_link_libraries(powder_generator_tests PRIVATE powderbed::modules powderbed::powder_generator powderbed::lattice Eigen3::Eigen)
 
-powderbed_add_test(dem_tests
+powderbed_add_test(dem_tests PASSIVE_WAIT
   modules/dem_contact_test.cpp
   modules/dem_engine_test.cpp
   modules/dem_fibre_test.cpp
