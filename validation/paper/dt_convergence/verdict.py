@@ -16,7 +16,8 @@ For a larger step k and a metric m, the change is the mean over seeds of the pai
 difference m(k, seed) - m(spec, seed): each seed is one powder, run at every step. The
 scatter is the sample standard deviation of m over the seeds at the spec's step. A step
 "changes" a metric when |change| exceeds the scatter, and "does not" otherwise; with
-fewer than two seeds at the spec's step there is no scatter and no verdict. Standard
+fewer than two seeds at the spec's step there is no scatter and no verdict. Beside it,
+the change is set against the scatter pooled over every step's seeds (pooled_scatter). Standard
 library only: Debian's python3 runs it as it is.
 """
 import csv
@@ -94,6 +95,20 @@ def add_profiles(rows, folder):
     return got
 
 
+def pooled_scatter(groups):
+    """The seed-to-seed standard deviation pooled over the steps: each step's seeds about
+    their own mean, sum (n_k - 1) s_k^2 / sum (n_k - 1). It takes the scatter not to depend
+    on the step, and so uses every finished case, where the spec's step alone may have only
+    two seeds (an sd from two values is uncertain by a factor of several: the true sd lies
+    between 0.45 and 32 times it, at 95 %). Returns (sd, degrees of freedom); (nan, 0) with none."""
+    ss, dof = 0.0, 0
+    for g in groups:
+        if len(g) > 1:
+            ss += statistics.variance(g) * (len(g) - 1)
+            dof += len(g) - 1
+    return (math.sqrt(ss / dof), dof) if dof else (math.nan, 0)
+
+
 def step_of(text):
     """'(5.07e-9) * 1 s' or '5.07e-09 s' -> 5.07e-9."""
     t = text.replace('*', ' ').replace('(', ' ').replace(')', ' ').split()
@@ -148,6 +163,10 @@ def main():
         scatter = statistics.stdev(at_spec) if len(at_spec) > 1 else math.nan
         print(f'  seed-to-seed scatter at the spec\'s step (sd of {len(at_spec)} seeds): '
               + (fmt.format(scatter) if len(at_spec) > 1 else 'none yet'))
+        pooled, dof = pooled_scatter(
+            [[float(data[(s, k)][key]) * scale for k in seeds if has(s, k)] for s in steps])
+        print(f'  pooled over every step ({dof} degrees of freedom): '
+              + (fmt.format(pooled) if dof > 0 else 'none yet'))
         for s in steps[1:]:
             diffs = [float(data[(s, k)][key]) * scale - float(data[(spec, k)][key]) * scale
                      for k in seeds if has(s, k) and has(spec, k)]
@@ -161,8 +180,11 @@ def main():
             verdict = ('no verdict (no scatter yet)' if math.isnan(scatter) else
                        'changes it (more than the scatter)' if abs(change) > scatter else
                        'does not change it beyond the scatter')
+            against_pooled = ('' if dof == 0 else
+                              '; beyond the pooled scatter' if abs(change) > pooled else
+                              '; within the pooled scatter')
             print(f'  {s / spec:.2f}x: change {fmt.format(change)} ({rel:+.1f} %) over '
-                  f'{len(diffs)} seed(s): {verdict}')
+                  f'{len(diffs)} seed(s): {verdict}{against_pooled}')
         print()
     return 0
 
