@@ -16,9 +16,9 @@ target_link_libraries(powderbed_test_support PUBLIC powderbed::framework GTest::
 # Tests check results, never speed; the engine itself adapts its team (ThreadTeam).
 function(powderbed_add_test name)
   cmake_parse_arguments(PARSE_ARGV 1 arg "PASSIVE_WAIT" "" "")
-  set(${name}_env "")
+  set(env "")
   if(arg_PASSIVE_WAIT)
-    set(${name}_env ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
+    set(env ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
   endif()
   add_executable(${name} ${arg_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE powderbed_test_support GTest::gtest_main powderbed_warnings)
@@ -28,7 +28,7 @@ function(powderbed_add_test name)
   target_compile_definitions(${name} PRIVATE
     POWDERBED_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     POWDERBED_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ${${name}_env})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ${env})
 endfunction()
 
 powderbed_add_test(framework_tests
