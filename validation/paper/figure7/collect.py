@@ -47,6 +47,11 @@ def main(argv):
         raise SystemExit(__doc__)
     run_dir, label = argv[1], argv[2]
     here = os.path.dirname(os.path.abspath(__file__))
+    for needed in ('metrics.json', os.path.join('spread', 'timeseries.csv'), 'render'):
+        if not os.path.exists(os.path.join(run_dir, needed)):
+            print(f'{run_dir}: no {needed} (not a finished run of '
+                  'pipelines/spread_single_layer.yaml)', file=sys.stderr)
+            sys.exit(2)
     with open(os.path.join(run_dir, 'metrics.json')) as f:
         metrics = json.load(f)
     if metrics.get('status') != 'ok':
