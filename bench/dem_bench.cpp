@@ -515,10 +515,10 @@ void runFigure7(const std::string& file, long long steps, int repeat, bool check
     std::printf(
         "case=figure7 threads=%d elements=%zu steps=%lld wall_s=%.3f element_steps_per_s=%.3g "
         "contacts=%zu roller_force_n=%.3g state=%016llx threads_at_end=%d "
-        "contended_windows=%lld/%lld refused_probes=%lld%s%s%s%s\n",
+        "contended_windows=%lld/%lld refused_probes=%lld trials=%lld%s%s%s%s\n",
         threads, elements, steps, best, static_cast<double>(elements) * steps / best, r.contacts,
         r.force, static_cast<unsigned long long>(r.fingerprint), team.in_use,
-        team.contended_windows, team.windows, team.refused_probes,
+        team.contended_windows, team.windows, team.refused_probes, team.trials,
         threads == 2
             ? (r.px == runs[0].px ? " identical_to_1_thread=1" : " identical_to_1_thread=0")
             : "",

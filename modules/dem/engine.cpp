@@ -326,6 +326,16 @@ std::string contentionNote(const Engine::TeamReport& team) {
   return buf;
 }
 
+std::string oneThreadNote(const Engine::TeamReport& team) {
+  if (!team.one_measured_faster || team.in_use >= team.requested) return "";
+  char buf[200];
+  std::snprintf(buf, sizeof buf,
+                "running on %d of %d threads: with nothing else competing, one thread measured "
+                "faster than %d on these cores (tried again now and then)",
+                team.in_use, team.requested, team.requested);
+  return buf;
+}
+
 Engine::TeamReport Engine::teamReport() const {
   const ThreadTeam& t = impl_->team;
   TeamReport r;
@@ -336,6 +346,8 @@ Engine::TeamReport Engine::teamReport() const {
   r.windows = t.windows();
   r.contended_windows = t.contendedWindows();
   r.refused_probes = t.refusedProbes();
+  r.one_measured_faster = t.requested() > 1 && t.oneMeasuredFaster();
+  r.trials = t.trials();
   return r;
 }
 

@@ -8,6 +8,37 @@ ThreadTeam::ThreadTeam(int threads, Options options)
     : opt_(options), requested_(std::max(1, threads)), size_(requested_) {
   next_hold_ = std::max(1, opt_.first_hold);
   check_pending_ = requested_ > 1;  // the start
+  trial_windows_ = std::clamp(opt_.trial_windows, 1, kMaxTrialWindows);
+  const int scale = std::max(1, requested_ - 1);
+  first_trial_hold_ = std::max(1, opt_.first_trial_hold) * scale;
+  max_trial_hold_ = std::max(first_trial_hold_, std::max(1, opt_.max_trial_hold) * scale);
+  next_trial_hold_ = trial_hold_ = first_trial_hold_;
+}
+
+void ThreadTeam::pushRate(double rate) {
+  rates_[rates_next_] = rate;
+  rates_next_ = (rates_next_ + 1) % trial_windows_;
+  rates_n_ = std::min(rates_n_ + 1, trial_windows_);
+}
+
+double ThreadTeam::meanRate() const {
+  double sum = 0.0;
+  for (int k = 0; k < rates_n_; ++k)
+    sum += rates_[k];
+  return rates_n_ > 0 ? sum / rates_n_ : 0.0;
+}
+
+void ThreadTeam::startTrial(int size, State state) {
+  trial_base_ = meanRate();  // the other size's last windows
+  trial_sum_ = 0.0, trial_n_ = 0;
+  clearRates();
+  ++trials_;
+  set(size, state);
+}
+
+bool ThreadTeam::trialDone(double rate) {
+  trial_sum_ += rate;
+  return ++trial_n_ >= trial_windows_;
 }
 
 bool ThreadTeam::checked(bool cores_answer) {
@@ -16,7 +47,12 @@ bool ThreadTeam::checked(bool cores_answer) {
   if (cores_answer) return false;
   ++refused_probes_;
   const int before = size_;
-  if (state_ == State::kProbe) {
+  if (state_ == State::kTrialFull) {
+    // A core was taken while the team ran on one thread by choice: one thread now for
+    // the contention, probed as such.
+    idle_one_ = false;
+    rate_one_ = trial_base_;
+  } else if (state_ == State::kProbe) {
     // As a probe that measured the full team slower.
     next_hold_ = std::min(2 * next_hold_, std::max(1, opt_.max_hold));
   }
@@ -65,11 +101,53 @@ void ThreadTeam::judge(double rate, double share) {
       if (short_of_cores) ++contended_windows_;
       if (cooldown_ > 0) {
         --cooldown_;  // the full team was measured faster in spite of the contention
+        clearRates();
         return;
       }
       if (short_of_cores) {
         rate_full_ = rate;
+        clearRates();
         set(1, State::kTryOne);
+        return;
+      }
+      pushRate(rate);
+      if (--trial_hold_ <= 0 && rates_n_ == trial_windows_) startTrial(1, State::kTrialOne);
+      return;
+    case State::kTrialOne:
+      // One thread with nothing competing: kept if its mean rate beats the full team's
+      // windows just before.
+      if (!trialDone(rate)) return;
+      if (trial_sum_ / trial_windows_ > trial_base_) {
+        idle_one_ = true;
+        hold_ = next_trial_hold_;
+        set(1, State::kOne);
+      } else {
+        next_trial_hold_ = std::min(2 * next_trial_hold_, max_trial_hold_);
+        trial_hold_ = next_trial_hold_;
+        set(requested_, State::kFull);
+      }
+      return;
+    case State::kTrialFull:
+      last_share_ = share;
+      if (short_of_cores) {
+        // Another process came while the team was on one thread by choice: one thread
+        // for the contention now, probed as such.
+        ++contended_windows_;
+        idle_one_ = false;
+        rate_one_ = trial_base_;
+        hold_ = next_hold_;
+        set(1, State::kOne);
+        return;
+      }
+      if (!trialDone(rate)) return;
+      if (trial_sum_ / trial_windows_ > trial_base_) {  // the full team is faster again
+        idle_one_ = false;
+        next_trial_hold_ = trial_hold_ = first_trial_hold_;
+        set(requested_, State::kFull);
+      } else {
+        next_trial_hold_ = std::min(2 * next_trial_hold_, max_trial_hold_);
+        hold_ = next_trial_hold_;
+        set(1, State::kOne);
       }
       return;
     case State::kTryOne:
@@ -85,6 +163,14 @@ void ThreadTeam::judge(double rate, double share) {
       }
       return;
     case State::kOne:
+      if (idle_one_) {
+        pushRate(rate);
+        if (--hold_ <= 0 && rates_n_ == trial_windows_) {
+          startTrial(requested_, State::kTrialFull);
+          check_pending_ = true;
+        }
+        return;
+      }
       ++contended_windows_;
       rate_one_ = rate;
       if (--hold_ <= 0) {

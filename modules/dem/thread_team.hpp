@@ -1,5 +1,6 @@
-// How many of its threads the engine uses right now: all of them, unless another process
-// is competing for the cores and one thread is measured to be faster.
+// How many of its threads the engine uses right now: all of them, unless one thread is
+// measured to be faster, because another process is competing for the cores or because
+// these cores give a second thread nothing.
 //
 // Why: a DEM step crosses about ten OpenMP barriers. When another process holds one of
 // two cores, the thread that reaches a barrier first spins (libgomp's default) while its
@@ -16,6 +17,17 @@
 // full team again after a hold that doubles while the contention lasts (so a probe costs
 // at most a few per cent), and returns to it as soon as the share is back. Each probe, and
 // the start, is first checked cheaply (checkPending()).
+//
+// With nothing else running, a second thread can still be worth nothing: this project's
+// vCPUs have a "far" state in which a cache line takes 210-240 ns between them, and two
+// threads ran the --figure7 benchmark 10 % slower than one (3.163 s against 2.868 s). The
+// share says nothing then (both threads have their cores), so now and then the team runs
+// a trial: `trial_windows` windows on one thread, set against the same number of the full
+// team's just before, and it keeps whichever had the higher mean rate. On one thread it
+// tries the full team the same way (after the quick check), so it returns when the host's
+// state does. Each trial that loses doubles the hold before the next, up to
+// `max_trial_hold`; in the near state (two threads 1.8x one) a trial costs 0.09 s, under
+// 2 % of a run at the first trial and 0.2 % later.
 //
 // The engine gives the same bits on any thread count, so the team size changes only the
 // speed, never the result; the decisions may depend on timing.
@@ -36,6 +48,12 @@ class ThreadTeam {
     double margin = 1.15;
     int first_hold = 16;  // windows on one thread before the first probe (0.8 s)
     int max_hold = 256;   // longest hold between probes (12.8 s): a probe costs < 1 %
+    // Trials with nothing competing: windows of each size compared (1 to 8), and the
+    // windows between trials, first and longest. Both holds are multiplied by
+    // `requested - 1`: a trial of one thread costs a larger team more.
+    int trial_windows = 4;
+    int first_trial_hold = 100;  // 5 s of the full team before the first trial
+    int max_trial_hold = 1000;   // 50 s
   };
 
   /// `threads`: the team the engine was asked for. Below 2 the team never changes.
@@ -80,12 +98,31 @@ class ThreadTeam {
   /// The core share of the last window judged on the full team (1 before any).
   double lastShare() const { return last_share_; }
   /// True while the last windows said another process is competing for the cores.
-  bool contended() const { return state_ != State::kFull || last_share_ < opt_.contended_share; }
+  bool contended() const {
+    return (state_ != State::kFull && !trialling()) || last_share_ < opt_.contended_share;
+  }
+  /// True while the team runs on one thread because, with nothing competing for the
+  /// cores, one thread measured faster than the full team.
+  bool oneMeasuredFaster() const { return state_ == State::kOne && idle_one_; }
+  /// Trials run with nothing competing (one thread against the full team, either way).
+  long long trials() const { return trials_; }
 
  private:
-  enum class State { kFull, kTryOne, kOne, kProbe };
+  // kTrialOne, kTrialFull: the trials; kOne with idle_one_: one thread won a trial.
+  enum class State { kFull, kTryOne, kOne, kProbe, kTrialOne, kTrialFull };
+  static constexpr int kMaxTrialWindows = 8;
   void judge(double rate, double share);
   void set(int size, State state);
+  bool trialling() const {
+    return state_ == State::kTrialOne || state_ == State::kTrialFull ||
+           (state_ == State::kOne && idle_one_);
+  }
+  // The last windows' rates on the current size, before a trial.
+  void pushRate(double rate);
+  void clearRates() { rates_n_ = 0, rates_next_ = 0; }
+  double meanRate() const;
+  void startTrial(int size, State state);
+  bool trialDone(double rate);  // counts a trial window; true when the trial is complete
 
   Options opt_;
   int requested_, size_;
@@ -98,6 +135,15 @@ class ThreadTeam {
   long long windows_ = 0, contended_windows_ = 0;
   bool check_pending_ = false;
   long long refused_probes_ = 0;
+  // Trials with nothing competing.
+  int trial_windows_ = 4, trial_hold_ = 0, next_trial_hold_ = 0, first_trial_hold_ = 0,
+      max_trial_hold_ = 0;
+  bool idle_one_ = false;
+  double rates_[kMaxTrialWindows] = {};
+  int rates_n_ = 0, rates_next_ = 0;
+  double trial_base_ = 0.0, trial_sum_ = 0.0;
+  int trial_n_ = 0;
+  long long trials_ = 0;
 };
 
 }  // namespace powderbed::dem

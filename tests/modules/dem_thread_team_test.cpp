@@ -71,15 +71,101 @@ void expectTheFullTeamOnceTheCoreIsFree(ThreadTeam& team, Machine& m) {
 
 }  // namespace
 
+// An idle machine where two threads are 1.6x one: no trial before 100 windows (5 s), then
+// trials of one thread that lose, each doubling the hold; they cost under 3 % of the run at
+// the first trial and less later (the bound on an idle machine).
 TEST(ThreadTeam, KeepsEveryThreadOnAnIdleMachine) {
+  {
+    ThreadTeam team(2);
+    Machine m;
+    m.run(team, 4800);  // 4.8 s
+    EXPECT_EQ(m.full_steps, m.steps);
+    EXPECT_EQ(team.trials(), 0);
+  }
+  for (int steps : {5500, 20000, 400000}) {
+    ThreadTeam team(2);
+    Machine m;
+    m.run(team, steps);
+    EXPECT_EQ(team.size(), 2);
+    EXPECT_GT(team.windows(), 100);
+    EXPECT_GE(team.trials(), 1);
+    EXPECT_EQ(team.contendedWindows(), 0);
+    EXPECT_FALSE(team.contended());
+    EXPECT_FALSE(team.oneMeasuredFaster());
+    // Against the full team all the way: the same steps in full_step_s each.
+    const double all_full = static_cast<double>(m.steps) * m.full_step_s;
+    EXPECT_LT(m.wall, 1.03 * all_full) << steps << " steps";
+    if (steps == 400000) {
+      EXPECT_LT(m.wall, 1.005 * all_full);
+    }
+  }
+}
+
+// The host's far state (this project's vCPUs at times): nothing else runs, both threads
+// have their cores, and two threads are 10 % slower than one (--figure7: 3.163 s against
+// 2.868 s). A trial finds it, and the run costs little more than one thread's.
+TEST(ThreadTeam, RunsOnOneThreadWhereTheCoresGiveASecondNothing) {
   ThreadTeam team(2);
   Machine m;
-  m.run(team, 20000);
-  EXPECT_EQ(team.size(), 2);
-  EXPECT_EQ(m.full_steps, m.steps);
-  EXPECT_GT(team.windows(), 300);
+  m.full_step_s = 1.1e-3, m.one_step_s = 1.0e-3;
+  m.run(team, 200000);
+  EXPECT_EQ(team.size(), 1);
+  EXPECT_TRUE(team.oneMeasuredFaster());
+  EXPECT_FALSE(team.contended());  // not a contention: no warning
   EXPECT_EQ(team.contendedWindows(), 0);
-  EXPECT_FALSE(team.contended());
+  const double all_one = static_cast<double>(m.steps) * m.one_step_s;
+  EXPECT_LT(m.wall, 1.01 * all_one);
+  EXPECT_LT(static_cast<double>(m.full_steps) / static_cast<double>(m.steps), 0.05);
+}
+
+// From the far state back to the near one: the next trial of the full team (after the
+// quick check, answered yes) finds it within the longest hold (1,000 windows: 50 s), and the
+// team stays full; back in the far state, a later trial finds that again.
+TEST(ThreadTeam, FollowsTheHostBetweenItsNearAndFarStates) {
+  ThreadTeam team(2);
+  Machine m;
+  m.full_step_s = 1.1e-3, m.one_step_s = 1.0e-3;
+  m.run(team, 300000);
+  ASSERT_TRUE(team.oneMeasuredFaster());
+  m.full_step_s = 1.0e-3, m.one_step_s = 1.8e-3;  // near: 1.8x
+  const double t_near = m.wall;
+  while (team.size() == 1 && m.wall < t_near + 120.0) {
+    m.step(team);
+    if (team.checkPending()) team.checked(true);
+  }
+  EXPECT_EQ(team.size(), 2);
+  EXPECT_LT(m.wall - t_near, 50.0 + 1.0);
+  m.run(team, 50000);
+  EXPECT_EQ(team.size(), 2);
+  EXPECT_FALSE(team.oneMeasuredFaster());
+  m.full_step_s = 1.1e-3, m.one_step_s = 1.0e-3;  // far again
+  m.run(team, 200000);
+  EXPECT_TRUE(team.oneMeasuredFaster());
+}
+
+// A process that comes while the team is on one thread by choice: the next trial's quick
+// check is refused, and the team is on one thread for the contention from then on (probed
+// as such, and reported), until the core is free again.
+TEST(ThreadTeam, AProcessThatComesWhileOnOneThreadByChoiceIsSeenAtTheNextTrial) {
+  ThreadTeam team(2);
+  Machine m;
+  m.full_step_s = 1.1e-3, m.one_step_s = 1.0e-3;
+  m.contended_full_step_s = 30.0 * m.one_step_s;
+  m.run(team, 100000);
+  ASSERT_TRUE(team.oneMeasuredFaster());
+  m.busy = true;
+  const long long full_before = m.full_steps;
+  for (int k = 0; k < 200000; ++k) {
+    m.step(team);
+    if (team.checkPending()) team.checked(!m.busy);
+  }
+  EXPECT_EQ(team.size(), 1);
+  EXPECT_FALSE(team.oneMeasuredFaster());
+  EXPECT_TRUE(team.contended());
+  EXPECT_EQ(m.full_steps, full_before);  // not one step on the slow full team
+  EXPECT_GE(team.refusedProbes(), 2);
+  m.full_step_s = 1.0e-3, m.one_step_s = 1.6e-3;  // and a near state when the core is free
+  expectTheFullTeamOnceTheCoreIsFree(team, m);
 }
 
 TEST(ThreadTeam, DropsToOneThreadWhileACoreIsBusyAndProbesRarely) {
@@ -208,6 +294,33 @@ TEST(ThreadTeam, ADriftingIdleMachineKeepsTheFullTeam) {
   EXPECT_GT(static_cast<double>(full_steps) / static_cast<double>(steps), 0.97);
 }
 
+// The far state on a drifting VM: window speeds wander by +-15 %, more than the 10 % that
+// one thread gains. Trials of four windows a side still find one thread most of the time,
+// and the run stays close to one thread's cost (a fixed full team would cost 10 % more).
+TEST(ThreadTeam, ADriftingFarStateStillFindsOneThread) {
+  ThreadTeam team(2);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  double wall = 0.0, cpu = 0.0, drift = 1.0, all_one = 0.0;
+  long long full_steps = 0, steps = 0;
+  team.restart(wall, cpu);
+  for (int k = 0; k < 400000; ++k) {
+    if (k % 50 == 0) drift = 0.85 + 0.3 * u(rng);
+    const double dt = drift * (team.size() > 1 ? 1.1e-3 : 1e-3);
+    wall += dt;
+    cpu += dt;
+    all_one += drift * 1e-3;
+    full_steps += team.size() > 1;
+    ++steps;
+    team.afterStep(wall, cpu);
+    if (team.checkPending()) team.checked(true);
+  }
+  EXPECT_EQ(team.contendedWindows(), 0);
+  EXPECT_LT(static_cast<double>(full_steps) / static_cast<double>(steps), 0.1)
+      << team.trials() << " trials";
+  EXPECT_LT(wall, 1.01 * all_one);
+}
+
 TEST(ThreadTeam, OneThreadNeverChanges) {
   ThreadTeam team(1);
   Machine m;
@@ -285,4 +398,18 @@ TEST(DemEngine, ContentionNoteNamesTheCauseAndTheTeam) {
   r.core_share = 0.55;
   EXPECT_EQ(contentionNote(r),
             "another process is competing for the cores: the stepping thread had 55 % of a core");
+}
+
+TEST(DemEngine, OneThreadNoteSaysTheChoiceWasMeasured) {
+  Engine::TeamReport r;
+  r.requested = 2;
+  r.in_use = 1;
+  EXPECT_EQ(oneThreadNote(r), "");
+  r.one_measured_faster = true;
+  EXPECT_EQ(oneThreadNote(r),
+            "running on 1 of 2 threads: with nothing else competing, one thread measured "
+            "faster than 2 on these cores (tried again now and then)");
+  EXPECT_EQ(contentionNote(r), "");
+  r.in_use = 2;
+  EXPECT_EQ(oneThreadNote(r), "");
 }

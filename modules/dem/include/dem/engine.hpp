@@ -263,6 +263,11 @@ class Engine {
     double core_share = 1.0;  // the stepping thread's share of a core, last full-team window
     long long windows = 0, contended_windows = 0;
     long long refused_probes = 0;  // full-team probes (and the start) the quick check refused
+    // On one thread by choice: with nothing competing, one thread measured faster than
+    // the full team (the host's cores gave a second thread nothing). Trials: how often
+    // the team compared the two.
+    bool one_measured_faster = false;
+    long long trials = 0;
   };
   TeamReport teamReport() const;
 
@@ -274,5 +279,8 @@ class Engine {
 /// One sentence for the progress line and the log while the team is short of cores
 /// ("another process is competing for the cores: ..."), "" when it is not.
 std::string contentionNote(const Engine::TeamReport& team);
+/// One sentence for the log while the team runs on one thread by choice (nothing competing
+/// and one thread measured faster), "" otherwise.
+std::string oneThreadNote(const Engine::TeamReport& team);
 
 }  // namespace powderbed::dem
