@@ -8,6 +8,38 @@
 
 namespace powderbed {
 
+void RecentRate::reset(double t, std::uint64_t done) {
+  first_ = 0, n_ = 1;
+  t_[0] = t, done_[0] = done;
+}
+
+void RecentRate::add(double t, std::uint64_t done) {
+  if (n_ == 0) {
+    reset(t, done);
+    return;
+  }
+  const int last = (first_ + n_ - 1) % kSamples;
+  if (t - t_[last] < spacing_s_) return;
+  // Samples older than the window are dropped once a newer one is in the window too.
+  while (n_ > 1 && t - t_[(first_ + 1) % kSamples] >= window_s_)
+    first_ = (first_ + 1) % kSamples, --n_;
+  if (n_ == kSamples) first_ = (first_ + 1) % kSamples, --n_;
+  const int at = (first_ + n_) % kSamples;
+  t_[at] = t, done_[at] = done;
+  ++n_;
+}
+
+double RecentRate::rate(double t, std::uint64_t done) const {
+  if (n_ == 0) return 0.0;
+  int k = first_;
+  // The oldest sample within the window (or the oldest kept, if none is).
+  for (int j = 0; j + 1 < n_ && t - t_[k] > window_s_; ++j)
+    k = (k + 1) % kSamples;
+  const double span = t - t_[k];
+  if (!(span > 0)) return 0.0;
+  return static_cast<double>(done - std::min(done_[k], done)) / span;
+}
+
 ProgressReporter::ProgressReporter(Mode mode, Logger* log, double plain_interval_s)
     : mode_(mode), log_(log), plain_interval_s_(plain_interval_s) {}
 
@@ -32,9 +64,15 @@ std::string ProgressReporter::formatDuration(double s) {
 std::string ProgressReporter::formatLine(const std::string& stage, std::uint64_t done,
                                          std::uint64_t total, double elapsed,
                                          const std::string& unit, std::uint64_t start) {
-  char buf[256];
   const double rate =
       elapsed > 0 ? static_cast<double>(done - std::min(start, done)) / elapsed : 0.0;
+  return formatRateLine(stage, done, total, rate, elapsed, unit);
+}
+
+std::string ProgressReporter::formatRateLine(const std::string& stage, std::uint64_t done,
+                                             std::uint64_t total, double rate, double elapsed,
+                                             const std::string& unit) {
+  char buf[256];
   if (total > 0) {
     const double frac = std::min(1.0, static_cast<double>(done) / static_cast<double>(total));
     const double eta = rate > 0 ? static_cast<double>(total - std::min(done, total)) / rate : NAN;
@@ -57,6 +95,7 @@ void ProgressReporter::begin(const std::string& stage, std::uint64_t total,
   done_ = start_done_ = 0;
   note_.clear();
   start_ = last_print_ = Clock::now();
+  recent_.reset(0.0, 0);
   active_ = true;
 }
 
@@ -69,6 +108,7 @@ void ProgressReporter::setStart(std::uint64_t done) {
   std::lock_guard<std::mutex> lock(mutex_);
   done_ = start_done_ = done;
   start_ = Clock::now();
+  recent_.reset(0.0, done);
 }
 
 void ProgressReporter::setNote(const std::string& note) {
@@ -81,6 +121,7 @@ void ProgressReporter::update(std::uint64_t done) {
   const auto now = Clock::now();
   std::lock_guard<std::mutex> lock(mutex_);
   done_ = done;
+  recent_.add(seconds(now), done);
   const double since = std::chrono::duration<double>(now - last_print_).count();
   const double interval = mode_ == Mode::kTerminal ? 0.2 : plain_interval_s_;
   if (since >= interval) {
@@ -109,8 +150,9 @@ void ProgressReporter::clearLine() {
 
 void ProgressReporter::print(bool) {
   if (!active_) return;
-  const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
-  std::string line = formatLine(stage_, done_, total_, elapsed, unit_, start_done_);
+  const double elapsed = seconds(Clock::now());
+  std::string line =
+      formatRateLine(stage_, done_, total_, recent_.rate(elapsed, done_), elapsed, unit_);
   if (!note_.empty()) line += " (" + note_ + ")";
   if (mode_ == Mode::kTerminal) {
     // The logger's lock keeps a log line from landing in the middle of this one.

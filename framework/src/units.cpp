@@ -1,5 +1,6 @@
 #include "powderbed/units.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -158,6 +159,15 @@ std::string formatQuantity(double value_si, UnitKind kind) {
     const double back = std::strtod(buf, nullptr);
     if (back == v || back * du.si_factor == value_si) break;
   }
+  std::string out = buf;
+  if (!du.symbol.empty()) out += " " + std::string(du.symbol);
+  return out;
+}
+
+std::string formatQuantity(double value_si, UnitKind kind, int digits) {
+  const DisplayUnit du = displayUnitOf(kind);
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*g", std::clamp(digits, 1, 17), value_si / du.si_factor);
   std::string out = buf;
   if (!du.symbol.empty()) out += " " + std::string(du.symbol);
   return out;

@@ -40,6 +40,43 @@ TEST(Progress, LineHasPercentRateAndEta) {
   EXPECT_EQ(ProgressReporter::formatDuration(NAN), "?");
 }
 
+// A stage that slows down (a cloud that falls fast and then piles up; a placement that
+// slows as its box fills): the recent rate is the last minute's, where the mean since the
+// start would promise an ETA several times too early.
+TEST(Progress, TheRateIsTheLastMinutesNotTheMeanSinceTheStart) {
+  RecentRate r;
+  r.reset(0.0, 0);
+  std::uint64_t done = 0;
+  double t = 0.0;
+  for (int k = 0; k < 1000; ++k) {  // 100 s at 1,000 units/s, sampled every 0.1 s
+    t += 0.1, done += 100;
+    r.add(t, done);
+  }
+  EXPECT_NEAR(r.rate(t, done), 1000.0, 1e-6);
+  for (int k = 0; k < 1200; ++k) {  // then 120 s at 100 units/s
+    t += 0.1, done += 10;
+    r.add(t, done);
+  }
+  EXPECT_NEAR(r.rate(t, done), 100.0, 1e-6);
+  const double mean = static_cast<double>(done) / t;  // 509
+  EXPECT_GT(mean, 5.0 * r.rate(t, done));
+  // Half a minute after a change the rate lies between the two.
+  for (int k = 0; k < 300; ++k) {
+    t += 0.1, done += 40;
+    r.add(t, done);
+  }
+  EXPECT_GT(r.rate(t, done), 100.0);
+  EXPECT_LT(r.rate(t, done), 400.0);
+  // Before any time has passed: 0, and the ETA unknown.
+  RecentRate fresh;
+  fresh.reset(5.0, 10);
+  EXPECT_EQ(fresh.rate(5.0, 10), 0.0);
+  EXPECT_EQ(ProgressReporter::formatRateLine("spread", 250, 1000, 0.0, 5.0, "steps"),
+            "spread:  25.0% 0 steps/s ETA ?");
+  EXPECT_EQ(ProgressReporter::formatRateLine("spread", 250, 1000, 100.0, 5.0, "steps"),
+            "spread:  25.0% 100 steps/s ETA 7.5 s");
+}
+
 TEST(Interrupt, RequestAndClear) {
   clearStopRequest();
   EXPECT_FALSE(stopRequested());

@@ -1,6 +1,9 @@
 // Progress of long stages: one updating line on a terminal (stage, percent, rate, ETA),
 // a plain line every few seconds otherwise. Thread-safe; updates are rate-limited, so
-// calling update() every step costs one clock read.
+// calling update() every step costs one clock read. The rate and the ETA are those of the
+// last minute (RecentRate), not the mean since the start: a stage whose rate changes (a
+// cloud that falls fast and then piles up slowly, a placement that slows as its box
+// fills, a run paused and continued) would otherwise promise too early an end.
 #pragma once
 
 #include <chrono>
@@ -11,6 +14,27 @@
 namespace powderbed {
 
 class Logger;
+
+/// The rate over the last `window_s` seconds of (time, units done) samples, taken at
+/// least `spacing_s` apart; over everything while less than a window has passed.
+class RecentRate {
+ public:
+  explicit RecentRate(double window_s = 60.0, double spacing_s = 1.0)
+      : window_s_(window_s), spacing_s_(spacing_s) {}
+  void reset(double t, std::uint64_t done);
+  /// A sample (kept only if `spacing_s` after the last one kept).
+  void add(double t, std::uint64_t done);
+  /// Units per second from the oldest sample still within the window to (t, done); 0
+  /// before any time has passed.
+  double rate(double t, std::uint64_t done) const;
+
+ private:
+  static constexpr int kSamples = 128;
+  double window_s_, spacing_s_;
+  double t_[kSamples] = {};
+  std::uint64_t done_[kSamples] = {};
+  int first_ = 0, n_ = 0;
+};
 
 class ProgressReporter {
  public:
@@ -39,6 +63,10 @@ class ProgressReporter {
   /// The line shown, e.g. "spread: 42.0% 1.2e+04 steps/s ETA 1m 05s" (for tests too).
   static std::string formatLine(const std::string& stage, std::uint64_t done, std::uint64_t total,
                                 double elapsed_s, const std::string& unit, std::uint64_t start = 0);
+  /// The same with the rate given (the recent rate: the ETA is the rest at that rate).
+  static std::string formatRateLine(const std::string& stage, std::uint64_t done,
+                                    std::uint64_t total, double rate, double elapsed_s,
+                                    const std::string& unit);
 
  private:
   void print(bool final);
@@ -50,6 +78,10 @@ class ProgressReporter {
   std::string stage_, unit_, note_;
   std::uint64_t total_ = 0, done_ = 0, start_done_ = 0;
   Clock::time_point start_, last_print_;
+  RecentRate recent_;
+  double seconds(Clock::time_point t) const {
+    return std::chrono::duration<double>(t - start_).count();
+  }
   bool active_ = false, line_shown_ = false;
 };
 

@@ -104,5 +104,8 @@ std::optional<UnitSymbol> lookupUnitSymbol(std::string_view symbol);
 /// Formats a SI value in the display unit of a kind with enough digits to round-trip
 /// ("150 um", "0.1 m/s", "3.9 MPa").
 std::string formatQuantity(double value_si, UnitKind kind);
+/// The same to `digits` significant digits, for values derived by arithmetic that a
+/// message shows rather than one that must read back ("40 %", not "39.99999999999999 %").
+std::string formatQuantity(double value_si, UnitKind kind, int digits);
 
 }  // namespace powderbed
