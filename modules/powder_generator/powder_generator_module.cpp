@@ -409,8 +409,8 @@ void PowderGenerator::run(RunContext& ctx, PortData& io) {
   const double target_fraction = solid / region.volume();
   ctx.info("placing " + std::to_string(plan.size()) + " bodies in a " +
            (region.heap_angle > 0 ? "heap" : "box") + " region of height " +
-           formatQuantity(region.hi[2] - region.lo[2], UnitKind::kLength) + " at solid fraction " +
-           formatQuantity(target_fraction, UnitKind::kFraction));
+           formatQuantity(region.hi[2] - region.lo[2], UnitKind::kLength, 6) +
+           " at solid fraction " + formatQuantity(target_fraction, UnitKind::kFraction, 6));
   PlacementResult placed;
   {
     Progress progress(ctx.progress(), ctx.nodePath() + " placement", 1000, "permille");

@@ -72,6 +72,10 @@ TEST(Units, FormatsInTheKindsDisplayUnitAndRoundTrips) {
   EXPECT_EQ(formatQuantity(2e-5, UnitKind::kSurfaceEnergy), "0.02 mJ/m^2");
   // 1e-3 / 1e-6 is 1000.0000000000001, but "1000 um" reads back to 1e-3 exactly.
   EXPECT_EQ(formatQuantity(1e-3, UnitKind::kLength), "1000 um");
+  // To a number of digits, for a message's derived values.
+  EXPECT_EQ(formatQuantity(0.3999999999999999, UnitKind::kFraction, 6), "40 %");
+  EXPECT_EQ(formatQuantity(0.3999999999999999, UnitKind::kFraction), "39.99999999999999 %");
+  EXPECT_EQ(formatQuantity(2.273164096145561e-3, UnitKind::kLength, 6), "2273.16 um");
   EXPECT_EQ(q("1000 um").value, 1e-3);
   EXPECT_EQ(formatQuantity(0.3, UnitKind::kLength), "300000 um");
   for (double v : {1.0 / 3.0, 123.456e-6, 7.1e-9}) {
