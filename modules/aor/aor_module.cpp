@@ -155,6 +155,7 @@ struct AorConfig {
   bool lift_auto = true;
   dem::SettleRule settle;
   double output_interval = 0.5e-3;
+  SourceMark dt_mark;  // for a dt above the stable estimate
   double bin = 0;  // auto: 0
   int sectors = 8;
   double fit_lo = 0.25, fit_hi = 0.8;  // of the pile radius
@@ -215,6 +216,7 @@ class AorModule final : public Module {
     s.threads = ctx.threads();
     // On --resume, the checkpoint this node left: the engine goes on from it exactly.
     dem::StepDriver driver(ctx, mats, "aor", c_.checkpoint_interval);
+    driver.setTimeStepMark(c_.dt_mark);
     const std::optional<dem::Checkpoint> ck = driver.resumeFrom();
     const std::unique_ptr<Engine> engine =
         driver.makeEngine(ck, std::move(bodies), nullptr, s, walls);
@@ -428,7 +430,9 @@ void registerAorModule(ModuleRegistry& registry) {
   t.include(dem::timeStepTable(), &AorConfig::engine);
   m.params = t.specs();
   m.make = [t](const Params& p) -> std::unique_ptr<Module> {
-    return std::make_unique<AorModule>(t.read(p));
+    AorConfig c = t.read(p);
+    c.dt_mark = p.markOf("dt");
+    return std::make_unique<AorModule>(std::move(c));
   };
   m.facts = [](const Params&, const PortFacts& in) {
     // The pile: the same bodies, moved.

@@ -82,6 +82,7 @@ struct DemConfig {
   bool snapshots = true;
   double checkpoint_interval = 600.0;
   SourceMark domain_mark;  // of domain_max, for a periodic box the bodies do not fit
+  SourceMark dt_mark;      // for a dt above the stable estimate
 };
 
 class DemModule final : public Module {
@@ -107,6 +108,7 @@ class DemModule final : public Module {
     s.threads = ctx.threads();
     // On --resume, the checkpoint this node left: the engine goes on from it exactly.
     dem::StepDriver driver(ctx, mats, "dem", c_.checkpoint_interval);
+    driver.setTimeStepMark(c_.dt_mark);
     const std::optional<dem::Checkpoint> ck = driver.resumeFrom();
     const std::unique_ptr<Engine> engine =
         driver.makeEngine(ck, std::move(bodies), resume, s, walls, "domain_max", c_.domain_mark);
@@ -371,7 +373,9 @@ void registerDemModule(ModuleRegistry& registry) {
   });
   m.params = t.specs();
   m.make = [t](const Params& p) -> std::unique_ptr<Module> {
-    return std::make_unique<DemModule>(t.read(p));
+    DemConfig c = t.read(p);
+    c.dt_mark = p.markOf("dt");
+    return std::make_unique<DemModule>(std::move(c));
   };
   m.facts = [t](const Params& p, const PortFacts& in) {
     const ProductFacts powder = dem::inputFacts(in, "particles");

@@ -152,7 +152,7 @@ Engine::Engine(BodyStore bodies, const MaterialTable& materials, EngineSettings 
         msg << settings.dt_fraction << " x the Rayleigh time"
             << (m.b.fibreCount() ? " and the bond period" : "");
       msg << "); lower dt, use dt: auto, or set force_dt: true";
-      throw std::invalid_argument(msg.str());
+      throw TimeStepError(msg.str());
     }
     m.dt = settings.dt;
   }

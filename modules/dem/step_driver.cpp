@@ -133,6 +133,9 @@ std::unique_ptr<Engine> StepDriver::makeEngine(const std::optional<Checkpoint>& 
     // Bodies whose size validate could not bound (a bed file, a particle list).
     if (periodic_key.empty()) throw std::runtime_error(e.what());
     throw ConfigError(mark, ctx_.nodePath(), periodic_key, e.what());
+  } catch (const TimeStepError& e) {
+    // Known only once the bodies are: the smallest contact sphere sets the estimate.
+    throw ConfigError(dt_mark_, ctx_.nodePath(), "dt", e.what());
   } catch (const std::invalid_argument& e) {
     throw std::runtime_error(e.what());
   }

@@ -33,6 +33,7 @@ struct SpreadConfig {
   double substrate_z = 0.0;
   double x0 = 0, x1 = 0, width = 650e-6;
   SourceMark width_mark;  // for a periodic width the bodies do not fit
+  SourceMark dt_mark;     // for a dt above the stable estimate
   double speed = 0.1;
   bool start_auto = true, end_auto = true;
   double start_x = 0, end_x = 0;
@@ -228,6 +229,7 @@ class SpreadModule final : public Module {
     std::unique_ptr<PileLock> pile_lock;
     // On --resume, the checkpoint this node left: the engine goes on from it exactly.
     dem::StepDriver driver(ctx, mats, "spread", c_.checkpoint_interval);
+    driver.setTimeStepMark(c_.dt_mark);
     const std::optional<dem::Checkpoint> ck = driver.resumeFrom();
     if (c_.pile_cache && c_.settle_before && !resume && !ck) {
       pile_key = pileKey(bodies, settleText(mats));
@@ -789,7 +791,9 @@ void registerSpreadModule(ModuleRegistry& registry) {
   t.include(dem::timeStepTable(), &C::engine);
   m.params = t.specs();
   m.make = [t](const Params& p) -> std::unique_ptr<Module> {
-    return std::make_unique<SpreadModule>(t.read(p));
+    C c = t.read(p);
+    c.dt_mark = p.markOf("dt");
+    return std::make_unique<SpreadModule>(std::move(c));
   };
   m.facts = [t](const Params& p, const PortFacts& in) {
     const ProductFacts powder = dem::inputFacts(in, "powder");

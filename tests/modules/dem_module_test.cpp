@@ -435,6 +435,41 @@ nodes:
   EXPECT_NE(metrics.find("\"spheres\""), std::string::npos) << metrics;  // what ran before
 }
 
+// An explicit dt above the stable estimate is known only once the bodies are (the
+// smallest contact sphere sets it): bad input all the same, on the node's `dt` key with its
+// file:line, exit 2 and metrics.json written, not a node failure.
+TEST(DemModuleCli, ATimeStepAboveTheStableEstimateIsBadInputOnTheDtKey) {
+  powderbed::testing::TempDir tmp("bigdt");
+  const std::string list = tmp.write("spheres.txt", "0 0 40e-6 30e-6\n70e-6 0 40e-6 30e-6\n");
+  const std::string pipeline = tmp.write("p.yaml", R"(
+nodes:
+  spheres: {module: load_particles, params: {file: ')" +
+                                                       list + R"('}}
+  settle:
+    module: dem
+    inputs: {particles: spheres.particles}
+    params:
+      duration: 0.1 ms
+      dt: 1 ms
+)");
+  const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
+  const std::string out = (tmp.path() / "run").string();
+  const std::string err = (tmp.path() / "err.txt").string();
+  ASSERT_EQ(std::system((bin + " validate " + pipeline + " > /dev/null").c_str()), 0);
+  const int rc = std::system(
+      (bin + " run " + pipeline + " --out " + out + " --log-level off 2> " + err).c_str());
+  ASSERT_TRUE(WIFEXITED(rc));
+  EXPECT_EQ(WEXITSTATUS(rc), 2);
+  const std::string said = powderbed::testing::readFile(err);
+  EXPECT_NE(said.find(pipeline + ":9:11: node 'settle', key 'dt': time step 0.001 s is above "
+                                 "the stable estimate"),
+            std::string::npos)
+      << said;
+  const std::string metrics = powderbed::testing::readFile(out + "/metrics.json");
+  EXPECT_NE(metrics.find("\"status\": \"failed\""), std::string::npos) << metrics;
+  EXPECT_NE(metrics.find("\"spheres\""), std::string::npos) << metrics;  // what ran before
+}
+
 // A bed file from a newer format is refused with the file and the versions, not read as
 // if it were this one (issue 19).
 namespace {

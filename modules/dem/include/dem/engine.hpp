@@ -81,6 +81,13 @@ class PeriodicBoxError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
+/// An explicit dt above the stable estimate of dt_rule (without force_dt): the input's
+/// fault too, so the modules name their `dt` key.
+class TimeStepError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
 class EngineError : public std::runtime_error {
  public:
   EngineError(const std::string& what, std::int64_t body_id)
