@@ -9,6 +9,7 @@
 
 #include "load_particles/load_particles.hpp"
 #include "particle_io/particle_file.hpp"
+#include "powderbed/config_tree.hpp"
 #include "powderbed/param_table.hpp"
 
 namespace powderbed {
@@ -31,6 +32,7 @@ struct LoadConfig {
   bool box = false;  // both corners given: lo and hi
   std::array<double, 3> lo{}, hi{};
   std::array<bool, 3> periodic{};
+  SourceMark file_mark;  // where `file` was set: a bad list is bad input on that key
 };
 
 class LoadParticlesModule final : public Module {
@@ -38,7 +40,16 @@ class LoadParticlesModule final : public Module {
   explicit LoadParticlesModule(LoadConfig c) : c_(std::move(c)) {}
 
   void run(RunContext& ctx, PortData& io) override {
-    const ParticleFile f = readParticleFile(c_.file, c_.format, c_.scale);
+    // What is wrong inside the list (its own file:line) is bad input on `file`: exit 2.
+    auto bad = [&](const std::string& what) {
+      return ConfigError(c_.file_mark, ctx.nodePath(), "file", what);
+    };
+    ParticleFile f;
+    try {
+      f = readParticleFile(c_.file, c_.format, c_.scale);
+    } catch (const std::exception& e) {
+      throw bad(e.what());
+    }
     const MaterialTable& mats = ctx.materials();
     auto out = std::make_shared<ParticlesProduct>();
     std::size_t outside = 0;
@@ -69,8 +80,8 @@ class LoadParticlesModule final : public Module {
       }
       const std::int32_t m = mats.find(name);
       if (m < 0)
-        throw std::runtime_error(c_.file + ":" + std::to_string(row.line) + ": material '" + name +
-                                 "' is not in the run's material table");
+        throw bad(c_.file + ":" + std::to_string(row.line) + ": material '" + name +
+                  "' is not in the run's material table");
       const std::size_t i = out->bodies.addSphere(p, row.r, m, mats[m].density);
       out->bodies.vx[i] = row.v[0], out->bodies.vy[i] = row.v[1], out->bodies.vz[i] = row.v[2];
     }
@@ -167,7 +178,9 @@ void registerLoadParticlesModule(ModuleRegistry& registry) {
   });
   m.params = t.specs();
   m.make = [t](const Params& p) -> std::unique_ptr<Module> {
-    return std::make_unique<LoadParticlesModule>(t.read(p));
+    LoadConfig c = t.read(p);
+    c.file_mark = p.markOf("file");
+    return std::make_unique<LoadParticlesModule>(std::move(c));
   };
   registry.add(std::move(m));
 }

@@ -222,3 +222,40 @@ TEST(ParticleFile, RelativePathsAreFoundNextToThePipeline) {
             std::string::npos)
       << slurp((tmp.path() / "elsewhere" / "out.txt").string());
 }
+
+// What is wrong inside a particle list (a short row, a radius that is not positive, a
+// material the run lacks) is bad input on the node's `file` key: the pipeline's file:line,
+// the list's own file:line and what is wrong, exit 2, and what ran before kept.
+TEST(ParticleFile, ABadRowInTheListIsBadInputOnTheFileKey) {
+  TempDir tmp("badlist");
+  const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
+  const std::string pipeline = (tmp.path() / "p.yaml").string();
+  std::ofstream(pipeline) << "nodes:\n  load: {module: load_particles, params: {file: l.xyz}}\n";
+  auto run = [&](const std::string& list, const std::string& out) {
+    std::ofstream(tmp.path() / "l.xyz") << list;
+    const int rc = std::system((bin + " run " + pipeline + " --out " + (tmp.path() / out).string() +
+                                " --log-level off 2> " + (tmp.path() / "err.txt").string())
+                                   .c_str());
+    EXPECT_TRUE(WIFEXITED(rc));
+    return WEXITSTATUS(rc);
+  };
+  const std::string list = (tmp.path() / "l.xyz").string();
+  const struct {
+    const char* rows;
+    std::string said;
+  } cases[] = {
+      {"1e-5 1e-5 5e-5 5e-6\n1e-5 2e-5 3e-5\n", ":2: expected 4 columns x y z r, found 3"},
+      {"1e-5 1e-5 5e-5 -5e-6\n", ":1: radius -0.000005 m is not positive"},
+      {"x,y,z,r,material\n1e-5,1e-5,5e-5,5e-6,unobtainium\n",
+       ":2: material 'unobtainium' is not in the run's material table"},
+  };
+  int k = 0;
+  for (const auto& c : cases) {
+    EXPECT_EQ(run(c.rows, "run" + std::to_string(k++)), 2) << c.rows;
+    const std::string err = slurp((tmp.path() / "err.txt").string());
+    EXPECT_NE(err.find(pipeline + ":2:49: node 'load', key 'file': "), std::string::npos) << err;
+    EXPECT_NE(err.find(c.said), std::string::npos) << err;
+  }
+  EXPECT_TRUE(std::filesystem::exists(tmp.path() / "run0" / "metrics.json"));
+  EXPECT_EQ(run("1e-5 1e-5 5e-5 5e-6\n", "good"), 0) << slurp((tmp.path() / "err.txt").string());
+}
