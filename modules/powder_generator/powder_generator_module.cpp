@@ -987,6 +987,11 @@ GeneratorSpec generatorSpec(const GeneratorInput& in) {
       throw ParamError("fibre_count", "give fibre_count or fibre_weight_fraction, not both");
     s.fibre_count = in.fibre_count;
   }
+  // No polymer and no fibres (a weight fraction of no polymer is none): nothing to place.
+  if (s.polymer_count && *s.polymer_count == 0 && !(s.fibre_count && *s.fibre_count > 0))
+    throw ParamError("polymer_count",
+                     "polymer_count is 0 and no fibre_count is given, so there is no powder to "
+                     "place (a fibre_weight_fraction of no polymer makes no fibres)");
   s.fibre_material = in.fibre_material;
   s.fibre_diameter = in.fibre_diameter;
   s.fibre_diameter_sd = in.fibre_diameter_sd;

@@ -688,4 +688,12 @@ TEST(PowderGenerator, BadInputsGetOneClearSentence) {
   const std::string pole =
       generateError("polymer_count: 10\nfibre_count: 3\nfibre_length_max: 1 mm\n" + region);
   EXPECT_NE(pole.find("a fibre of 1000 um does not fit"), std::string::npos) << pole;
+  // No powder at all, refused when the node is built (it used to fail the run, exit 1);
+  // fibres alone are powder.
+  EXPECT_EQ(generateErrorKey("polymer_count: 0\n" + region), "polymer_count");
+  EXPECT_EQ(generateErrorKey("polymer_count: 0\nfibre_weight_fraction: 20 %\n" + region),
+            "polymer_count");
+  EXPECT_NE(generateError("polymer_count: 0\n" + region).find("there is no powder to place"),
+            std::string::npos);
+  EXPECT_EQ(generateErrorKey("polymer_count: 0\nfibre_count: 3\n" + region), "");
 }
