@@ -225,7 +225,9 @@ struct Parser {
           a.values.push_back(ConfigNode::scalar(text, item.mark()));
         }
       } else {
-        err(v.mark(), "", e.key, "expected a non-empty list of values, got " + v.describe());
+        err(v.mark(), "", e.key,
+            "expected a non-empty list of values, got " +
+                (v.isSequence() ? std::string("an empty list") : v.describe()));
         continue;
       }
       s.axes.push_back(std::move(a));

@@ -205,6 +205,16 @@ nodes:
               std::string::npos)
         << e.what();
   }
+  // An axis with no values says so (it said "got a list").
+  try {
+    powderbed::testing::pipelineFromText(base + "sweep:\n  parameters:\n    src.count: []\n");
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find(
+                  "key 'src.count': expected a non-empty list of values, got an empty list"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 TEST_F(Graph, OverridesReachNestedNodesVariablesAndCounts) {
