@@ -23,6 +23,29 @@ namespace {
 using dem::Engine;
 using dem::WallSpec;
 
+// The particles among `b`'s bodies that `pick` takes, a fibre once (by any of its nodes).
+template <class Pick>
+std::size_t countParticles(const BodyStore& b, Pick pick) {
+  std::vector<char> fibre_seen(b.fibreCount(), 0);
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    if (!pick(i)) continue;
+    if (b.kind[i] == BodyKind::kFibreNode && b.fibre[i] >= 0) {
+      char& seen = fibre_seen[static_cast<std::size_t>(b.fibre[i])];
+      if (seen) continue;
+      seen = 1;
+    }
+    ++n;
+  }
+  return n;
+}
+
+// Particles taken out over the rear edge x0 (removed bodies stay where they left).
+std::size_t lostBehind(const BodyStore& b, double x0) {
+  return countParticles(b,
+                        [&](std::size_t i) { return (b.flags[i] & kBodyRemoved) && b.px[i] < x0; });
+}
+
 struct SpreadConfig {
   bool blade = false;
   double roller_radius = 10e-3;
@@ -323,6 +346,9 @@ class SpreadModule final : public Module {
     // How long the pile's settle took and whether it came to rest before settle_max
     // (-1: no settle; metrics pile_settle_time, pile_settled).
     double pile_time = -1.0, pile_rested = -1.0;
+    // Particles (a fibre once) that went over the substrate's rear edge before the pass
+    // (-1: not known, a checkpoint older than it; metric pile_lost_behind).
+    double pile_lost = -1.0;
     long long travel_k = 0, travel_steps = 0;   // steps of the pass done, and in all
     std::vector<std::size_t> rec_walls;
     for (std::size_t w = 0; w < nrec; ++w)
@@ -423,6 +449,7 @@ class SpreadModule final : public Module {
           st.set("pile_reused", reuse ? 1.0 : 0.0);
           st.set("pile_settle_time", pile_time);
           st.set("pile_settled", pile_rested);
+          st.set("pile_lost_behind", pile_lost);
           st.rows = dem::seriesRows(*series);
         },
         [&]() {
@@ -476,6 +503,7 @@ class SpreadModule final : public Module {
       reuse = st.get("pile_reused") != 0.0;
       pile_time = st.get("pile_settle_time", -1.0);  // -1: a checkpoint older than them
       pile_rested = st.get("pile_settled", -1.0);
+      pile_lost = st.get("pile_lost_behind", -1.0);
       settle_resumed = phase != 1;
       for (const auto& row : st.rows)
         writeRow(row);
@@ -506,6 +534,21 @@ class SpreadModule final : public Module {
         }
       }
       if (resumed_phase <= 0) {
+        // Powder that went over the rear edge while the pile formed never reaches the bed
+        // (as taken out at the last output; the rest is in bodies_lost_behind at the end).
+        pile_lost = static_cast<double>(lostBehind(eng.bodies(), c_.x0));
+        const double particles =
+            static_cast<double>(countParticles(eng.bodies(), [](std::size_t) { return true; }));
+        if (pile_lost > 0 && c_.back_wall == SpreadConfig::BackWall::kNone) {
+          char share[32];
+          std::snprintf(share, sizeof share, "%.3g %%", 100.0 * pile_lost / particles);
+          ctx.warn(std::to_string(static_cast<long long>(pile_lost)) + " of " +
+                   std::to_string(static_cast<long long>(particles)) + " particles (" + share +
+                   ") went over the substrate's rear edge (x = " +
+                   formatQuantity(c_.x0, UnitKind::kLength) +
+                   ") before the pass and will not reach the bed; back_wall: box holds them, "
+                   "or start domain_x further behind the powder");
+        }
         // Where the recoater starts: just behind everything it would touch.
         if (c_.start_auto) {
           start = 1e300;
@@ -617,6 +660,7 @@ class SpreadModule final : public Module {
     // How long the settles took, and whether each came to rest before settle_max (1) or
     // was cut there (0); the pile's are a reused pile's own, and absent without a settle
     // (or after a resume from a checkpoint older than them).
+    if (pile_lost >= 0.0) ctx.metric("pile_lost_behind", pile_lost, "1");
     if (pile_time >= 0.0) {
       ctx.metric("pile_settle_time", pile_time, "s");
       ctx.metric("pile_settled", pile_rested, "1");

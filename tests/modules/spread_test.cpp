@@ -687,6 +687,37 @@ TEST(Spread, SweepCasesShareTheSettledPileBitForBit) {
   // The reused pile reports its own settle, as the case that settled it does.
   const YAML::Node mx = YAML::LoadFile(dir + "/metrics.json")["metrics"]["spread"];
   const YAML::Node my = YAML::LoadFile(alone + "/metrics.json")["metrics"]["spread"];
-  for (const char* key : {"pile_settle_time", "pile_settled", "layer_settle_time", "layer_settled"})
+  for (const char* key : {"pile_settle_time", "pile_settled", "pile_lost_behind",
+                          "layer_settle_time", "layer_settled"})
     EXPECT_EQ(mx[key]["value"].as<double>(), my[key]["value"].as<double>()) << key;
+}
+
+// Powder that goes over the substrate's rear edge before the pass never reaches the bed:
+// counted as pile_lost_behind (particles, a fibre once) and warned about once, with the
+// remedy, where no back wall holds it. Here the cloud starts 60 um behind the substrate.
+TEST(Spread, PowderLostOverTheRearEdgeBeforeThePassIsCountedAndWarnedAbout) {
+  TempDir tmp("rearloss");
+  std::string yaml = kSmall;
+  yaml.replace(yaml.find("region_x: [100 um, 450 um]"), 26, "region_x: [-60 um, 450 um]");
+  const std::string file = tmp.write("rear.yaml", yaml);
+  const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
+  const std::string out = (tmp.path() / "run").string();
+  const int rc = std::system((bin + " run " + file + " --out " + out + " --threads 1 " +
+                              "--log-level warn 2> " + (tmp.path() / "err.txt").string())
+                                 .c_str());
+  ASSERT_EQ(WEXITSTATUS(rc), 0) << powderbed::testing::readFile((tmp.path() / "err.txt").string());
+  const YAML::Node m = YAML::LoadFile(out + "/metrics.json")["metrics"]["spread"];
+  const double lost = m["pile_lost_behind"]["value"].as<double>();
+  // Every one of them is still gone at the end: a sphere is one body and one particle.
+  EXPECT_GT(lost, 0.0);
+  EXPECT_LE(lost, m["bodies_lost_behind"]["value"].as<double>());
+  const std::string log = powderbed::testing::readFile(out + "/run.log");
+  const std::string said = std::to_string(static_cast<long long>(lost)) + " of 250 particles (";
+  EXPECT_NE(log.find(said), std::string::npos) << log;
+  EXPECT_NE(log.find("went over the substrate's rear edge (x = 0 um) before the pass and will "
+                     "not reach the bed; back_wall: box holds them"),
+            std::string::npos)
+      << log;
+  EXPECT_EQ(log.find("went over the substrate's rear edge", log.find("rear edge") + 1),
+            std::string::npos);  // once
 }
