@@ -342,7 +342,8 @@ nodes:
   ASSERT_EQ(missing.size(), 1u);
   EXPECT_EQ(missing[0].str(),
             "lb.yaml:2:42: node 'old', key 'file': no bed file at '/nonexistent/bed.h5'");
-  // A time step above the stable limit fails the run with the reason.
+  // A time step above the stable limit fails the run with the reason, as bad input on the
+  // node's dt key (the CLI's exit 2: DemModuleCli.ATimeStepAboveTheStableEstimate...).
   const fs::path dir = tmp.path() / "dt";
   const RunResult r = run(R"(
 nodes:
@@ -351,7 +352,8 @@ nodes:
 )",
                           dir);
   EXPECT_EQ(r.status, RunResult::Status::kFailed);
-  EXPECT_NE(r.message.find("node 'd' (dem) failed: time step 1e-06 s is above the stable estimate"),
+  EXPECT_TRUE(r.bad_input);
+  EXPECT_NE(r.message.find("node 'd', key 'dt': time step 1e-06 s is above the stable estimate"),
             std::string::npos)
       << r.message;
 }
@@ -399,11 +401,14 @@ TEST(DemModuleCli, HangupAndUsr1StopTheRunAndKeepItsOutput) {
   }
 }
 
-// A periodic box too narrow for bodies whose size validate cannot bound (a particle
-// list) is found when the engine starts: bad input all the same, exit 2 and file:line:key,
-// with metrics.json (status failed) written, not a node failure (issue 19).
-TEST(DemModuleCli, APeriodicBoxTooNarrowForLoadedParticlesIsBadInput) {
-  powderbed::testing::TempDir tmp("narrowbox");
+namespace {
+// Two loaded spheres settled by a dem node with `params` (its lines after `params:`): a
+// problem only the run can see. Expects validate to pass, and the run to be bad input
+// (exit 2) with `said` after the pipeline's path on stderr and metrics.json (status
+// failed, the loader's node kept).
+void expectBadInputFoundByTheRun(const char* name, const std::string& params,
+                                 const std::string& said) {
+  powderbed::testing::TempDir tmp(name);
   const std::string list = tmp.write("spheres.txt", "0 0 40e-6 30e-6\n70e-6 0 40e-6 30e-6\n");
   const std::string pipeline = tmp.write("p.yaml", R"(
 nodes:
@@ -414,9 +419,7 @@ nodes:
     inputs: {particles: spheres.particles}
     params:
       duration: 0.1 ms
-      periodic_x: true
-      domain_max: [110 um, 0 um, 0 um]
-)");
+)" + params);
   const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
   const std::string out = (tmp.path() / "run").string();
   const std::string err = (tmp.path() / "err.txt").string();
@@ -425,49 +428,31 @@ nodes:
       (bin + " run " + pipeline + " --out " + out + " --log-level off 2> " + err).c_str());
   ASSERT_TRUE(WIFEXITED(rc));
   EXPECT_EQ(WEXITSTATUS(rc), 2);
-  const std::string said = powderbed::testing::readFile(err);
-  EXPECT_NE(said.find(pipeline + ":10:19: node 'settle', key 'domain_max': periodic box along x "
-                                 "(110.000000 um) is under 2 neighbour cells"),
-            std::string::npos)
-      << said;
+  const std::string text = powderbed::testing::readFile(err);
+  EXPECT_NE(text.find(pipeline + said), std::string::npos) << text;
   const std::string metrics = powderbed::testing::readFile(out + "/metrics.json");
   EXPECT_NE(metrics.find("\"status\": \"failed\""), std::string::npos) << metrics;
   EXPECT_NE(metrics.find("\"spheres\""), std::string::npos) << metrics;  // what ran before
+}
+}  // namespace
+
+// A periodic box too narrow for bodies whose size validate cannot bound (a particle
+// list) is found when the engine starts: bad input all the same, exit 2 and file:line:key,
+// with metrics.json (status failed) written, not a node failure (issue 19).
+TEST(DemModuleCli, APeriodicBoxTooNarrowForLoadedParticlesIsBadInput) {
+  expectBadInputFoundByTheRun("narrowbox",
+                              "      periodic_x: true\n      domain_max: [110 um, 0 um, 0 um]\n",
+                              ":10:19: node 'settle', key 'domain_max': periodic box along x "
+                              "(110.000000 um) is under 2 neighbour cells");
 }
 
 // An explicit dt above the stable estimate is known only once the bodies are (the
 // smallest contact sphere sets it): bad input all the same, on the node's `dt` key with its
 // file:line, exit 2 and metrics.json written, not a node failure.
 TEST(DemModuleCli, ATimeStepAboveTheStableEstimateIsBadInputOnTheDtKey) {
-  powderbed::testing::TempDir tmp("bigdt");
-  const std::string list = tmp.write("spheres.txt", "0 0 40e-6 30e-6\n70e-6 0 40e-6 30e-6\n");
-  const std::string pipeline = tmp.write("p.yaml", R"(
-nodes:
-  spheres: {module: load_particles, params: {file: ')" +
-                                                       list + R"('}}
-  settle:
-    module: dem
-    inputs: {particles: spheres.particles}
-    params:
-      duration: 0.1 ms
-      dt: 1 ms
-)");
-  const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
-  const std::string out = (tmp.path() / "run").string();
-  const std::string err = (tmp.path() / "err.txt").string();
-  ASSERT_EQ(std::system((bin + " validate " + pipeline + " > /dev/null").c_str()), 0);
-  const int rc = std::system(
-      (bin + " run " + pipeline + " --out " + out + " --log-level off 2> " + err).c_str());
-  ASSERT_TRUE(WIFEXITED(rc));
-  EXPECT_EQ(WEXITSTATUS(rc), 2);
-  const std::string said = powderbed::testing::readFile(err);
-  EXPECT_NE(said.find(pipeline + ":9:11: node 'settle', key 'dt': time step 0.001 s is above "
-                                 "the stable estimate"),
-            std::string::npos)
-      << said;
-  const std::string metrics = powderbed::testing::readFile(out + "/metrics.json");
-  EXPECT_NE(metrics.find("\"status\": \"failed\""), std::string::npos) << metrics;
-  EXPECT_NE(metrics.find("\"spheres\""), std::string::npos) << metrics;  // what ran before
+  expectBadInputFoundByTheRun("bigdt", "      dt: 1 ms\n",
+                              ":9:11: node 'settle', key 'dt': time step 0.001 s is above the "
+                              "stable estimate");
 }
 
 // A bed file from a newer format is refused with the file and the versions, not read as

@@ -44,6 +44,16 @@ struct Machine {
   void restartIfFirst(ThreadTeam& team) {
     if (steps == 0) team.restart(wall, cpu);
   }
+  // Steps until the team is full again (each quick check answered yes), for at most
+  // `limit_s` of wall time; returns the wall time that took.
+  double stepUntilFull(ThreadTeam& team, double limit_s) {
+    const double t0 = wall;
+    while (team.size() == 1 && wall < t0 + limit_s) {
+      step(team);
+      if (team.checkPending()) team.checked(true);
+    }
+    return wall - t0;
+  }
   // n steps; the team's first window starts with the machine's first step.
   void run(ThreadTeam& team, int n) {
     restartIfFirst(team);
@@ -57,13 +67,9 @@ struct Machine {
 // faster, and the team stays full.
 void expectTheFullTeamOnceTheCoreIsFree(ThreadTeam& team, Machine& m) {
   m.busy = false;
-  const double t_free = m.wall;
-  while (team.size() == 1 && m.wall < t_free + 20.0) {
-    m.step(team);
-    if (team.checkPending()) team.checked(true);
-  }
+  const double took = m.stepUntilFull(team, 20.0);
   EXPECT_EQ(team.size(), 2);
-  EXPECT_LT(m.wall - t_free, 12.8 + 0.2);
+  EXPECT_LT(took, 12.8 + 0.2);
   m.run(team, 5000);
   EXPECT_EQ(team.size(), 2);
   EXPECT_FALSE(team.contended());
@@ -128,13 +134,9 @@ TEST(ThreadTeam, FollowsTheHostBetweenItsNearAndFarStates) {
   m.run(team, 300000);
   ASSERT_TRUE(team.oneMeasuredFaster());
   m.full_step_s = 1.0e-3, m.one_step_s = 1.8e-3;  // near: 1.8x
-  const double t_near = m.wall;
-  while (team.size() == 1 && m.wall < t_near + 120.0) {
-    m.step(team);
-    if (team.checkPending()) team.checked(true);
-  }
+  const double took = m.stepUntilFull(team, 120.0);
   EXPECT_EQ(team.size(), 2);
-  EXPECT_LT(m.wall - t_near, 50.0 + 1.0);
+  EXPECT_LT(took, 50.0 + 1.0);
   m.run(team, 50000);
   EXPECT_EQ(team.size(), 2);
   EXPECT_FALSE(team.oneMeasuredFaster());
