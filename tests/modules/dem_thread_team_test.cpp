@@ -62,17 +62,24 @@ struct Machine {
   }
 };
 
+// The team is full again within `within_s` of wall time (stepped for up to twice that),
+// and stays full for `then` more steps, neither contended nor on one thread by choice.
+void expectTheFullTeamWithin(ThreadTeam& team, Machine& m, double within_s, int then = 5000) {
+  const double took = m.stepUntilFull(team, 2.0 * within_s);
+  EXPECT_EQ(team.size(), 2);
+  EXPECT_LT(took, within_s);
+  m.run(team, then);
+  EXPECT_EQ(team.size(), 2);
+  EXPECT_FALSE(team.contended());
+  EXPECT_FALSE(team.oneMeasuredFaster());
+}
+
 // The busy core comes free: the next probe (its check answered yes, where the team asks)
 // comes within the longest hold (256 windows of 50 ms: 12.8 s) and measures the full team
 // faster, and the team stays full.
 void expectTheFullTeamOnceTheCoreIsFree(ThreadTeam& team, Machine& m) {
   m.busy = false;
-  const double took = m.stepUntilFull(team, 20.0);
-  EXPECT_EQ(team.size(), 2);
-  EXPECT_LT(took, 12.8 + 0.2);
-  m.run(team, 5000);
-  EXPECT_EQ(team.size(), 2);
-  EXPECT_FALSE(team.contended());
+  expectTheFullTeamWithin(team, m, 12.8 + 0.2);
 }
 
 }  // namespace
@@ -134,12 +141,7 @@ TEST(ThreadTeam, FollowsTheHostBetweenItsNearAndFarStates) {
   m.run(team, 300000);
   ASSERT_TRUE(team.oneMeasuredFaster());
   m.full_step_s = 1.0e-3, m.one_step_s = 1.8e-3;  // near: 1.8x
-  const double took = m.stepUntilFull(team, 120.0);
-  EXPECT_EQ(team.size(), 2);
-  EXPECT_LT(took, 50.0 + 1.0);
-  m.run(team, 50000);
-  EXPECT_EQ(team.size(), 2);
-  EXPECT_FALSE(team.oneMeasuredFaster());
+  expectTheFullTeamWithin(team, m, 50.0 + 1.0, 50000);
   m.full_step_s = 1.1e-3, m.one_step_s = 1.0e-3;  // far again
   m.run(team, 200000);
   EXPECT_TRUE(team.oneMeasuredFaster());
@@ -400,10 +402,8 @@ TEST(DemEngine, ContentionNoteNamesTheCauseAndTheTeam) {
   r.core_share = 0.55;
   EXPECT_EQ(contentionNote(r),
             "another process is competing for the cores: the stepping thread had 55 % of a core");
-}
-
-TEST(DemEngine, OneThreadNoteSaysTheChoiceWasMeasured) {
-  Engine::TeamReport r;
+  // One thread by choice, with nothing competing: a note for the log, and no contention.
+  r = Engine::TeamReport{};
   r.requested = 2;
   r.in_use = 1;
   EXPECT_EQ(oneThreadNote(r), "");
