@@ -31,13 +31,10 @@ void RecentRate::add(double t, std::uint64_t done) {
 
 double RecentRate::rate(double t, std::uint64_t done) const {
   if (n_ == 0) return 0.0;
-  int k = first_;
-  // The oldest sample within the window (or the oldest kept, if none is).
-  for (int j = 0; j + 1 < n_ && t - t_[k] > window_s_; ++j)
-    k = (k + 1) % kSamples;
-  const double span = t - t_[k];
+  // From the oldest sample add() kept: the newest one a window old (or the first).
+  const double span = t - t_[first_];
   if (!(span > 0)) return 0.0;
-  return static_cast<double>(done - std::min(done_[k], done)) / span;
+  return static_cast<double>(done - std::min(done_[first_], done)) / span;
 }
 
 ProgressReporter::ProgressReporter(Mode mode, Logger* log, double plain_interval_s)

@@ -24,8 +24,8 @@ class RecentRate {
   void reset(double t, std::uint64_t done);
   /// A sample (kept only if `spacing_s` after the last one kept).
   void add(double t, std::uint64_t done);
-  /// Units per second from the oldest sample still within the window to (t, done); 0
-  /// before any time has passed.
+  /// Units per second from the newest sample at least a window old (or the first) to
+  /// (t, done); 0 before any time has passed.
   double rate(double t, std::uint64_t done) const;
 
  private:
