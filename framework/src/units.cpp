@@ -150,18 +150,16 @@ std::optional<UnitSymbol> lookupUnitSymbol(std::string_view symbol) {
 std::string formatQuantity(double value_si, UnitKind kind) {
   const DisplayUnit du = displayUnitOf(kind);
   const double v = value_si / du.si_factor;
-  char buf[64];
   // Shortest representation that reads back to the same double, in the display unit or
   // through the unit as the parser applies it (number x factor): 1 mm is "1000 um", not
   // the quotient's "1000.0000000000001 um", since 1000 x 1e-6 is the same double as 1e-3.
-  for (int prec = 6; prec <= 17; ++prec) {
+  int prec = 6;
+  for (char buf[64]; prec < 17; ++prec) {
     std::snprintf(buf, sizeof buf, "%.*g", prec, v);
     const double back = std::strtod(buf, nullptr);
     if (back == v || back * du.si_factor == value_si) break;
   }
-  std::string out = buf;
-  if (!du.symbol.empty()) out += " " + std::string(du.symbol);
-  return out;
+  return formatQuantity(value_si, kind, prec);
 }
 
 std::string formatQuantity(double value_si, UnitKind kind, int digits) {
