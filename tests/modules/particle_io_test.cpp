@@ -155,10 +155,10 @@ TEST(ParticleFile, LoadParticlesMapsTypesShiftsWrapsAndKeepsTheBox) {
                                     "95, 20, 50, 5, 2\n"     // x = 195: wrapped to 95
                                     "10, 20, 500, 5, 1\n");  // above the box: dropped
   const std::string bin = std::string(POWDERBED_BINARY_DIR) + "/bin/powderbed";
-  auto run = [&](const std::string& name, const std::string& materials) {
+  auto run = [&](const std::string& name, const std::string& materials, const std::string& list) {
     const std::string y = tmp.write(
         name + ".yaml",
-        "nodes:\n  load:\n    module: load_particles\n    params:\n      file: " + csv +
+        "nodes:\n  load:\n    module: load_particles\n    params:\n      file: " + list +
             "\n      type_materials: [{type: 1, material: PA12}, {type: 2, material: " + materials +
             "}]\n      shift: [100 um, 0 um, 0 um]\n      box_min: [0 um, 0 um, 0 um]\n"
             "      box_max: [100 um, 100 um, 200 um]\n      periodic_x: true\n"
@@ -169,7 +169,7 @@ TEST(ParticleFile, LoadParticlesMapsTypesShiftsWrapsAndKeepsTheBox) {
                         " --log-level error 2>" + (tmp.path() / (name + ".err")).string())
                            .c_str());
   };
-  ASSERT_EQ(WEXITSTATUS(run("ok", "glass_fibre")), 0);
+  ASSERT_EQ(WEXITSTATUS(run("ok", "glass_fibre", csv)), 0);
   const YAML::Node j = YAML::LoadFile((tmp.path() / "ok/metrics.json").string());
   EXPECT_EQ(j["metrics"]["load"]["particles_read"]["value"].as<int>(), 3);
   EXPECT_EQ(j["metrics"]["load"]["body_count"]["value"].as<int>(), 2);
@@ -181,12 +181,23 @@ TEST(ParticleFile, LoadParticlesMapsTypesShiftsWrapsAndKeepsTheBox) {
   EXPECT_NEAR(out.rows[1].p[2], 50e-6, 1e-15);
   // A type mapped to a material the run does not have is refused before the run, by the
   // pipeline's file, line and key (issue 19: it was found at run time, at the CSV's row).
-  EXPECT_EQ(WEXITSTATUS(run("bad", "unobtainium")), 2);
+  EXPECT_EQ(WEXITSTATUS(run("bad", "unobtainium", csv)), 2);
   EXPECT_NE(slurp((tmp.path() / "bad.err").string())
                 .find("key 'material': unknown material 'unobtainium' (known: PA12, glass_fibre, "
                       "steel_316L; define others under 'materials')"),
             std::string::npos)
       << slurp((tmp.path() / "bad.err").string());
+  // Two centres 2 um apart only across the periodic edge (x = 99 and, shifted and wrapped,
+  // x = 101 -> 1): nearer than a radius through the image, bad input on `file`.
+  const std::string edge = tmp.write("edge.csv",
+                                     "x [um], y [um], z [um], r [um]\n"
+                                     "-1, 10, 50, 5\n"   // shifted to 99
+                                     "1, 10, 50, 5\n");  // shifted to 101, wrapped to 1
+  EXPECT_EQ(WEXITSTATUS(run("edge", "glass_fibre", edge)), 2);
+  EXPECT_NE(slurp((tmp.path() / "edge.err").string())
+                .find("edge.csv:3: this particle's centre is 2 um from that of line 2's"),
+            std::string::npos)
+      << slurp((tmp.path() / "edge.err").string());
 }
 
 // A relative file path is taken next to the pipeline that names it (a sweep's values
@@ -248,6 +259,13 @@ TEST(ParticleFile, ABadRowInTheListIsBadInputOnTheFileKey) {
       {"1e-5 1e-5 5e-5 -5e-6\n", ":1: radius -0.000005 m is not positive"},
       {"x,y,z,r,material\n1e-5,1e-5,5e-5,5e-6,unobtainium\n",
        ":2: material 'unobtainium' is not in the run's material table"},
+      // A duplicated row, and a centre inside the smaller radius of a later particle.
+      {"1e-5 1e-5 5e-5 5e-6\n4e-5 1e-5 5e-5 5e-6\n1e-5 1e-5 5e-5 5e-6\n",
+       ":3: this particle's centre is 0 um from that of line 1's, less than the smaller radius "
+       "(5 um): they overlap by 10 um"},
+      {"1e-5 1e-5 5e-5 5e-6\n4e-5 1e-5 5e-5 2e-5\n4.3e-5 1e-5 5e-5 5e-6\n",
+       ":3: this particle's centre is 3 um from that of line 2's, less than the smaller radius "
+       "(5 um): they overlap by 22 um"},
   };
   int k = 0;
   for (const auto& c : cases) {

@@ -1,0 +1,28 @@
+// The first pair of particles in a list whose centres lie closer than the smaller of
+// their radii: the pair overlaps by more than the larger radius, and no contact law starts
+// from that (a duplicated row, a diameter read as a radius). Periodic axes measure the
+// nearest image. Internal to the load_particles module.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <optional>
+#include <vector>
+
+namespace powderbed {
+
+struct ClosePair {
+  std::size_t first = 0, second = 0;  // indices into the list, first < second
+  double distance = 0.0;              // m, between the centres (nearest image)
+};
+
+/// `p` centres and `r` radii (m); `periodic` axes wrap over [lo, hi). Finds, among all
+/// pairs closer than the smaller radius, the one whose later index is smallest (then the
+/// smallest earlier index): the list's first offending row, whatever the grid's order.
+std::optional<ClosePair> findClosePair(const std::vector<std::array<double, 3>>& p,
+                                       const std::vector<double>& r,
+                                       const std::array<bool, 3>& periodic,
+                                       const std::array<double, 3>& lo,
+                                       const std::array<double, 3>& hi);
+
+}  // namespace powderbed
