@@ -18,6 +18,7 @@
 #include "powderbed/interrupt.hpp"
 #include "powderbed/mpi_sweep.hpp"
 #include "powderbed/runner.hpp"
+#include "sweep_expand.hpp"
 
 #ifndef POWDERBED_VERSION
 #define POWDERBED_VERSION "0.0.0"
@@ -95,16 +96,21 @@ Loaded load(const std::string& file, const std::vector<std::string>& sets,
   if (!errors.empty()) throw ConfigError(errors);
   Loaded l;
   l.spec = parsePipeline(root, file);
-  try {
-    l.cases = expandSweep(l.spec);
-  } catch (const ConfigError& e) {
-    // Bad sweep keys, and what is wrong with the pipeline itself: all of it at once.
-    errors = e.diagnostics();
+  l.cases = expandSweepCases(l.spec, errors);
+  if (!errors.empty()) {
+    // Bad sweep keys, what is wrong with the pipeline itself, and what is wrong in the
+    // cases that did expand (a bad value on another axis): all of it at once.
     std::set<std::string> seen;
     for (const auto& d : errors)
       seen.insert(d.str());
     for (auto& d : validatePipeline(l.spec, registry))
       if (seen.insert(d.str()).second) errors.push_back(std::move(d));
+    for (const auto& c : l.cases)
+      for (auto& d : validatePipeline(c.spec, registry))
+        if (seen.insert(d.str()).second) {
+          d.message += " (" + c.name + ")";
+          errors.push_back(std::move(d));
+        }
     throw ConfigError(errors);
   }
   if (l.spec.calibrate) {

@@ -1,4 +1,5 @@
 #include "powderbed/pipeline.hpp"
+#include "sweep_expand.hpp"
 
 #include "powderbed/param_table.hpp"
 
@@ -446,6 +447,13 @@ void applyOverride(ConfigNode& root, const std::string& key, ConfigNode value,
 }
 
 std::vector<SweepCase> expandSweep(const PipelineSpec& spec) {
+  std::vector<Diagnostic> errors;
+  std::vector<SweepCase> cases = expandSweepCases(spec, errors);
+  if (!errors.empty()) throw ConfigError(errors);
+  return cases;
+}
+
+std::vector<SweepCase> expandSweepCases(const PipelineSpec& spec, std::vector<Diagnostic>& errors) {
   std::vector<SweepCase> cases;
   if (!spec.sweep) return cases;
   const auto& axes = spec.sweep->axes;
@@ -476,8 +484,13 @@ std::vector<SweepCase> expandSweep(const PipelineSpec& spec) {
     for (std::size_t c = 0; c < n; ++c)
       combos.emplace_back(axes.size(), c);
   }
-  std::vector<Diagnostic> errors;
   std::set<std::string> seen_errors;
+  // The same key fails the same way in every case: report it once (a set, not a scan: a
+  // fuzzed file of 2 KB made 50 cases x 150 problems, 10 s under ASan).
+  auto report = [&](const ConfigError& e) {
+    for (const auto& d : e.diagnostics())
+      if (seen_errors.insert(d.str()).second) errors.push_back(d);
+  };
   for (std::size_t c = 0; c < combos.size(); ++c) {
     ConfigNode root = spec.root;
     auto& entries = root.entries();
@@ -488,24 +501,28 @@ std::vector<SweepCase> expandSweep(const PipelineSpec& spec) {
     char name[32];
     std::snprintf(name, sizeof name, "case_%03zu", c);
     sc.name = name;
-    try {
-      for (std::size_t k = 0; k < axes.size(); ++k) {
-        const ConfigNode& v = axes[k].values[combos[c][k]];
-        sc.values.emplace_back(axes[k].key, v.isScalar() ? v.text() : emitYaml(v));
+    // Every axis is applied, so that a bad axis does not hide the next one's problems.
+    bool ok = true;
+    for (std::size_t k = 0; k < axes.size(); ++k) {
+      const ConfigNode& v = axes[k].values[combos[c][k]];
+      sc.values.emplace_back(axes[k].key, v.isScalar() ? v.text() : emitYaml(v));
+      try {
         applyOverride(root, axes[k].key, v, axes[k].mark);
+      } catch (const ConfigError& e) {
+        report(e);
+        ok = false;
       }
+    }
+    try {
       sc.spec = parsePipeline(root, spec.file);
     } catch (const ConfigError& e) {
-      // The same key fails the same way in every case: report it once (a set, not a
-      // scan: a fuzzed file of 2 KB made 50 cases x 150 problems, 10 s under ASan).
-      for (const auto& d : e.diagnostics())
-        if (seen_errors.insert(d.str()).second) errors.push_back(d);
+      report(e);
       continue;
     }
+    if (!ok) continue;
     sc.spec.name = spec.name;
     cases.push_back(std::move(sc));
   }
-  if (!errors.empty()) throw ConfigError(errors);
   return cases;
 }
 

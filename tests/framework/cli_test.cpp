@@ -77,6 +77,29 @@ TEST_F(Cli, ValidateReportsEveryProblemWithFileLineColumn) {
   EXPECT_NE(err.str().find("bad.yaml:"), std::string::npos);
 }
 
+// A sweep with a bad value on one axis still has the other axes' problems reported,
+// those found only once a case is built (a value out of range, an unknown parameter)
+// included: it stopped at the first bad axis.
+TEST_F(Cli, ValidateReportsTheProblemsOfEverySweepAxis) {
+  const std::string file = tmp.write("axes.yaml", std::string(kGood) + R"(sweep:
+  parameters:
+    pipeline.seed: [1, x]
+    src.count: [2, -3]
+    src.colour: [red]
+)");
+  EXPECT_EQ(cli({"validate", file}), kExitBadInput);
+  const std::string e = err.str();
+  EXPECT_NE(e.find(file + ":8:24: key 'pipeline.seed': expected a non-negative whole number"),
+            std::string::npos)
+      << e;
+  EXPECT_NE(e.find(file + ":9:20: node 'src', key 'count': value '-3' is out of range"),
+            std::string::npos)
+      << e;
+  EXPECT_NE(e.find(file + ":10:5: node 'src', key 'colour': unknown parameter"), std::string::npos)
+      << e;
+  EXPECT_EQ(std::count(e.begin(), e.end(), '\n'), 3) << e;
+}
+
 TEST_F(Cli, RunWritesTheRunFolderAndRefusesToOverwrite) {
   const std::string file = tmp.write("good.yaml", kGood);
   const std::string dir = (tmp.path() / "out").string();
