@@ -277,6 +277,10 @@ struct Executor {
       throw;
     } catch (const ConfigError&) {
       throw;  // an input only the run could see: file:line:key, exit 2
+    } catch (const ParamError& e) {
+      // The same, found by the module on one of its parameters (a time step the bodies
+      // make unstable, a list behind `file`): where that key was set, exit 2.
+      throw ConfigError(params.markOf(e.key()), path, e.key(), e.what());
     } catch (const std::exception& e) {
       throw NodeFailure("node '" + path + "' (" + n.module + ") failed: " + e.what());
     }

@@ -155,7 +155,6 @@ struct AorConfig {
   bool lift_auto = true;
   dem::SettleRule settle;
   double output_interval = 0.5e-3;
-  SourceMark dt_mark;  // for a dt above the stable estimate
   double bin = 0;  // auto: 0
   int sectors = 8;
   double fit_lo = 0.25, fit_hi = 0.8;  // of the pile radius
@@ -216,7 +215,6 @@ class AorModule final : public Module {
     s.threads = ctx.threads();
     // On --resume, the checkpoint this node left: the engine goes on from it exactly.
     dem::StepDriver driver(ctx, mats, "aor", c_.checkpoint_interval);
-    driver.setTimeStepMark(c_.dt_mark);
     const std::optional<dem::Checkpoint> ck = driver.resumeFrom();
     const std::unique_ptr<Engine> engine =
         driver.makeEngine(ck, std::move(bodies), nullptr, s, walls);
@@ -431,7 +429,6 @@ void registerAorModule(ModuleRegistry& registry) {
   m.params = t.specs();
   m.make = [t](const Params& p) -> std::unique_ptr<Module> {
     AorConfig c = t.read(p);
-    c.dt_mark = p.markOf("dt");
     return std::make_unique<AorModule>(std::move(c));
   };
   m.facts = [](const Params&, const PortFacts& in) {

@@ -81,8 +81,6 @@ struct DemConfig {
   bool speed_leave_out_rolling = true;  // speed_rolling: leave_out
   bool snapshots = true;
   double checkpoint_interval = 600.0;
-  SourceMark domain_mark;  // of domain_max, for a periodic box the bodies do not fit
-  SourceMark dt_mark;      // for a dt above the stable estimate
 };
 
 class DemModule final : public Module {
@@ -108,10 +106,9 @@ class DemModule final : public Module {
     s.threads = ctx.threads();
     // On --resume, the checkpoint this node left: the engine goes on from it exactly.
     dem::StepDriver driver(ctx, mats, "dem", c_.checkpoint_interval);
-    driver.setTimeStepMark(c_.dt_mark);
     const std::optional<dem::Checkpoint> ck = driver.resumeFrom();
     const std::unique_ptr<Engine> engine =
-        driver.makeEngine(ck, std::move(bodies), resume, s, walls, "domain_max", c_.domain_mark);
+        driver.makeEngine(ck, std::move(bodies), resume, s, walls, "domain_max");
     Engine& eng = *engine;
     ctx.info("dt " + formatQuantity(eng.dt(), UnitKind::kTime) + " (stable estimate " +
              formatQuantity(dem::ruleTimeStep(eng.bodies(), mats, s.dt_rule, s.dt_fraction),
@@ -325,12 +322,9 @@ void registerDemModule(ModuleRegistry& registry) {
   t.add(param::vector3("domain_min", UnitKind::kLength, "lower corner of the periodic box")
             .def("[0 um, 0 um, 0 um]"),
         engine(&EngineSettings::periodic_lo));
-  t.addWith(param::vector3("domain_max", UnitKind::kLength, "upper corner of the periodic box")
-                .def("[0 um, 0 um, 0 um]"),
-            [](DemConfig& c, const Params& p, const std::string& name) {
-              c.engine.periodic_hi = p.vector3(name);
-              c.domain_mark = p.markOf(name);
-            });
+  t.add(param::vector3("domain_max", UnitKind::kLength, "upper corner of the periodic box")
+            .def("[0 um, 0 um, 0 um]"),
+        engine(&EngineSettings::periodic_hi));
   t.check([](const DemConfig& c) {
     for (int k = 0; k < 3; ++k)
       if (c.engine.periodic[k] && !(c.engine.periodic_hi[k] > c.engine.periodic_lo[k]))
@@ -374,7 +368,6 @@ void registerDemModule(ModuleRegistry& registry) {
   m.params = t.specs();
   m.make = [t](const Params& p) -> std::unique_ptr<Module> {
     DemConfig c = t.read(p);
-    c.dt_mark = p.markOf("dt");
     return std::make_unique<DemModule>(std::move(c));
   };
   m.facts = [t](const Params& p, const PortFacts& in) {

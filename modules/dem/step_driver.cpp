@@ -120,8 +120,7 @@ std::unique_ptr<Engine> StepDriver::makeEngine(const std::optional<Checkpoint>& 
                                                BodyStore bodies, const EngineState* state,
                                                const EngineSettings& settings,
                                                const std::vector<WallSpec>& walls,
-                                               const std::string& periodic_key,
-                                               const SourceMark& mark) const {
+                                               const std::string& periodic_key) const {
   std::unique_ptr<Engine> engine;
   try {
     if (ck)
@@ -132,10 +131,10 @@ std::unique_ptr<Engine> StepDriver::makeEngine(const std::optional<Checkpoint>& 
   } catch (const PeriodicBoxError& e) {
     // Bodies whose size validate could not bound (a bed file, a particle list).
     if (periodic_key.empty()) throw std::runtime_error(e.what());
-    throw ConfigError(mark, ctx_.nodePath(), periodic_key, e.what());
+    throw ParamError(periodic_key, e.what());
   } catch (const TimeStepError& e) {
     // Known only once the bodies are: the smallest contact sphere sets the estimate.
-    throw ConfigError(dt_mark_, ctx_.nodePath(), "dt", e.what());
+    throw ParamError("dt", e.what());
   } catch (const std::invalid_argument& e) {
     throw std::runtime_error(e.what());
   }

@@ -35,7 +35,6 @@ struct LoadConfig {
   bool box = false;  // both corners given: lo and hi
   std::array<double, 3> lo{}, hi{};
   std::array<bool, 3> periodic{};
-  SourceMark file_mark;  // where `file` was set: a bad list is bad input on that key
 };
 
 class LoadParticlesModule final : public Module {
@@ -44,9 +43,7 @@ class LoadParticlesModule final : public Module {
 
   void run(RunContext& ctx, PortData& io) override {
     // What is wrong inside the list (its own file:line) is bad input on `file`: exit 2.
-    auto bad = [&](const std::string& what) {
-      return ConfigError(c_.file_mark, ctx.nodePath(), "file", what);
-    };
+    auto bad = [&](const std::string& what) { return ParamError("file", what); };
     ParticleFile f;
     try {
       f = readParticleFile(c_.file, c_.format, c_.scale);
@@ -200,7 +197,6 @@ void registerLoadParticlesModule(ModuleRegistry& registry) {
   m.params = t.specs();
   m.make = [t](const Params& p) -> std::unique_ptr<Module> {
     LoadConfig c = t.read(p);
-    c.file_mark = p.markOf("file");
     return std::make_unique<LoadParticlesModule>(std::move(c));
   };
   registry.add(std::move(m));

@@ -55,8 +55,6 @@ struct SpreadConfig {
   long long layer_index = 0;
   double substrate_z = 0.0;
   double x0 = 0, x1 = 0, width = 650e-6;
-  SourceMark width_mark;  // for a periodic width the bodies do not fit
-  SourceMark dt_mark;     // for a dt above the stable estimate
   double speed = 0.1;
   bool start_auto = true, end_auto = true;
   double start_x = 0, end_x = 0;
@@ -252,7 +250,6 @@ class SpreadModule final : public Module {
     std::unique_ptr<PileLock> pile_lock;
     // On --resume, the checkpoint this node left: the engine goes on from it exactly.
     dem::StepDriver driver(ctx, mats, "spread", c_.checkpoint_interval);
-    driver.setTimeStepMark(c_.dt_mark);
     const std::optional<dem::Checkpoint> ck = driver.resumeFrom();
     if (c_.pile_cache && c_.settle_before && !resume && !ck) {
       pile_key = pileKey(bodies, settleText(mats));
@@ -270,8 +267,8 @@ class SpreadModule final : public Module {
     }
     const std::unique_ptr<Engine> engine =
         reuse ? driver.makeEngine(ck, cached.bed.bodies, cached.bed.engine_state.get(), s, walls,
-                                  "width", c_.width_mark)
-              : driver.makeEngine(ck, std::move(bodies), resume, s, walls, "width", c_.width_mark);
+                                  "width")
+              : driver.makeEngine(ck, std::move(bodies), resume, s, walls, "width");
     Engine& eng = *engine;
     if (reuse && !eng.resumedExactly())
       throw std::runtime_error((ctx.cacheDir() / ("pile_" + pile_key + ".h5")).string() +
@@ -736,13 +733,10 @@ void registerSpreadModule(ModuleRegistry& registry) {
                 throw ParamError(name, "domain_x must be [x0, x1] with x0 < x1");
               c.x0 = dx[0], c.x1 = dx[1];
             });
-  t.addWith(param::real("width", UnitKind::kLength, "periodic width along y (spec 0.65 mm)")
-                .def("650 um")
-                .positive(),
-            [](C& c, const Params& p, const std::string& name) {
-              c.width = p.real(name);
-              c.width_mark = p.markOf(name);
-            });
+  t.add(param::real("width", UnitKind::kLength, "periodic width along y (spec 0.65 mm)")
+            .def("650 um")
+            .positive(),
+        &C::width);
   t.add(param::real("speed", UnitKind::kVelocity, "recoater speed v along +x")
             .def("0.1 m/s")
             .positive(),
@@ -836,7 +830,6 @@ void registerSpreadModule(ModuleRegistry& registry) {
   m.params = t.specs();
   m.make = [t](const Params& p) -> std::unique_ptr<Module> {
     C c = t.read(p);
-    c.dt_mark = p.markOf("dt");
     return std::make_unique<SpreadModule>(std::move(c));
   };
   m.facts = [t](const Params& p, const PortFacts& in) {

@@ -151,11 +151,24 @@ TEST_F(Cli, SetAndSeedOverridesAndTheirErrors) {
       << err.str();
 }
 
-TEST_F(Cli, FailedRunExitsOne) {
+TEST_F(Cli, AFailedRunExitsOneAndAParameterRefusedAtRunTimeTwo) {
   const std::string file = tmp.write("fail.yaml", "nodes:\n  boom: {module: t_fail}\n");
   EXPECT_EQ(cli({"run", file, "--out", (tmp.path() / "f").string(), "--log-level", "off"}),
             kExitRunFailed);
   EXPECT_TRUE(fs::exists(tmp.path() / "f" / "metrics.json"));
+  // What a module finds wrong with one of its parameters only at run time (ParamError: a
+  // time step the bodies make unstable, a list behind `file`) is bad input where the node
+  // set that key: file:line:column, exit 2, and what it wrote kept.
+  const std::string refused =
+      tmp.write("refused.yaml", "nodes:\n  boom:\n    module: t_fail\n    params: {limit: 2}\n");
+  EXPECT_EQ(cli({"run", refused, "--out", (tmp.path() / "r").string(), "--log-level", "off"}),
+            kExitBadInput);
+  EXPECT_NE(err.str().find(refused +
+                           ":4:21: node 'boom', key 'limit': limit is above what the bodies allow"),
+            std::string::npos)
+      << err.str();
+  EXPECT_TRUE(fs::exists(tmp.path() / "r" / "boom" / "partial.txt"));
+  EXPECT_TRUE(fs::exists(tmp.path() / "r" / "metrics.json"));
 }
 
 TEST_F(Cli, ModulesAndConfigDefault) {

@@ -145,12 +145,15 @@ void registerTestModules(ModuleRegistry& r) {
   {
     ModuleInfo m;
     m.name = "t_fail";
-    m.summary = "test: always fails";
+    m.summary = "test: always fails (on its `limit`, as bad input, where one is set)";
     m.inputs = {{"particles", {product::kParticles}, false, "ignored"}};
     m.outputs = {{"particles", {product::kParticles}, true, "never made"}};
-    m.make = [](const Params&) {
-      return lambda([](RunContext& ctx, PortData&) {
+    m.params = {param::real("limit", UnitKind::kDimensionless, "refused at run time").def("0")};
+    m.make = [](const Params& p) {
+      const double limit = p.real("limit");
+      return lambda([limit](RunContext& ctx, PortData&) {
         std::ofstream(ctx.nodeDir() / "partial.txt") << "written before the failure\n";
+        if (limit > 0) throw ParamError("limit", "limit is above what the bodies allow");
         throw std::runtime_error("deliberate failure");
       });
     };

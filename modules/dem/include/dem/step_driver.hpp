@@ -72,16 +72,14 @@ class StepDriver {
   /// The node's engine: from `ck` when resuming (it must fit the node's bodies, walls and
   /// time step exactly, else CheckpointError naming the file), else from `bodies` with
   /// `state` (an input bed's or a cached pile's engine state, or null). A periodic box
-  /// the bodies do not fit is bad input on `periodic_key` at `mark` (ConfigError), and so
-  /// is a dt above the stable estimate, on `dt` at the mark setTimeStepMark() gave; any
-  /// other refusal of the engine's is a runtime_error with its message.
+  /// the bodies do not fit is bad input on `periodic_key`, and so is a dt above the
+  /// stable estimate, on `dt`: ParamError, which the runner reports where the node set
+  /// that key (file:line:key, exit 2). Any other refusal of the engine's is a
+  /// runtime_error with its message.
   std::unique_ptr<Engine> makeEngine(const std::optional<Checkpoint>& ck, BodyStore bodies,
                                      const EngineState* state, const EngineSettings& settings,
                                      const std::vector<WallSpec>& walls,
-                                     const std::string& periodic_key = "",
-                                     const SourceMark& mark = {}) const;
-  /// Where the node's `dt` was set (Params::markOf("dt")), for makeEngine's diagnostic.
-  void setTimeStepMark(const SourceMark& mark) { dt_mark_ = mark; }
+                                     const std::string& periodic_key = "") const;
 
   /// Starts driving `eng`. `expected_steps`: for the progress line (setExpected revises
   /// it). `save` fills the module's loop state for a checkpoint (the driver adds its own);
@@ -131,7 +129,6 @@ class StepDriver {
   std::function<void()> on_stop_;
   const char* during_ = "";
   ContentionWatch watch_;
-  SourceMark dt_mark_;
   long long done_ = 0;
   std::uint64_t expected_ = 0;
   std::optional<long long> pending_;
