@@ -245,10 +245,9 @@ double threadCpuSeconds() {
 // of microseconds for dozens of threads); while a thread waits in the run queue behind
 // another process, a region waits for it a time slice (5-17 ms measured here). So a
 // region over 2 ms fails the check at once, whatever the team's size.
-bool Engine::Impl::coresAnswer() const {
+bool Engine::Impl::coresAnswer(int size) const {
   constexpr int kRegions = 16;
   constexpr double kSlow = 2e-3;  // s
-  const int size = s.threads;
   for (int k = 0; k < kRegions; ++k) {
     const double t0 = wallSeconds();
 #pragma omp parallel num_threads(size)
@@ -260,11 +259,28 @@ bool Engine::Impl::coresAnswer() const {
   return true;
 }
 
+// The largest team whose threads all get their cores: the full team if it does (one
+// check, the common case), else halving the way down (a team that gets its cores says
+// so of every smaller one). With 2 threads: the full team or one, as one check answers.
+int Engine::Impl::largestAnswering() const {
+  const int full = s.threads;
+  if (coresAnswer(full)) return full;
+  int lo = 1, hi = full - 1;  // lo: one thread needs no check
+  while (lo < hi) {
+    const int mid = (lo + hi + 1) / 2;
+    if (coresAnswer(mid))
+      lo = mid;
+    else
+      hi = mid - 1;
+  }
+  return lo;
+}
+
 void Engine::step(long long n) {
   Impl& m = *impl_;
   const bool adapt = m.team.requested() > 1;
   auto check = [&m] {
-    m.team.checked(m.coresAnswer());
+    m.team.checkedSize(m.largestAnswering());
     if (m.team.size() != m.threads) m.setTeam(m.team.size());
   };
   if (adapt) {
@@ -290,10 +306,11 @@ void Engine::step(long long n) {
     lap(t, m.phases.check);
     if (adapt) {
       const double now = wallSeconds();
-      if (m.team.windowDone(now) && m.team.closeWindow(now, threadCpuSeconds())) {
+      if (m.team.windowDone(now)) {
+        const bool changed = m.team.closeWindow(now, threadCpuSeconds());
         if (m.team.checkPending()) {
-          check();  // before a probe of the full team
-        } else {
+          check();  // before a probe of the full team, or a trial of a team over 2
+        } else if (changed) {
           m.setTeam(m.team.size());
         }
       }
@@ -313,10 +330,15 @@ int Engine::threadsInUse() const {
 std::string contentionNote(const Engine::TeamReport& team) {
   if (!team.contended) return "";
   char buf[200];
-  if (team.in_use < team.requested)
+  if (team.in_use == 1 && team.requested > 1)
     std::snprintf(buf, sizeof buf,
                   "another process is competing for the cores: running on %d of %d threads, "
                   "which measured faster",
+                  team.in_use, team.requested);
+  else if (team.in_use < team.requested)
+    std::snprintf(buf, sizeof buf,
+                  "another process is competing for the cores: running on %d of %d threads, "
+                  "as many as got a core each",
                   team.in_use, team.requested);
   else
     std::snprintf(buf, sizeof buf,

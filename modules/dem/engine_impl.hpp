@@ -54,7 +54,8 @@ struct Engine::Impl {
   int threads = 1;        // the team now: settings.threads, or fewer (see team)
   bool parallel = false;  // threads > 1 and enough bodies to pay for a parallel region
   ThreadTeam team{1};     // fewer threads while another process competes for the cores
-  bool coresAnswer() const;  // the team's quick check: do the full team's threads get cores?
+  bool coresAnswer(int size) const;  // the team's quick check: do `size` threads get cores?
+  int largestAnswering() const;      // the largest team that does (1 needs no check)
   std::array<double, 3> box_len{};
 
   // Per body work arrays.

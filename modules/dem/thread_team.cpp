@@ -7,6 +7,7 @@ namespace powderbed::dem {
 ThreadTeam::ThreadTeam(int threads, Options options)
     : opt_(options), requested_(std::max(1, threads)), size_(requested_) {
   next_hold_ = std::max(1, opt_.first_hold);
+  check_hold_ = std::max(1, opt_.full_check_hold);
   check_pending_ = requested_ > 1;  // the start
   trial_windows_ = std::clamp(opt_.trial_windows, 1, kMaxTrialWindows);
   const int scale = std::max(1, requested_ - 1);
@@ -41,12 +42,30 @@ bool ThreadTeam::trialDone(double rate) {
   return ++trial_n_ >= trial_windows_;
 }
 
-bool ThreadTeam::checked(bool cores_answer) {
+bool ThreadTeam::checkedSize(int largest) {
   if (!check_pending_) return false;
   check_pending_ = false;
-  if (cores_answer) return false;
-  ++refused_probes_;
+  largest = std::clamp(largest, 1, requested_);
   const int before = size_;
+  if (full_check_) {
+    full_check_ = false;
+    const bool trial = check_before_trial_;
+    check_before_trial_ = false;
+    if (largest == requested_) {
+      if (trial) startTrial(1, State::kTrialOne);
+      return size_ != before;
+    }
+    // A core was taken while the full team ran, and the stepping thread's share did not
+    // show it: the contention, probed as such.
+    ++refused_probes_;
+    clearRates();
+    reduced_ = largest;
+    hold_ = next_hold_;
+    set(reduced_, State::kOne);
+    return size_ != before;
+  }
+  if (largest == requested_) return false;
+  ++refused_probes_;
   if (state_ == State::kTrialFull) {
     // A core was taken while the team ran on one thread by choice: one thread now for
     // the contention, probed as such.
@@ -56,9 +75,11 @@ bool ThreadTeam::checked(bool cores_answer) {
     // As a probe that measured the full team slower.
     next_hold_ = std::min(2 * next_hold_, std::max(1, opt_.max_hold));
   }
-  // At the start: one thread, probed after the first hold (its rate is measured meanwhile).
+  // At the start: as many threads as get their cores, probed after the first hold (their
+  // rate is measured meanwhile).
+  reduced_ = largest;
   hold_ = next_hold_;
-  set(1, State::kOne);
+  set(reduced_, State::kOne);
   return size_ != before;
 }
 
@@ -111,7 +132,18 @@ void ThreadTeam::judge(double rate, double share) {
         return;
       }
       pushRate(rate);
-      if (--trial_hold_ <= 0 && rates_n_ == trial_windows_) startTrial(1, State::kTrialOne);
+      {
+        const bool trial_due = --trial_hold_ <= 0 && rates_n_ == trial_windows_;
+        if (requested_ <= 2) {
+          if (trial_due) startTrial(1, State::kTrialOne);
+        } else if (!check_pending_ && (trial_due || --check_hold_ <= 0)) {
+          // Over 2 threads: a quick check now and then, and before each trial (which
+          // starts on its answer).
+          check_pending_ = full_check_ = true;
+          check_before_trial_ = trial_due;
+          check_hold_ = std::max(1, opt_.full_check_hold);
+        }
+      }
       return;
     case State::kTrialOne:
       // One thread with nothing competing: kept if its mean rate beats the full team's
@@ -135,6 +167,7 @@ void ThreadTeam::judge(double rate, double share) {
         ++contended_windows_;
         idle_one_ = false;
         rate_one_ = trial_base_;
+        reduced_ = 1;
         hold_ = next_hold_;
         set(1, State::kOne);
         return;
@@ -154,6 +187,7 @@ void ThreadTeam::judge(double rate, double share) {
       ++contended_windows_;
       rate_one_ = rate;
       if (rate_one_ > opt_.margin * rate_full_) {
+        reduced_ = 1;
         hold_ = next_hold_;
         set(1, State::kOne);
       } else {
@@ -197,7 +231,7 @@ void ThreadTeam::judge(double rate, double share) {
         ++contended_windows_;
         next_hold_ = std::min(2 * next_hold_, max_hold);
         hold_ = next_hold_;
-        set(1, State::kOne);
+        set(reduced_, State::kOne);
       }
       return;
   }

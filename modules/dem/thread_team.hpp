@@ -29,6 +29,15 @@
 // `max_trial_hold`; in the near state (two threads 1.8x one) a trial costs 0.09 s, under
 // 2 % of a run at the first trial and 0.2 % later.
 //
+// A larger team meets a busy core without its stepping thread seeing it: on 16 cores with
+// one taken by another job, one thread of 16 waits for a core at every barrier while the
+// others, thread 0 among them, spin (a spin counts as CPU time, so the share stays near
+// 1). So the quick check answers with the largest team whose threads all get their cores
+// (checkedSize(); the engine halves its way down from the full team), and the team runs
+// on that many threads, not on one, for the contention; for a team of over 2 threads the
+// check also comes before every trial, which finds a core taken while the team was full.
+// With 2 threads all of this is what it was: the largest team is 2 or 1.
+//
 // The engine gives the same bits on any thread count, so the team size changes only the
 // speed, never the result; the decisions may depend on timing.
 #pragma once
@@ -54,6 +63,9 @@ class ThreadTeam {
     int trial_windows = 4;
     int first_trial_hold = 100;  // 5 s of the full team before the first trial
     int max_trial_hold = 1000;   // 50 s
+    // Over 2 threads, windows of the full team between quick checks (5 s): a core taken
+    // meanwhile is found within them. A check that passes costs microseconds.
+    int full_check_hold = 100;
   };
 
   /// `threads`: the team the engine was asked for. Below 2 the team never changes.
@@ -85,9 +97,13 @@ class ThreadTeam {
   /// 30x one thread's on the Figure 7 benchmark, so a probe that fails costs a step of
   /// 0.1 s; a failed check costs one region (5-17 ms there).
   bool checkPending() const { return check_pending_; }
-  /// The check's answer. false: no probe (the team stays on one thread and doubles its
-  /// hold; at the start, it begins on one thread). Returns true when size() changed.
-  bool checked(bool cores_answer);
+  /// The check's answer: the largest team size (1 to requested()) whose threads all got
+  /// their cores. Below requested(): no probe, no trial; the team runs on that many
+  /// threads for the contention and doubles its hold (at the start, it begins on them).
+  /// Returns true when size() changed.
+  bool checkedSize(int largest);
+  /// The same for a yes (every thread) or no (one thread).
+  bool checked(bool cores_answer) { return checkedSize(cores_answer ? requested_ : 1); }
   /// Probes (and the start) that the quick check turned down.
   long long refusedProbes() const { return refused_probes_; }
 
@@ -132,6 +148,10 @@ class ThreadTeam {
   bool started_ = false;
   double rate_full_ = 0.0, rate_one_ = 0.0, last_share_ = 1.0;
   int hold_ = 0, next_hold_ = 0, cooldown_ = 0;
+  int reduced_ = 1;                  // the team's size while it is short of cores
+  bool full_check_ = false;          // the pending check is one of the full team's...
+  bool check_before_trial_ = false;  // ...and a trial waits on it
+  int check_hold_ = 0;               // windows of the full team to its next check
   long long windows_ = 0, contended_windows_ = 0;
   bool check_pending_ = false;
   long long refused_probes_ = 0;

@@ -335,6 +335,98 @@ TEST(ThreadTeam, OneThreadNeverChanges) {
   EXPECT_FALSE(team.contended());
 }
 
+namespace {
+
+// A node of `cores` cores, `busy` of them taken by other jobs. A step on s threads takes
+// one_step_s / s while the s threads get a core each, and `stall` times that once one of
+// them waits for a core at the barriers. The stepping thread's share stays 1 throughout:
+// it spins at the barriers while the waiting thread's core is taken, so the share cannot
+// see one busy core of many. The quick check answers as the engine's does: the largest
+// team that gets its cores.
+struct Node {
+  int cores = 16, busy = 0;
+  double one_step_s = 16e-3, stall = 4.0;  // 16 threads: 1 ms a step
+  double wall = 0.0, cpu = 0.0;
+  long long steps = 0, checks = 0;
+  double stepSeconds(int s) const {
+    return s + busy <= cores ? one_step_s / s : stall * one_step_s / s;
+  }
+  void step(ThreadTeam& team) {
+    if (steps == 0) team.restart(wall, cpu);
+    const double dt = stepSeconds(team.size());
+    wall += dt, cpu += dt;
+    ++steps;
+    team.afterStep(wall, cpu);
+    if (team.checkPending()) {
+      ++checks;
+      team.checkedSize(cores - busy);
+    }
+  }
+  // Steps for `seconds` of wall time; returns the steps.
+  long long runFor(ThreadTeam& team, double seconds) {
+    const double until = wall + seconds;
+    const long long before = steps;
+    while (wall < until)
+      step(team);
+    return steps - before;
+  }
+};
+
+}  // namespace
+
+// One core of 16 taken by another job from the start: the team runs on 15 threads, not
+// on one (it did: the start's check said no, and each probe's after it), within 1 % of a
+// fixed team of 15; and on 16 again once the core is free, within the longest hold.
+TEST(ThreadTeam, ABusyCoreOfSixteenCostsOneThreadNotFifteen) {
+  ThreadTeam team(16);
+  Node n;
+  n.busy = 1;
+  const long long steps = n.runFor(team, 600.0);
+  EXPECT_EQ(team.size(), 15);
+  EXPECT_TRUE(team.contended());
+  EXPECT_LT(n.wall, 1.01 * static_cast<double>(steps) * n.stepSeconds(15));
+  n.busy = 0;
+  const double t0 = n.wall;
+  while (team.size() != 16 && n.wall < t0 + 30.0)
+    n.step(team);
+  EXPECT_EQ(team.size(), 16);
+  EXPECT_LT(n.wall - t0, 12.8 + 0.5);
+  n.runFor(team, 60.0);
+  EXPECT_EQ(team.size(), 16);
+  EXPECT_FALSE(team.contended());
+}
+
+// Two jobs arrive while the full team runs, then leave: the next quick check (every 100
+// windows of the full team: 5 s) finds the team that gets its cores, and the probes find
+// the full team again once they are gone. On a free node the checks cost nothing, and
+// the trials of one thread lose, so the team stays at 16.
+TEST(ThreadTeam, CoresTakenWhileTheFullTeamRunsAreFoundAtTheNextCheck) {
+  ThreadTeam team(16);
+  Node n;
+  n.runFor(team, 200.0);
+  EXPECT_EQ(team.size(), 16);
+  EXPECT_FALSE(team.contended());
+  EXPECT_GT(n.checks, 30);
+  EXPECT_GE(team.trials(), 1);
+  n.busy = 2;
+  const double t0 = n.wall;
+  while (team.size() == 16 && n.wall < t0 + 20.0)
+    n.step(team);
+  EXPECT_EQ(team.size(), 14);
+  EXPECT_LT(n.wall - t0, 5.0 * n.stall + 0.5);  // 100 windows, each up to stall times longer
+  // Against a fixed team of 14 over the next 10 minutes (the probes of 16 cost under 1 %).
+  const double w0 = n.wall;
+  const long long steps = n.runFor(team, 600.0);
+  EXPECT_EQ(team.size(), 14);
+  EXPECT_LT(n.wall - w0, 1.01 * static_cast<double>(steps) * n.stepSeconds(14));
+  n.busy = 0;
+  const double t1 = n.wall;
+  while (team.size() != 16 && n.wall < t1 + 30.0)
+    n.step(team);
+  EXPECT_EQ(team.size(), 16);
+  EXPECT_LT(n.wall - t1, 12.8 + 0.5);
+}
+
 // Changing the team size between any two steps (not at neighbour rebuilds) leaves every
 // bit of the state as one thread computes it (spheres on a wall here; fibres in
 // dem_fibre_test.cpp).
@@ -402,6 +494,11 @@ TEST(DemEngine, ContentionNoteNamesTheCauseAndTheTeam) {
   r.core_share = 0.55;
   EXPECT_EQ(contentionNote(r),
             "another process is competing for the cores: the stepping thread had 55 % of a core");
+  r.requested = 16, r.in_use = 15;
+  EXPECT_EQ(contentionNote(r),
+            "another process is competing for the cores: running on 15 of 16 threads, as many "
+            "as got a core each");
+  r.requested = 2;
   // One thread by choice, with nothing competing: a note for the log, and no contention.
   r = Engine::TeamReport{};
   r.requested = 2;
