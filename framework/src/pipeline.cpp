@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <set>
@@ -222,7 +223,14 @@ struct Parser {
             continue;
           }
           std::string text = item.text();
-          if (unit && unit->isScalar()) text = "(" + text + ") * 1 " + unit->text();
+          if (unit && unit->isScalar()) {
+            // A plain number reads as "-1 s" (as a message quotes it back); an expression
+            // is bracketed first.
+            char* end = nullptr;
+            (void)std::strtod(text.c_str(), &end);
+            const bool number = !text.empty() && end && *end == '\0';
+            text = number ? text + " " + unit->text() : "(" + text + ") * 1 " + unit->text();
+          }
           a.values.push_back(ConfigNode::scalar(text, item.mark()));
         }
       } else {

@@ -189,6 +189,7 @@ nodes:
       "    src.count: [3, 4]\n");
   const auto zc = expandSweep(zip);
   ASSERT_EQ(zc.size(), 2u);
+  EXPECT_EQ(zc[1].values[0].second, "2 mm");  // as written, for summary.csv and messages
   errors.clear();
   EXPECT_DOUBLE_EQ(pipelineVariables(zc[1].spec, errors).at("h").value, 2e-3);
 
