@@ -362,6 +362,14 @@ struct Node {
       team.checkedSize(cores - busy);
     }
   }
+  // Steps until the team runs on `size` threads (or `differs`: on any other), for at most
+  // `limit_s` of wall time; returns the wall time that took.
+  double stepUntil(ThreadTeam& team, int size, double limit_s, bool differs = false) {
+    const double t0 = wall;
+    while ((team.size() == size) == differs && wall < t0 + limit_s)
+      step(team);
+    return wall - t0;
+  }
   // Steps for `seconds` of wall time; returns the steps.
   long long runFor(ThreadTeam& team, double seconds) {
     const double until = wall + seconds;
@@ -386,11 +394,8 @@ TEST(ThreadTeam, ABusyCoreOfSixteenCostsOneThreadNotFifteen) {
   EXPECT_TRUE(team.contended());
   EXPECT_LT(n.wall, 1.01 * static_cast<double>(steps) * n.stepSeconds(15));
   n.busy = 0;
-  const double t0 = n.wall;
-  while (team.size() != 16 && n.wall < t0 + 30.0)
-    n.step(team);
+  EXPECT_LT(n.stepUntil(team, 16, 30.0), 12.8 + 0.5);  // the longest hold
   EXPECT_EQ(team.size(), 16);
-  EXPECT_LT(n.wall - t0, 12.8 + 0.5);
   n.runFor(team, 60.0);
   EXPECT_EQ(team.size(), 16);
   EXPECT_FALSE(team.contended());
@@ -409,22 +414,17 @@ TEST(ThreadTeam, CoresTakenWhileTheFullTeamRunsAreFoundAtTheNextCheck) {
   EXPECT_GT(n.checks, 30);
   EXPECT_GE(team.trials(), 1);
   n.busy = 2;
-  const double t0 = n.wall;
-  while (team.size() == 16 && n.wall < t0 + 20.0)
-    n.step(team);
+  // Within 100 windows of 50 ms (each ends on the step that passes 50 ms).
+  EXPECT_LT(n.stepUntil(team, 16, 20.0, true), 5.0 + 0.5);
   EXPECT_EQ(team.size(), 14);
-  EXPECT_LT(n.wall - t0, 5.0 * n.stall + 0.5);  // 100 windows, each up to stall times longer
   // Against a fixed team of 14 over the next 10 minutes (the probes of 16 cost under 1 %).
   const double w0 = n.wall;
   const long long steps = n.runFor(team, 600.0);
   EXPECT_EQ(team.size(), 14);
   EXPECT_LT(n.wall - w0, 1.01 * static_cast<double>(steps) * n.stepSeconds(14));
   n.busy = 0;
-  const double t1 = n.wall;
-  while (team.size() != 16 && n.wall < t1 + 30.0)
-    n.step(team);
+  EXPECT_LT(n.stepUntil(team, 16, 30.0), 12.8 + 0.5);
   EXPECT_EQ(team.size(), 16);
-  EXPECT_LT(n.wall - t1, 12.8 + 0.5);
 }
 
 // Changing the team size between any two steps (not at neighbour rebuilds) leaves every
