@@ -17,6 +17,12 @@ export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 stop_and_resume() {
   kill -INT "$1"
   wait "$1" || true
+  # mpirun can return while a rank it aborted is still dying and holds the run folder's
+  # lock (a clean-clone CI run on 2026-12-18 with two long runs beside it: "run folder
+  # ... is in use by process N", rank 0 of the interrupted run). A user waits for it to
+  # end, and so does this test (up to 10 s).
+  n=0
+  while ! flock -n "$2/resume/lock" true && [ $n -lt 100 ]; do sleep 0.1; n=$((n + 1)); done
   [ "$(cat "$2/resume/status")" = interrupted ] ||
     { echo "the MPI run in $2 was not interrupted"; cat "$3"; exit 1; }
   "$mpirun" -n 2 --oversubscribe "$bin" run --resume "$2" -j1 --log-level warn
