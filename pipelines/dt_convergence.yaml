@@ -10,6 +10,9 @@
 # sphere's diameter plus the skin. 0.27 mm with the size table cut at 125 um fits both
 # (2 cells of 125 um + skin; 253 um + twice the skin for a sphere on a segment). Until
 # 2026-12-17 (3 cells, cut at 105 um) it was 0.34 mm.
+# Its clumps have the generator's default sizes: the study began before the Figure 7
+# case scaled the size table by 1.27 (size_scale, 2026-12-17), and it keeps the powder it
+# began with so that its cases compare (validation/paper/dt_convergence/README.md).
 # Compare packing density, roughness, coordination number and the roller force's peak
 # and mean against the seed-to-seed scatter (summary.csv). Started 2026-12-16 on this
 # machine in the background (one thread, one case at a time; resume with --resume):
