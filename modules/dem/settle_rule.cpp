@@ -26,6 +26,21 @@ std::string rollingNote(std::size_t rolling, double rolling_max) {
          formatQuantity(rolling_max, UnitKind::kVelocity) + ")";
 }
 
+std::string SettleRule::diagnose(const Engine& engine) const {
+  const bool speed = measure != Measure::kKineticEnergy;
+  const Engine::Speeds v = engine.particleSpeeds(
+      leave_out_rolling ? kRollingSlip * threshold : -1.0, speed ? threshold : -1.0);
+  if (v.particles == 0) return "";
+  auto um = [](double x) { return formatQuantity(x, UnitKind::kLength, 4); };
+  const std::string where = "x = " + um(v.fastest_at[0]) + ", y = " + um(v.fastest_at[1]) +
+                            ", z = " + um(v.fastest_at[2]);
+  if (!speed)
+    return "; the fastest particle, at " + formatQuantity(v.max, UnitKind::kVelocity, 3) + ", at " +
+           where;
+  return "; " + std::to_string(v.above) + " of " + std::to_string(v.particles) + " particles at " +
+         formatQuantity(threshold, UnitKind::kVelocity, 3) + " or faster, the fastest at " + where;
+}
+
 std::string SettleRule::describe(const Reading& r) const {
   const std::string rolling = rollingNote(r.rolling, r.rolling_max);
   switch (measure) {

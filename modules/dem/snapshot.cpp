@@ -42,27 +42,30 @@ std::size_t Engine::contactCount() const {
   return c;
 }
 
-Engine::Speeds Engine::particleSpeeds(double rolling_slip) const {
+Engine::Speeds Engine::particleSpeeds(double rolling_slip, double above_speed) const {
   const BodyStore& b = impl_->b;
   const std::vector<std::uint8_t> rolls =
       rolling_slip >= 0.0 ? impl_->rollingFreely(rolling_slip) : std::vector<std::uint8_t>();
   Speeds out;
   double sum = 0.0;
-  auto add = [&](double vx, double vy, double vz, bool rolling) {
+  auto add = [&](double vx, double vy, double vz, bool rolling, double x, double y, double z) {
     const double v = std::sqrt(vx * vx + vy * vy + vz * vz);
     if (rolling && v >= rolling_slip) {  // at rest on a wall is not rolling
       out.rolling_max = std::max(out.rolling_max, v);
       ++out.rolling;
       return;
     }
-    out.max = std::max(out.max, v);
+    if (v > out.max) out.max = v, out.fastest_at = {x, y, z};
+    if (above_speed >= 0.0 && v >= above_speed) ++out.above;
     sum += v;
     ++out.particles;
   };
   auto rollsNow = [&](std::size_t i) { return !rolls.empty() && rolls[i] != 0; };
-  // A fibre's mass and momentum, summed over its nodes in body order.
-  std::vector<double> fm(b.fibreCount(), 0.0), fp(3 * b.fibreCount(), 0.0);
-  std::vector<char> fstill(b.fibreCount(), 0), frolls(b.fibreCount(), 0);
+  // A fibre's mass and momentum, summed over its nodes in body order; where it is: its
+  // first node (a mean over nodes on either side of a periodic edge would be neither).
+  std::vector<double> fm(b.fibreCount(), 0.0), fp(3 * b.fibreCount(), 0.0),
+      fx(3 * b.fibreCount(), 0.0);
+  std::vector<char> fstill(b.fibreCount(), 0), frolls(b.fibreCount(), 0), fseen(b.fibreCount(), 0);
   for (std::size_t i = 0; i < b.size(); ++i) {
     const bool still = (b.flags[i] & (kBodyRemoved | kBodyFrozen)) != 0;
     if (b.kind[i] == BodyKind::kFibreNode && b.fibre[i] >= 0) {
@@ -73,13 +76,18 @@ Engine::Speeds Engine::particleSpeeds(double rolling_slip) const {
       fp[3 * f] += b.mass[i] * b.vx[i];
       fp[3 * f + 1] += b.mass[i] * b.vy[i];
       fp[3 * f + 2] += b.mass[i] * b.vz[i];
+      if (!fseen[f]) {
+        fseen[f] = 1;
+        fx[3 * f] = b.px[i], fx[3 * f + 1] = b.py[i], fx[3 * f + 2] = b.pz[i];
+      }
     } else if (!still) {
-      add(b.vx[i], b.vy[i], b.vz[i], rollsNow(i));
+      add(b.vx[i], b.vy[i], b.vz[i], rollsNow(i), b.px[i], b.py[i], b.pz[i]);
     }
   }
   for (std::size_t f = 0; f < b.fibreCount(); ++f)
     if (fm[f] > 0 && !fstill[f])
-      add(fp[3 * f] / fm[f], fp[3 * f + 1] / fm[f], fp[3 * f + 2] / fm[f], frolls[f] != 0);
+      add(fp[3 * f] / fm[f], fp[3 * f + 1] / fm[f], fp[3 * f + 2] / fm[f], frolls[f] != 0,
+          fx[3 * f], fx[3 * f + 1], fx[3 * f + 2]);
   out.mean = out.particles ? sum / static_cast<double>(out.particles) : 0.0;
   return out;
 }

@@ -225,7 +225,7 @@ bool StepDriver::settle(const SettleRule& rule, const char* what, long long per_
   }
   ctx_.warn(std::string(what) + " not settled after " +
             formatQuantity(rule.max_time, UnitKind::kTime) + " (" +
-            rule.describe(rule.read(*eng_)) + ")");
+            rule.describe(rule.read(*eng_)) + ")" + rule.diagnose(*eng_));
   return false;
 }
 

@@ -218,3 +218,33 @@ TEST(DemSettle, TheSpeedRuleLeavesRollersOutByDefaultAndSaysHowMany) {
   EXPECT_NEAR(r.value, 0.01, 1e-5);
   EXPECT_EQ(r.rolling, 0u);
 }
+
+// A settle that is not met says where the motion is: how many particles are at the
+// threshold or faster, and where the fastest is (a doublet clump sliding along the
+// plate at 0.01 m/s beside a sphere at rest; the rule counts clumps even as they roll).
+TEST(DemSettle, ASettleNotMetSaysHowManyMoveAndWhereTheFastestIs) {
+  Plate p;
+  constexpr double rm = 15e-6;
+  const ClumpMassProperties mp =
+      clumpMassProperties({{{-rm, 0, 0}, rm}, {{rm, 0, 0}, rm}}, 1020.0, 48);
+  BodyStore b;
+  b.addSphere({0, 0, kR}, kR, p.pa12, 1020.0);
+  b.addClump({400e-6, 50e-6, rm}, mp.orientation, mp.principal_members,
+             {mp.mass, mp.principal_inertia}, p.pa12);
+  const auto clump = b.id[1];
+  Engine eng(b, p.t, p.settings(), {p.floor()});
+  rest(eng);
+  eng.setVelocity(clump, {0.01, 0, 0}, {0, 0, 0});
+  SettleRule rule;
+  rule.threshold = 5e-3;
+  EXPECT_FALSE(rule.met(eng));
+  const std::string text = rule.diagnose(eng);
+  EXPECT_NE(text.find("; 1 of 2 particles at 0.005 m/s or faster, the fastest at x = 400 um, "
+                      "y = 50 um, z = "),
+            std::string::npos)
+      << text;
+  rule.measure = SettleRule::Measure::kKineticEnergy;
+  EXPECT_NE(rule.diagnose(eng).find("; the fastest particle, at 0.01 m/s, at x = 400 um"),
+            std::string::npos)
+      << rule.diagnose(eng);
+}

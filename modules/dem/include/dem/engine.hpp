@@ -216,13 +216,17 @@ class Engine {
   /// (m/s) or faster, and at every wall contact move with the wall's surface to within
   /// rolling_slip. With no rolling
   /// resistance such a particle rolls on at constant speed and would hold a settle to its limit.
+  /// `above` (m/s, with above_speed >= 0): how many of the particles counted move at
+  /// least that fast, for a settle that is not met (where they are: fastest_at).
   struct Speeds {
     double max = 0.0, mean = 0.0;  // m/s
     std::size_t particles = 0;
     std::size_t rolling = 0;   // left out as rolling freely
     double rolling_max = 0.0;  // the fastest of them, m/s
+    std::size_t above = 0;
+    std::array<double, 3> fastest_at{};  // m: the fastest counted (a fibre's first node)
   };
-  Speeds particleSpeeds(double rolling_slip = -1.0) const;
+  Speeds particleSpeeds(double rolling_slip = -1.0, double above_speed = -1.0) const;
   /// Touching pairs of contact primitives: spheres, clump members and fibre segments
   /// (clump members count separately, as Eq. 19 wants). Fibre bonds are not contacts.
   std::size_t contactCount() const;

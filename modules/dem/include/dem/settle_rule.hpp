@@ -37,6 +37,10 @@ struct SettleRule {
   /// "largest particle speed 2.1 mm/s (2 particles rolling freely on walls left out, the
   /// fastest at 8.6 mm/s)" for log lines.
   std::string describe(const Reading& r) const;
+  /// For a settle that was not met, where the motion is: "; 1953 of 12589 particles at
+  /// 0.005 m/s or faster, the fastest at x = 3002 um, y = 639.4 um, z = 16.88 um" (a speed
+  /// measure), or "; the fastest particle, at 0.0656 m/s, at x = ..." (the kinetic energy).
+  std::string diagnose(const Engine& engine) const;
 };
 
 /// " (2 particles rolling freely on walls left out, the fastest at 8.6 mm/s)", or "" for
