@@ -128,7 +128,7 @@ int viewCommand(const std::vector<std::string>& args, std::ostream& out, std::os
   if (png.empty()) png = fs::path(bed_file).replace_extension("").string() + "_" + view + ".png";
   const auto r = render::renderBedView(bed, o, png);
   out << "wrote " << png << " (" << r.spheres << " spheres, " << r.fibre_segments
-      << " fibre segments)\n";
+      << " fibre segments" << render::removedNote(r) << ")\n";
   (void)err;
   return 0;
 }

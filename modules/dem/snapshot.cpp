@@ -94,12 +94,9 @@ Engine::Speeds Engine::particleSpeeds(double rolling_slip, double above_speed) c
 
 double Engine::coordinationNumber() const {
   const BodyStore& b = impl_->b;
-  // Particles: every body, except that the nodes of a fibre are one particle.
-  std::size_t n = 0;
-  for (std::size_t i = 0; i < b.size(); ++i)
-    n += !(b.flags[i] & kBodyRemoved) && (b.kind[i] != BodyKind::kFibreNode || b.fibre[i] < 0);
-  for (std::size_t f = 0; f < b.fibreCount(); ++f)
-    n += b.fibre_bond_count[f] > 0 && !(b.flags[b.bond_a[b.fibre_first_bond[f]]] & kBodyRemoved);
+  // Particles: every body still in, a fibre's nodes one particle (a fibre leaves whole).
+  const std::size_t n =
+      b.particleCount([&](std::size_t i) { return !(b.flags[i] & kBodyRemoved); });
   return n ? 2.0 * static_cast<double>(contactCount()) / static_cast<double>(n) : 0.0;
 }
 

@@ -229,6 +229,12 @@ void addWalls(vtkRenderer* ren, const BedProduct& bed, const Scene& s, bool see_
 
 }  // namespace
 
+std::string removedNote(const ViewResult& r) {
+  if (r.removed == 0) return "";
+  return "; " + std::to_string(r.removed) + (r.removed == 1 ? " particle" : " particles") +
+         " out of the domain, not drawn";
+}
+
 namespace {
 ViewResult drawBedView(const BedProduct& bed, const ViewOptions& o, const std::string& png,
                        const vdb::BedGrids* grids, bool interactive) {
@@ -269,6 +275,7 @@ ViewResult drawBedView(const BedProduct& bed, const ViewOptions& o, const std::s
   Scene s;
   ViewResult res;
   res.file = png;
+  res.removed = b.particleCount([&](std::size_t i) { return (b.flags[i] & kBodyRemoved) != 0; });
   std::vector<std::array<double, 6>> arrows;  // position, velocity
   for (const auto& p : parts) {
     const bool fibre = p.fibre >= 0;

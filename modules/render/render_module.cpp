@@ -93,7 +93,7 @@ class RenderModule final : public Module {
       }
       images->files.push_back(png);
       ctx.info("rendered " + png + " (" + std::to_string(r.spheres) + " spheres, " +
-               std::to_string(r.fibre_segments) + " fibre segments)");
+               std::to_string(r.fibre_segments) + " fibre segments" + removedNote(r) + ")");
     }
     if (c_.web_view) {
       const std::size_t n = render::writeWebViewPoints(*bed, (dir / "bed_3d.f32").string());

@@ -23,27 +23,10 @@ namespace {
 using dem::Engine;
 using dem::WallSpec;
 
-// The particles among `b`'s bodies that `pick` takes, a fibre once (by any of its nodes).
-template <class Pick>
-std::size_t countParticles(const BodyStore& b, Pick pick) {
-  std::vector<char> fibre_seen(b.fibreCount(), 0);
-  std::size_t n = 0;
-  for (std::size_t i = 0; i < b.size(); ++i) {
-    if (!pick(i)) continue;
-    if (b.kind[i] == BodyKind::kFibreNode && b.fibre[i] >= 0) {
-      char& seen = fibre_seen[static_cast<std::size_t>(b.fibre[i])];
-      if (seen) continue;
-      seen = 1;
-    }
-    ++n;
-  }
-  return n;
-}
-
 // Particles taken out over the rear edge x0 (removed bodies stay where they left).
 std::size_t lostBehind(const BodyStore& b, double x0) {
-  return countParticles(b,
-                        [&](std::size_t i) { return (b.flags[i] & kBodyRemoved) && b.px[i] < x0; });
+  return b.particleCount(
+      [&](std::size_t i) { return (b.flags[i] & kBodyRemoved) && b.px[i] < x0; });
 }
 
 struct SpreadConfig {
@@ -535,7 +518,7 @@ class SpreadModule final : public Module {
         // (as taken out at the last output; the rest is in bodies_lost_behind at the end).
         pile_lost = static_cast<double>(lostBehind(eng.bodies(), c_.x0));
         const double particles =
-            static_cast<double>(countParticles(eng.bodies(), [](std::size_t) { return true; }));
+            static_cast<double>(eng.bodies().particleCount([](std::size_t) { return true; }));
         if (pile_lost > 0 && c_.back_wall == SpreadConfig::BackWall::kNone) {
           char share[32];
           std::snprintf(share, sizeof share, "%.3g %%", 100.0 * pile_lost / particles);

@@ -154,6 +154,30 @@ TEST(Render, KnownSceneHasItsParticlesWhereAndInTheColourTheyMustBe) {
   EXPECT_GT(r.scale_bar_um, 0.0);
 }
 
+// Bodies taken out of the domain (over the substrate's edge) are in the bed but not
+// drawn, and the result says how many particles that is (a fibre once), so that they
+// are not simply missing from the picture.
+TEST(Render, ParticlesOutOfTheDomainAreNotDrawnAndAreCounted) {
+  BedProduct bed;
+  auto& b = bed.bodies;
+  b.addSphere({-50e-6, 0, 20e-6}, 20e-6, 0, 1000);
+  b.addSphere({50e-6, 0, 20e-6}, 20e-6, 0, 1000);
+  b.addFibre({{0, 40e-6, 5e-6}, {40e-6, 40e-6, 5e-6}, {80e-6, 40e-6, 5e-6}}, 4e-6, 0,
+             {1e-12, 1e-12, 1e-12}, {1e-24, 1e-24, 1e-24});
+  const testing::TempDir tmp("render_removed");
+  const std::string png = (tmp.path() / "top.png").string();
+  ViewResult r = renderBedView(bed, topView(320, 200), png);
+  EXPECT_EQ(r.removed, 0u);
+  EXPECT_EQ(removedNote(r), "");
+  for (std::size_t i = 1; i < b.size(); ++i)  // the second sphere and the fibre's nodes
+    b.flags[i] |= kBodyRemoved;
+  r = renderBedView(bed, topView(320, 200), png);
+  EXPECT_EQ(r.spheres, 1u);
+  EXPECT_EQ(r.fibre_segments, 0u);
+  EXPECT_EQ(r.removed, 2u);
+  EXPECT_EQ(removedNote(r), "; 2 particles out of the domain, not drawn");
+}
+
 TEST(Render, EveryViewOfAMixedBedRenders) {
   BedProduct bed;
   auto& b = bed.bodies;

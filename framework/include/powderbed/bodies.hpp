@@ -77,6 +77,23 @@ class BodyStore {
   std::size_t memberCount() const { return member_r.size(); }
   std::size_t fibreCount() const { return fibre_id.size(); }
   std::size_t bondCount() const { return bond_a.size(); }
+  /// Particles among the bodies i with pick(i): a clump or sphere is one, a fibre is one
+  /// (counted once, when any of its nodes is picked).
+  template <class Pick>
+  std::size_t particleCount(Pick pick) const {
+    std::vector<char> fibre_seen(fibreCount(), 0);
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < size(); ++i) {
+      if (!pick(i)) continue;
+      if (kind[i] == BodyKind::kFibreNode && fibre[i] >= 0) {
+        char& seen = fibre_seen[static_cast<std::size_t>(fibre[i])];
+        if (seen) continue;
+        seen = 1;
+      }
+      ++n;
+    }
+    return n;
+  }
 
   /// Adds a solid sphere; returns its index. Mass and inertia follow from the density.
   std::size_t addSphere(std::array<double, 3> position, double radius, std::int32_t material,

@@ -34,11 +34,16 @@ struct ViewOptions {
 struct ViewResult {
   std::string file;
   std::size_t spheres = 0, fibre_segments = 0, arrows = 0, force_lines = 0;
+  std::size_t removed = 0;  // particles that left the domain: in the bed, not drawn
   std::array<double, 2> color_range{};
   double scale_bar_um = 0.0;          // the scale bar's length (in the scene for perspective views)
   double px_per_um = 0.0;             // parallel views: image pixels per micrometre
   std::array<double, 3> centre_um{};  // parallel views: the world point at the image centre
 };
+
+/// "; 645 particles out of the domain, not drawn" where the bed holds any, else "": so
+/// that powder taken out (over the substrate's edge, say) is not simply missing.
+std::string removedNote(const ViewResult& r);
 
 /// The view has nothing to draw (a fibres view of a bed without fibres, a slab with no
 /// body in it): the render module skips such a view instead of failing the run.
