@@ -42,6 +42,14 @@ void rest(Engine& eng) {
   eng.step(static_cast<long long>(2e-3 / eng.dt()));
 }
 
+// A doublet of two 15 um spheres along x, lying on the plate at `at` (its centre).
+constexpr double kDoubletR = 15e-6;
+void addDoublet(BodyStore& b, const Plate& p, std::array<double, 3> at) {
+  const ClumpMassProperties mp = clumpMassProperties(
+      {{{-kDoubletR, 0, 0}, kDoubletR}, {{kDoubletR, 0, 0}, kDoubletR}}, 1020.0, 48);
+  b.addClump(at, mp.orientation, mp.principal_members, {mp.mass, mp.principal_inertia}, p.pa12);
+}
+
 double speed(const Engine& eng, std::size_t i) {
   const BodyStore& b = eng.bodies();
   return std::sqrt(b.vx[i] * b.vx[i] + b.vy[i] * b.vy[i] + b.vz[i] * b.vz[i]);
@@ -178,16 +186,12 @@ TEST(DemSettle, AClumpOfSeveralSpheresIsCountedEvenWhileItRollsCleanly) {
   // A doublet lying on the plate, rolling about its long axis (x) without slipping at
   // either member: clean rolling at this instant, but a clump of several spheres
   // generally rocks as it rolls, so it stays counted.
-  constexpr double rm = 15e-6;
-  const ClumpMassProperties mp =
-      clumpMassProperties({{{-rm, 0, 0}, rm}, {{rm, 0, 0}, rm}}, 1020.0, 48);
   BodyStore b;
-  b.addClump({0, 0, rm}, mp.orientation, mp.principal_members, {mp.mass, mp.principal_inertia},
-             p.pa12);
+  addDoublet(b, p, {0, 0, kDoubletR});
   Engine eng(b, p.t, p.settings(), {p.floor()});
   rest(eng);
   const double v = 0.01;
-  eng.setVelocity(eng.bodies().id[0], {0, v, 0}, {-v / rm, 0, 0});
+  eng.setVelocity(eng.bodies().id[0], {0, v, 0}, {-v / kDoubletR, 0, 0});
   eng.step(1);
   const Engine::Speeds s = eng.particleSpeeds(kSlip);
   EXPECT_EQ(s.rolling, 0u);
@@ -224,13 +228,9 @@ TEST(DemSettle, TheSpeedRuleLeavesRollersOutByDefaultAndSaysHowMany) {
 // plate at 0.01 m/s beside a sphere at rest; the rule counts clumps even as they roll).
 TEST(DemSettle, ASettleNotMetSaysHowManyMoveAndWhereTheFastestIs) {
   Plate p;
-  constexpr double rm = 15e-6;
-  const ClumpMassProperties mp =
-      clumpMassProperties({{{-rm, 0, 0}, rm}, {{rm, 0, 0}, rm}}, 1020.0, 48);
   BodyStore b;
   b.addSphere({0, 0, kR}, kR, p.pa12, 1020.0);
-  b.addClump({400e-6, 50e-6, rm}, mp.orientation, mp.principal_members,
-             {mp.mass, mp.principal_inertia}, p.pa12);
+  addDoublet(b, p, {400e-6, 50e-6, kDoubletR});
   const auto clump = b.id[1];
   Engine eng(b, p.t, p.settings(), {p.floor()});
   rest(eng);
