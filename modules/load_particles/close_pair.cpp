@@ -16,13 +16,15 @@ using Cell = std::array<std::int64_t, 3>;
 
 }  // namespace
 
-std::optional<ClosePair> findClosePair(const std::vector<std::array<double, 3>>& p,
-                                       const std::vector<double>& r,
-                                       const std::array<bool, 3>& periodic,
+std::optional<ClosePair> findClosePair(const BodyStore& b, const std::array<bool, 3>& periodic,
                                        const std::array<double, 3>& lo,
                                        const std::array<double, 3>& hi) {
-  const std::size_t n = p.size();
+  const std::size_t n = b.size();
   if (n < 2) return std::nullopt;
+  const std::vector<double>& r = b.radius;
+  std::vector<std::array<double, 3>> p(n);
+  for (std::size_t i = 0; i < n; ++i)
+    p[i] = {b.px[i], b.py[i], b.pz[i]};
   const double h = *std::max_element(r.begin(), r.end());
   // Per axis: the origin, the cell width (>= h) and, on a periodic axis, the cell count.
   std::array<double, 3> origin{}, width{};

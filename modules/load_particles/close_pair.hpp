@@ -7,21 +7,20 @@
 #include <array>
 #include <cstddef>
 #include <optional>
-#include <vector>
+
+#include "powderbed/bodies.hpp"
 
 namespace powderbed {
 
 struct ClosePair {
-  std::size_t first = 0, second = 0;  // indices into the list, first < second
+  std::size_t first = 0, second = 0;  // body indices, first < second
   double distance = 0.0;              // m, between the centres (nearest image)
 };
 
-/// `p` centres and `r` radii (m); `periodic` axes wrap over [lo, hi). Finds, among all
-/// pairs closer than the smaller radius, the one whose later index is smallest (then the
-/// smallest earlier index): the list's first offending row, whatever the grid's order.
-std::optional<ClosePair> findClosePair(const std::vector<std::array<double, 3>>& p,
-                                       const std::vector<double>& r,
-                                       const std::array<bool, 3>& periodic,
+/// Among the spheres of `b` (centres px, py, pz and radii, m; `periodic` axes wrap over
+/// [lo, hi)), the pair closer than the smaller radius whose later index is smallest (then
+/// the smallest earlier index): the list's first offending row, whatever the grid's order.
+std::optional<ClosePair> findClosePair(const BodyStore& b, const std::array<bool, 3>& periodic,
                                        const std::array<double, 3>& lo,
                                        const std::array<double, 3>& hi);
 

@@ -53,9 +53,7 @@ class LoadParticlesModule final : public Module {
     const MaterialTable& mats = ctx.materials();
     auto out = std::make_shared<ParticlesProduct>();
     std::size_t outside = 0;
-    std::vector<std::array<double, 3>> kept_p;
-    std::vector<double> kept_r;
-    std::vector<int> kept_line;
+    std::vector<int> line;  // of each body
     for (const auto& row : f.rows) {
       std::array<double, 3> p = row.p;
       for (int k = 0; k < 3; ++k) {
@@ -87,19 +85,20 @@ class LoadParticlesModule final : public Module {
                   "' is not in the run's material table");
       const std::size_t i = out->bodies.addSphere(p, row.r, m, mats[m].density);
       out->bodies.vx[i] = row.v[0], out->bodies.vy[i] = row.v[1], out->bodies.vz[i] = row.v[2];
-      kept_p.push_back(p), kept_r.push_back(row.r), kept_line.push_back(row.line);
+      line.push_back(row.line);
     }
     // Centres closer than the smaller radius (after the shift and the wrap, nearest
     // periodic image): the engine would start from an overlap larger than a radius, or
     // from no contact normal at all.
-    if (const auto pair = findClosePair(kept_p, kept_r, c_.periodic, c_.lo, c_.hi)) {
+    if (const auto pair = findClosePair(out->bodies, c_.periodic, c_.lo, c_.hi)) {
       const std::size_t a = pair->first, b = pair->second;
-      const double overlap = kept_r[a] + kept_r[b] - pair->distance;
-      throw bad(c_.file + ":" + std::to_string(kept_line[b]) + ": this particle's centre is " +
+      const std::vector<double>& r = out->bodies.radius;
+      const double overlap = r[a] + r[b] - pair->distance;
+      throw bad(c_.file + ":" + std::to_string(line[b]) + ": this particle's centre is " +
                 formatQuantity(pair->distance, UnitKind::kLength, 3) + " from that of line " +
-                std::to_string(kept_line[a]) + "'s, less than the smaller radius (" +
-                formatQuantity(std::min(kept_r[a], kept_r[b]), UnitKind::kLength, 3) +
-                "): they overlap by " + formatQuantity(overlap, UnitKind::kLength, 3) +
+                std::to_string(line[a]) + "'s, less than the smaller radius (" +
+                formatQuantity(std::min(r[a], r[b]), UnitKind::kLength, 3) + "): they overlap by " +
+                formatQuantity(overlap, UnitKind::kLength, 3) +
                 ", more than a radius, which no contact starts from (a duplicated row? "
                 "diameters read as radii?)");
     }
