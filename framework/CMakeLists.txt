@@ -25,6 +25,7 @@ add_library(powderbed_framework
   src/progress.cpp
   src/quantile.cpp
   src/resume_records.cpp
+  src/run_status.cpp
   src/runner.cpp
   src/units.cpp
 )

@@ -18,6 +18,7 @@
 #include "powderbed/interrupt.hpp"
 #include "powderbed/mpi_sweep.hpp"
 #include "powderbed/runner.hpp"
+#include "run_status.hpp"
 #include "sweep_expand.hpp"
 
 #ifndef POWDERBED_VERSION
@@ -47,6 +48,7 @@ const char* kUsage =
     "  modules [NAME]  list modules with their ports and documented parameters\n"
     "  config --default MODULE\n"
     "                  print a complete, commented node section for MODULE\n"
+    "  status RUN_DIR  where a run or a sweep stands: each case done, running, interrupted\n"
     "\n"
     "  --version       print the version\n"
     "  --help          this text; 'powderbed <command> --help' for a command\n"
@@ -305,6 +307,8 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
   ProgressReporter progress(
       tty ? ProgressReporter::Mode::kTerminal : ProgressReporter::Mode::kPlain, &logger);
   logger.setStderrHook([](void* p) { static_cast<ProgressReporter*>(p)->clearLine(); }, &progress);
+  // The latest progress line, for `powderbed status` (a sweep's cases keep their own).
+  if (world.rank == 0) progress.setFile((dir / "resume" / "progress").string());
   installInterruptHandlers();
   // The status says interrupted from the signal on, whatever cuts the flush after it short.
   struct StatusOnSignal {
@@ -559,6 +563,7 @@ int runCli(int argc, const char* const* argv, const ModuleRegistry& registry, st
     if (cmd == "validate") return cmdValidate(args, registry, out, err);
     if (cmd == "modules") return cmdModules(args, registry, out, err);
     if (cmd == "config") return cmdConfig(args, registry, out, err);
+    if (cmd == "status") return cmdStatus(args, out, err);
     const auto c = registry.commands().find(cmd);
     if (c != registry.commands().end()) return c->second.run(args, out, err);
     err << "powderbed: unknown command '" << cmd << "'\n" << usage(registry);

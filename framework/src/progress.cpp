@@ -2,9 +2,11 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 
 #include "powderbed/log.hpp"
+#include "powderbed/output_file.hpp"
 
 namespace powderbed {
 
@@ -145,12 +147,33 @@ void ProgressReporter::clearLine() {
   }
 }
 
+void ProgressReporter::setFile(const std::string& path) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  file_ = path;
+  file_due_ = true;
+}
+
 void ProgressReporter::print(bool) {
   if (!active_) return;
-  const double elapsed = seconds(Clock::now());
+  const auto now = Clock::now();
+  const double elapsed = seconds(now);
   std::string line =
       formatRateLine(stage_, done_, total_, recent_.rate(elapsed, done_), elapsed, unit_);
   if (!note_.empty()) line += " (" + note_ + ")";
+  if (!file_.empty() && (file_due_ || now - last_file_ >= std::chrono::seconds(5))) {
+    file_due_ = false;
+    last_file_ = now;
+    const auto unix_s = std::chrono::duration_cast<std::chrono::seconds>(
+                            std::chrono::system_clock::now().time_since_epoch())
+                            .count();
+    try {
+      std::error_code ec;
+      std::filesystem::create_directories(std::filesystem::path(file_).parent_path(), ec);
+      writeFileAtomically(file_, std::to_string(unix_s) + "\n" + line + "\n");
+    } catch (const std::exception&) {
+      // Advisory: the run goes on without it.
+    }
+  }
   if (mode_ == Mode::kTerminal) {
     // The logger's lock keeps a log line from landing in the middle of this one.
     std::unique_lock<std::mutex> lock;

@@ -699,10 +699,13 @@ RunResult runCase(const SweepCase& sc, const ModuleRegistry& registry, const Run
       what += " " + kv.first + "=" + kv.second;
     logger.info("sweep", "case" + what);
     ProgressReporter plain(ProgressReporter::Mode::kPlain, &logger);
+    ProgressReporter* shown = progress ? progress : &plain;
+    // The case's latest progress line, for `powderbed status`.
+    shown->setFile((dir / "resume" / "progress").string());
     RunOptions o{dir,
                  threads,
                  &logger,
-                 progress ? progress : &plain,
+                 shown,
                  options.cache_dir.empty() ? options.run_dir / "cache" : options.cache_dir,
                  options.resume,
                  options.restart_unfinished,

@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <chrono>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -394,4 +397,80 @@ TEST_F(Cli, AFolderInUseIsNeitherResumedNorCleared) {
     EXPECT_TRUE(fs::exists(dir / "metrics.json"));  // nothing was cleared
   }
   EXPECT_EQ(cli({"run", "--resume", dir.string(), "--log-level", "off"}), kExitOk) << err.str();
+}
+
+// `powderbed status` reads where a sweep stands from its folder alone: the cases not
+// begun, the one interrupted (with the nodes it finished and its last progress line and
+// how old that is), a case running while the folder's lock is held, and every case done
+// at the end. A folder that holds no run is bad input.
+TEST_F(Cli, StatusSaysWhereEachCaseOfASweepStands) {
+  registry.addProductCodec(product::kParticles, powderbed::testing::sphereTextCodec());
+  const std::string file = tmp.write("sweep.yaml", std::string(kStopping) + R"(sweep:
+  parameters:
+    src.count: [2, 3, 4]
+)");
+  const fs::path dir = tmp.path() / "sweep";
+  EXPECT_EQ(cli({"run", file, "--out", dir.string(), "-j", "1", "--log-level", "off"}),
+            kExitRunFailed);
+  out.str("");
+  EXPECT_EQ(cli({"status", dir.string()}), kExitOk) << err.str();
+  std::string s = out.str();
+  EXPECT_NE(s.find(dir.string() + ": sweep stopping, last try interrupted\n"), std::string::npos)
+      << s;
+  EXPECT_NE(s.find("  case_000  interrupted src.count=2\n    finished: src, stop\n"),
+            std::string::npos)
+      << s;
+  EXPECT_NE(s.find("  case_001  not begun   src.count=3\n"), std::string::npos) << s;
+  EXPECT_NE(s.find("3 cases: 1 interrupted, 2 not begun\n"), std::string::npos) << s;
+  // The last progress line the case's process kept, ten minutes old.
+  const auto now = std::chrono::duration_cast<std::chrono::seconds>(
+                       std::chrono::system_clock::now().time_since_epoch())
+                       .count();
+  const fs::path progress = dir / "case_000" / "resume" / "progress";
+  std::ofstream(progress) << (now - 600) << "\nstop: 50.0% 10 steps/s ETA 5.0 s\n";
+  out.str("");
+  EXPECT_EQ(cli({"status", dir.string()}), kExitOk);
+  EXPECT_NE(out.str().find("    last: stop: 50.0% 10 steps/s ETA 5.0 s (10 min ago); finished: "
+                           "src, stop\n"),
+            std::string::npos)
+      << out.str();
+  {
+    // A process holds the folder and the case's line is fresh: running.
+    RunFolderLock held(dir);
+    std::ofstream(progress) << now << "\nstop: 60.0% 10 steps/s ETA 4.0 s\n";
+    out.str("");
+    EXPECT_EQ(cli({"status", dir.string()}), kExitOk);
+    s = out.str();
+    EXPECT_NE(s.find(", in use by process " + std::to_string(::getpid()) + "\n"), std::string::npos)
+        << s;
+    EXPECT_NE(
+        s.find(
+            "  case_000  running     src.count=2\n    stop: 60.0% 10 steps/s ETA 4.0 s; finished"),
+        std::string::npos)
+        << s;
+    EXPECT_NE(s.find("3 cases: 1 running, 2 not begun\n"), std::string::npos) << s;
+  }
+  for (int tries = 0; tries < 8; ++tries) {
+    clearStopRequest();
+    if (cli({"run", "--resume", dir.string(), "-j", "1", "--log-level", "off"}) == kExitOk) break;
+  }
+  out.str("");
+  EXPECT_EQ(cli({"status", dir.string()}), kExitOk);
+  s = out.str();
+  EXPECT_NE(s.find("last try ok\n"), std::string::npos) << s;
+  EXPECT_NE(s.find("  case_002  done        src.count=4\n"), std::string::npos) << s;
+  EXPECT_NE(s.find("3 cases: 3 done\n"), std::string::npos) << s;
+  // A single run that failed gives the failure's message.
+  const std::string fail = tmp.write("fail.yaml", "nodes:\n  boom: {module: t_fail}\n");
+  EXPECT_EQ(cli({"run", fail, "--out", (tmp.path() / "f").string(), "--log-level", "off"}),
+            kExitRunFailed);
+  out.str("");
+  EXPECT_EQ(cli({"status", (tmp.path() / "f").string()}), kExitOk);
+  EXPECT_NE(out.str().find(": run fail, last try failed\n  failed: "), std::string::npos)
+      << out.str();
+  // Not a run folder, or none given: one sentence, exit 2.
+  EXPECT_EQ(cli({"status", tmp.path().string()}), kExitBadInput);
+  EXPECT_NE(err.str().find("powderbed status: "), std::string::npos) << err.str();
+  EXPECT_EQ(cli({"status"}), kExitBadInput);
+  EXPECT_NE(err.str().find("missing the run folder"), std::string::npos) << err.str();
 }

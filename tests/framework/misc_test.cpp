@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <chrono>
 #include <cmath>
 #include <csignal>
 #include <filesystem>
@@ -169,6 +170,40 @@ TEST(Progress, NoteIsShownAfterTheLineUntilTheNextStage) {
   const auto settle = text.find("settle:");
   ASSERT_NE(settle, std::string::npos) << text;
   EXPECT_EQ(text.find("competing", settle), std::string::npos) << text;
+}
+
+// The latest line also goes to the progress file (with the time it was written) for
+// `powderbed status`: the first line of a stage at once, later ones at most every 5 s.
+TEST(Progress, TheLatestLineIsKeptInTheProgressFile) {
+  powderbed::testing::TempDir tmp{"progress_file"};
+  const auto file = tmp.path() / "case" / "resume" / "progress";
+  ProgressReporter r(ProgressReporter::Mode::kPlain, nullptr, 0.0);
+  r.setFile(file.string());
+  r.begin("spread", 100);
+  const auto before = std::chrono::duration_cast<std::chrono::seconds>(
+                          std::chrono::system_clock::now().time_since_epoch())
+                          .count();
+  ::testing::internal::CaptureStderr();
+  r.update(10);
+  r.update(20);  // within 5 s of the first: the file keeps the first
+  ::testing::internal::GetCapturedStderr();
+  r.end();
+  const std::string text = powderbed::testing::readFile(file.string());
+  const auto nl = text.find('\n');
+  ASSERT_NE(nl, std::string::npos) << text;
+  const long long t = std::stoll(text.substr(0, nl));
+  EXPECT_GE(t, before);
+  EXPECT_LE(t, before + 5);
+  EXPECT_EQ(text.substr(nl + 1, 15), "spread:  10.0% ") << text;
+  EXPECT_EQ(text.back(), '\n');
+  // Another file (the next case): its first line at once.
+  r.setFile((tmp.path() / "other").string());
+  r.begin("settle", 100);
+  ::testing::internal::CaptureStderr();
+  r.update(50);
+  ::testing::internal::GetCapturedStderr();
+  EXPECT_NE(powderbed::testing::readFile((tmp.path() / "other").string()).find("settle:  50.0% "),
+            std::string::npos);
 }
 
 // numpy.quantile / statistics.quantiles(method='inclusive') of the same values, worked by

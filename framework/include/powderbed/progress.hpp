@@ -54,6 +54,10 @@ class ProgressReporter {
   /// count only what is done from now on.
   void setStart(std::uint64_t done);
   void end();
+  /// Also keeps the latest line in `path`, with the time it was written (at most every
+  /// few seconds; "" for none), for `powderbed status` to read: "<unix seconds>\n<line>\n".
+  /// An advisory file: one that cannot be written is left as it was.
+  void setFile(const std::string& path);
   /// Clears a terminal line (before a log line is printed).
   void clearLine();
   Mode mode() const { return mode_; }
@@ -75,9 +79,10 @@ class ProgressReporter {
   Logger* log_;
   double plain_interval_s_;
   std::mutex mutex_;
-  std::string stage_, unit_, note_;
+  std::string stage_, unit_, note_, file_;
   std::uint64_t total_ = 0, done_ = 0, start_done_ = 0;
-  Clock::time_point start_, last_print_;
+  Clock::time_point start_, last_print_, last_file_;
+  bool file_due_ = true;  // the next line goes to file_ whatever the time since the last
   RecentRate recent_;
   double seconds(Clock::time_point t) const {
     return std::chrono::duration<double>(t - start_).count();
