@@ -13,6 +13,7 @@
 #include <set>
 #include <sstream>
 
+#include "cli_args.hpp"
 #include "powderbed/calibrator.hpp"
 #include "powderbed/core_budget.hpp"
 #include "powderbed/interrupt.hpp"
@@ -156,16 +157,8 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
       "seed", po::value(&seed_text), "random seed (overrides pipeline.seed)")(
       "force", "reuse a non-empty run folder (its contents are removed)")(
       "log-level", po::value(&log_level), "trace, debug, info, warn, error or off");
-  po::options_description hidden;
   std::string file;
-  hidden.add_options()("file", po::value(&file));
-  po::options_description all;
-  all.add(opts).add(hidden);
-  po::positional_options_description pos;
-  pos.add("file", 1);
-  po::variables_map vm;
-  po::store(po::command_line_parser(args).options(all).positional(pos).run(), vm);
-  po::notify(vm);
+  const po::variables_map vm = cli_detail::parseArgs(args, opts, "file", file);
   if (vm.count("help")) {
     out << opts << "\n";
     return kExitOk;
@@ -397,16 +390,8 @@ int cmdValidate(const std::vector<std::string>& args, const ModuleRegistry& regi
   std::vector<std::string> sets;
   opts.add_options()("help,h", "this text")("set,s", po::value(&sets)->composing(),
                                             "override a value as for 'run' (repeatable)");
-  po::options_description hidden;
   std::string file;
-  hidden.add_options()("file", po::value(&file));
-  po::options_description all;
-  all.add(opts).add(hidden);
-  po::positional_options_description pos;
-  pos.add("file", 1);
-  po::variables_map vm;
-  po::store(po::command_line_parser(args).options(all).positional(pos).run(), vm);
-  po::notify(vm);
+  const po::variables_map vm = cli_detail::parseArgs(args, opts, "file", file);
   if (vm.count("help")) {
     out << opts << "\n";
     return kExitOk;

@@ -10,6 +10,7 @@
 #include <map>
 #include <sstream>
 
+#include "cli_args.hpp"
 #include "powderbed/cli.hpp"
 #include "powderbed/config_tree.hpp"
 #include "powderbed/pipeline.hpp"
@@ -124,16 +125,8 @@ State stateOf(const fs::path& dir, bool held) {
 int cmdStatus(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
   po::options_description opts("powderbed status RUN_DIR");
   opts.add_options()("help,h", "this text");
-  po::options_description hidden;
   std::string dir_text;
-  hidden.add_options()("dir", po::value(&dir_text));
-  po::options_description all;
-  all.add(opts).add(hidden);
-  po::positional_options_description pos;
-  pos.add("dir", 1);
-  po::variables_map vm;
-  po::store(po::command_line_parser(args).options(all).positional(pos).run(), vm);
-  po::notify(vm);
+  const po::variables_map vm = cli_detail::parseArgs(args, opts, "dir", dir_text);
   if (vm.count("help")) {
     out << opts
         << "\nWhere a run or a sweep stands: each case done, running (with its "

@@ -228,6 +228,14 @@ nodes:
   sink: {module: t_sink, inputs: {particles: src.particles}}
 )";
 
+// kStopping over three cases: each try of the sweep finishes a case and stops in the next.
+std::string stoppingSweep() {
+  return std::string(kStopping) + R"(sweep:
+  parameters:
+    src.count: [2, 3, 4]
+)";
+}
+
 std::string slurp(const fs::path& p) {
   std::ifstream in(p);
   std::stringstream s;
@@ -337,10 +345,7 @@ TEST_F(Cli, AMovedRunFolderResumesFromItsOwnCopyOfThePipeline) {
 // (not run again), and summary.csv ends with every case.
 TEST_F(Cli, ResumedSweepKeepsFinishedCasesAndEndsWithEveryCase) {
   registry.addProductCodec(product::kParticles, powderbed::testing::sphereTextCodec());
-  const std::string file = tmp.write("sweep.yaml", std::string(kStopping) + R"(sweep:
-  parameters:
-    src.count: [2, 3, 4]
-)");
+  const std::string file = tmp.write("sweep.yaml", stoppingSweep());
   const fs::path dir = tmp.path() / "sweep";
   EXPECT_EQ(cli({"run", file, "--out", dir.string(), "-j", "1", "--log-level", "off"}),
             kExitRunFailed);
@@ -405,10 +410,7 @@ TEST_F(Cli, AFolderInUseIsNeitherResumedNorCleared) {
 // at the end. A folder that holds no run is bad input.
 TEST_F(Cli, StatusSaysWhereEachCaseOfASweepStands) {
   registry.addProductCodec(product::kParticles, powderbed::testing::sphereTextCodec());
-  const std::string file = tmp.write("sweep.yaml", std::string(kStopping) + R"(sweep:
-  parameters:
-    src.count: [2, 3, 4]
-)");
+  const std::string file = tmp.write("sweep.yaml", stoppingSweep());
   const fs::path dir = tmp.path() / "sweep";
   EXPECT_EQ(cli({"run", file, "--out", dir.string(), "-j", "1", "--log-level", "off"}),
             kExitRunFailed);
