@@ -409,6 +409,23 @@ void applyOverride(ConfigNode& root, const std::string& key, ConfigNode value,
     return;
   }
   const std::string node = key.substr(0, dot), param = key.substr(dot + 1);
+  if (node == "sweep") {
+    // sweep.AXIS: the values of one of the sweep's axes (a subset of a study, one seed of
+    // it); the axis is a sweep key as written, dots and all (sweep.pipeline.seed).
+    ConfigNode* sweep = root.find("sweep");
+    ConfigNode* axes = sweep && sweep->isMap() ? sweep->find("parameters") : nullptr;
+    if (!axes || !axes->isMap()) fail("the pipeline has no sweep");
+    if (!axes->find(param)) {
+      std::string names;
+      for (const auto& e : axes->entries())
+        names += (names.empty() ? "" : ", ") + e.key;
+      fail("the sweep has no axis '" + param + "' (its axes: " + names + ")");
+    }
+    if (!value.isSequence() && !value.isMap())
+      fail("a sweep axis takes a list of values ([a, b]) or {values: [...], unit: U}");
+    axes->set(param, std::move(value), mark);
+    return;
+  }
   if (node == "materials") {
     // materials.NAME.property: a material of the file, or a Table 1 preset, which is then
     // added to the file as {preset: NAME, property: value}.
@@ -432,7 +449,9 @@ void applyOverride(ConfigNode& root, const std::string& key, ConfigNode value,
     return;
   }
   if (param.empty() || param.find('.') != std::string::npos)
-    fail("expected node.parameter, materials.NAME.property, variable, or pipeline.seed");
+    fail(
+        "expected node.parameter, materials.NAME.property, variable, pipeline.seed or "
+        "sweep.AXIS");
   if (node == "pipeline") {
     if (param != "seed") fail("only pipeline.seed can be set this way");
     ConfigNode* meta = root.find("pipeline");

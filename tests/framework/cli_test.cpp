@@ -174,6 +174,44 @@ TEST_F(Cli, AFailedRunExitsOneAndAParameterRefusedAtRunTimeTwo) {
   EXPECT_TRUE(fs::exists(tmp.path() / "r" / "metrics.json"));
 }
 
+// `--set sweep.AXIS=[...]` runs part of a sweep (one seed of a study, some of its values)
+// without a copy of the pipeline; the axis is named as the sweep writes it, dots and all.
+// An axis the sweep does not have, or a value that is not a list, is named (exit 2).
+TEST_F(Cli, SetSweepAxisRunsPartOfASweep) {
+  const std::string file = tmp.write("axes.yaml", std::string(kGood) + R"(sweep:
+  parameters:
+    src.count: [2, 3, 4]
+    pipeline.seed: [1, 2, 3]
+)");
+  EXPECT_EQ(cli({"validate", file}), kExitOk) << err.str();
+  EXPECT_NE(out.str().find("9 sweep cases"), std::string::npos) << out.str();
+  out.str("");
+  EXPECT_EQ(cli({"validate", file, "--set", "sweep.pipeline.seed=[2]", "--set",
+                 "sweep.src.count=[4, 2]"}),
+            kExitOk)
+      << err.str();
+  EXPECT_NE(out.str().find("2 sweep cases"), std::string::npos) << out.str();
+  const fs::path dir = tmp.path() / "part";
+  EXPECT_EQ(cli({"run", file, "--out", dir.string(), "--set", "sweep.pipeline.seed=[2]", "--set",
+                 "sweep.src.count=[4, 2]", "--log-level", "off"}),
+            kExitOk)
+      << err.str();
+  const std::string summary = powderbed::testing::readFile(dir / "summary.csv");
+  EXPECT_NE(summary.find("\ncase_000,ok,4,2,"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("\ncase_001,ok,2,2,"), std::string::npos) << summary;
+  EXPECT_EQ(summary.find("case_002"), std::string::npos) << summary;
+  EXPECT_EQ(cli({"validate", file, "--set", "sweep.src.colour=[1]"}), kExitBadInput);
+  EXPECT_NE(err.str().find("key 'sweep.src.colour': the sweep has no axis 'src.colour' (its "
+                           "axes: src.count, pipeline.seed)"),
+            std::string::npos)
+      << err.str();
+  EXPECT_EQ(cli({"validate", file, "--set", "sweep.src.count=3"}), kExitBadInput);
+  EXPECT_NE(err.str().find("a sweep axis takes a list of values"), std::string::npos) << err.str();
+  EXPECT_EQ(cli({"validate", tmp.write("plain.yaml", kGood), "--set", "sweep.src.count=[3]"}),
+            kExitBadInput);
+  EXPECT_NE(err.str().find("the pipeline has no sweep"), std::string::npos) << err.str();
+}
+
 TEST_F(Cli, ModulesAndConfigDefault) {
   EXPECT_EQ(cli({"modules"}), kExitOk);
   for (const char* name : {"t_source", "t_grow", "t_sink", "t_bed"})
