@@ -142,7 +142,7 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
   std::vector<std::string> sets;
   int threads = 0;
   std::string seed_text;
-  std::string resume_dir;
+  std::string resume_dir, cache_text;
   opts.add_options()("help,h", "this text")("out,o", po::value(&out_dir),
                                             "run folder (default runs/<pipeline>-<timestamp>)")(
       "resume", po::value(&resume_dir),
@@ -156,7 +156,10 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
       "threads (default and most: the cores this process may use)")(
       "seed", po::value(&seed_text), "random seed (overrides pipeline.seed)")(
       "force", "reuse a non-empty run folder (its contents are removed)")(
-      "log-level", po::value(&log_level), "trace, debug, info, warn, error or off");
+      "cache", po::value(&cache_text),
+      "the folder for results the cases may share, the settled piles (default DIR/cache): "
+      "give two runs on the same powder the same one")("log-level", po::value(&log_level),
+                                                       "trace, debug, info, warn, error or off");
   std::string file;
   const po::variables_map vm = cli_detail::parseArgs(args, opts, "file", file);
   if (vm.count("help")) {
@@ -165,7 +168,7 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
   }
   const bool resuming = vm.count("resume") > 0;
   if (resuming) {
-    for (const char* o : {"out", "set", "seed", "force"})
+    for (const char* o : {"out", "set", "seed", "force", "cache"})
       if (vm.count(o)) {
         err << "powderbed run: --resume takes the run's own pipeline and settings; --" << o
             << " cannot be given with it\n";
@@ -196,6 +199,7 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
     }
     file = invocation.file;
     sets = invocation.sets;
+    cache_text = invocation.cache_dir;
     // A moved run folder (another disk, another machine) resumes from its own copy of the
     // pipeline, which has the overrides applied already; the hash below still checks it.
     std::error_code ec;
@@ -211,6 +215,14 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
     return kExitBadInput;
   }
   const LogLevel level = parseLogLevel(log_level);
+  if (vm.count("cache") && cache_text.empty()) {
+    err << "powderbed run: --cache needs a folder (leave it out for the run folder's cache/)\n";
+    return kExitBadInput;
+  }
+  if (!cache_text.empty()) {
+    std::error_code ec;
+    cache_text = std::filesystem::absolute(cache_text, ec).lexically_normal().string();
+  }
   if (vm.count("out") && out_dir.empty()) {
     err << "powderbed run: --out needs a folder (leave it out for runs/<pipeline>-<time>)\n";
     return kExitBadInput;
@@ -277,8 +289,8 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
       prepareRunFolder(dir, vm.count("force") > 0);
       folder_lock = std::make_unique<RunFolderLock>(dir);
       std::error_code ec;
-      writeInvocation(dir,
-                      {std::filesystem::absolute(file, ec).string(), sets, seed_opt, config_hash});
+      writeInvocation(dir, {std::filesystem::absolute(file, ec).string(), sets, seed_opt,
+                            config_hash, cache_text});
       writePipelineCopy(dir, std::filesystem::absolute(file, ec).string(), emitYaml(l.spec.root));
     } catch (const std::exception& e) {
       folder_error = e.what();
@@ -321,7 +333,13 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
   if (!resumed_from_copy.empty())
     logger.info("powderbed",
                 resumed_from_copy + " is gone; the pipeline is the run's own copy, " + file);
-  RunOptions o{dir, threads, &logger, &progress, {}, resuming, vm.count("restart-unfinished") > 0};
+  RunOptions o{dir,
+               threads,
+               &logger,
+               &progress,
+               std::filesystem::path(cache_text),
+               resuming,
+               vm.count("restart-unfinished") > 0};
   const NodeSpec* apart = world.active() && l.cases.empty() && !l.spec.calibrate
                               ? firstIndependentRepeat(l.spec, registry)
                               : nullptr;

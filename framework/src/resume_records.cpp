@@ -230,6 +230,7 @@ void writeInvocation(const std::filesystem::path& run_dir, const Invocation& inv
     t += "set\t" + s + "\n";
   if (inv.seed) t += "seed\t" + std::to_string(*inv.seed) + "\n";
   t += "config\t" + inv.config_hash + "\n";
+  if (!inv.cache_dir.empty()) t += "cache\t" + inv.cache_dir + "\n";
   resume_detail::writeFileAtomically(run_dir / "resume" / "invocation.txt", t + "# end\n");
 }
 
@@ -332,6 +333,8 @@ Invocation readInvocation(const std::filesystem::path& run_dir) {
       inv.seed = std::strtoull(f[1].c_str(), nullptr, 10);
     } else if (f[0] == "config" && f.size() == 2) {
       inv.config_hash = f[1];
+    } else if (f[0] == "cache" && f.size() == 2) {
+      inv.cache_dir = f[1];
     } else {
       throw RunFolderError(p.string() + " is damaged: a line starts with '" + f[0] + "'");
     }

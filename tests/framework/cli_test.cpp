@@ -212,6 +212,55 @@ TEST_F(Cli, SetSweepAxisRunsPartOfASweep) {
   EXPECT_NE(err.str().find("the pipeline has no sweep"), std::string::npos) << err.str();
 }
 
+// `--cache DIR` puts the results that cases may share (the spread module's settled piles)
+// in a folder of the user's, so that two runs on the same powder (two studies) share
+// them; `--resume` keeps it. Without it each run has its own, <run>/cache.
+TEST_F(Cli, RunsGivenOneCacheShareIt) {
+  const std::string file = tmp.write("cache.yaml", R"(
+pipeline: {name: cached}
+nodes:
+  mark: {module: t_cache}
+sweep:
+  parameters:
+    pipeline.seed: [1, 2]
+)");
+  const fs::path cache = tmp.path() / "shared_cache";
+  const auto reused = [&](const fs::path& dir) {
+    const std::string summary = powderbed::testing::readFile(dir / "summary.csv");
+    std::string flags;
+    for (const char* c : {"case_000,ok,", "case_001,ok,"}) {
+      const auto at = summary.find(c);
+      if (at == std::string::npos) return summary;
+      const std::string row = summary.substr(at, summary.find('\n', at) - at);
+      flags += row.substr(row.find(',', std::string(c).size()) + 1, 1);
+    }
+    return flags;
+  };
+  const fs::path a = tmp.path() / "a", b = tmp.path() / "b", c = tmp.path() / "c";
+  EXPECT_EQ(cli({"run", file, "--out", a.string(), "-j", "1", "--cache", cache.string(),
+                 "--log-level", "off"}),
+            kExitOk)
+      << err.str();
+  EXPECT_EQ(reused(a), "01");  // the first case left the mark, the second found it
+  EXPECT_TRUE(fs::exists(cache / "mark"));
+  EXPECT_FALSE(fs::exists(a / "cache"));
+  EXPECT_NE(powderbed::testing::readFile(a / "resume" / "invocation.txt")
+                .find("cache\t" + cache.string() + "\n"),
+            std::string::npos);
+  EXPECT_EQ(cli({"run", file, "--out", b.string(), "-j", "1", "--cache", cache.string(),
+                 "--log-level", "off"}),
+            kExitOk)
+      << err.str();
+  EXPECT_EQ(reused(b), "11");  // another run, the same cache
+  EXPECT_EQ(cli({"run", file, "--out", c.string(), "-j", "1", "--log-level", "off"}), kExitOk);
+  EXPECT_EQ(reused(c), "01");  // its own
+  EXPECT_TRUE(fs::exists(c / "cache" / "mark"));
+  EXPECT_EQ(cli({"run", "--resume", a.string(), "--cache", cache.string()}), kExitBadInput);
+  EXPECT_NE(err.str().find("--cache cannot be given with it"), std::string::npos) << err.str();
+  EXPECT_EQ(cli({"run", file, "--out", (tmp.path() / "d").string(), "--cache", ""}), kExitBadInput);
+  EXPECT_NE(err.str().find("--cache needs a folder"), std::string::npos) << err.str();
+}
+
 TEST_F(Cli, ModulesAndConfigDefault) {
   EXPECT_EQ(cli({"modules"}), kExitOk);
   for (const char* name : {"t_source", "t_grow", "t_sink", "t_bed"})

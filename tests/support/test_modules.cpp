@@ -191,6 +191,27 @@ void registerTestModules(ModuleRegistry& r) {
   }
   {
     ModuleInfo m;
+    m.name = "t_cache";
+    m.summary = "test: finds or leaves a mark in the run's cache folder";
+    m.outputs = {{"metrics", {product::kMetrics}, true, "reused"}};
+    m.make = [](const Params&) {
+      return lambda([](RunContext& ctx, PortData& io) {
+        const auto mark = ctx.cacheDir() / "mark";
+        const bool reused = std::filesystem::exists(mark);
+        if (!reused) {
+          std::filesystem::create_directories(ctx.cacheDir());
+          std::ofstream(mark) << ctx.runDir().string() << "\n";
+        }
+        ctx.metric("reused", reused ? 1.0 : 0.0, "1");
+        auto out = std::make_shared<MetricsProduct>();
+        out->metrics.push_back({"reused", reused ? 1.0 : 0.0, "1"});
+        io.setOutput("metrics", out);
+      });
+    };
+    r.add(m);
+  }
+  {
+    ModuleInfo m;
     m.name = "t_stop";
     m.summary = "test: requests a stop";
     m.outputs = {{"particles", {product::kParticles}, true, "empty"}};

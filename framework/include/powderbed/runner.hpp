@@ -92,6 +92,7 @@ struct Invocation {
   std::vector<std::string> sets;  // --set overrides, in order
   std::optional<std::uint64_t> seed;
   std::string config_hash;  // of the pipeline as loaded, overrides applied
+  std::string cache_dir;    // --cache, absolute; empty: <run>/cache
 };
 void writeInvocation(const std::filesystem::path& run_dir, const Invocation& inv);
 /// The run's own copy of its pipeline as loaded (overrides applied, includes expanded),
