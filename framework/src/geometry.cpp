@@ -2,23 +2,37 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace powderbed {
 namespace {
 
-// Antiderivative of sqrt(rho^2 - x^2).
+// Antiderivative of sqrt(rho^2 - x^2), given s = sqrt(rho^2 - x^2): as atan2, which keeps
+// its digits where x / rho is near 1 (asin(x / rho) there has only half of them).
+double circleIntegral(double x, double s, double rho) {
+  return 0.5 * (x * s + rho * rho * std::atan2(x, s));
+}
+// The same at any x in [-rho, rho]; (rho - x)(rho + x) rather than rho^2 - x^2, which
+// cancels where |x| is near rho.
 double circleIntegral(double x, double rho) {
   x = std::clamp(x, -rho, rho);
-  return 0.5 * (x * std::sqrt(std::max(0.0, rho * rho - x * x)) + rho * rho * std::asin(x / rho));
+  return circleIntegral(x, std::sqrt(std::max(0.0, (rho - x) * (rho + x))), rho);
 }
 
 // Area of the disc (centre origin, radius rho) with x <= a and y <= b.
 double quadrantArea(double a, double b, double rho) {
   a = std::min(a, rho);
   if (a <= -rho || b <= -rho) return 0.0;
-  auto S = [rho](double x) { return circleIntegral(x, rho); };
+  // S at +-xb, where the chord y = b meets the circle: sqrt(rho^2 - xb^2) is |b| itself. (A
+  // disc cut near its middle, |b| << rho, has xb / rho within round-off of 1; taking the
+  // root of rho^2 - xb^2 there kept half the digits, and the quadrature of a sphere centred
+  // 1e-10 m from a face ran for hours on the noise.)
+  const double xb = std::sqrt(std::max(0.0, (rho - std::abs(b)) * (rho + std::abs(b))));
+  auto S = [rho, xb, b](double x) {
+    if (x == xb || x == -xb) return circleIntegral(x, std::abs(b), rho);
+    return circleIntegral(x, rho);
+  };
   if (b >= rho) return 2.0 * (S(a) - S(-rho));
-  const double xb = std::sqrt(std::max(0.0, rho * rho - b * b));
   // Integral of the column length L(x) from -rho to a, piecewise:
   //   b >= 0: L = 2 s on |x| > xb, b + s on |x| <= xb;
   //   b <  0: L = b + s on |x| <= xb, 0 elsewhere.
@@ -54,13 +68,25 @@ double gauss8(const F& f, double a, double b) {
   return s * h;
 }
 
+// Bisects until the two halves agree with the whole to within tol (halved with each
+// split). On an integrand that is smooth inside [a, b], with at worst a square-root kink at
+// an end (the cuts below), the difference falls by 2^1.5 or more with each split; where it
+// stops falling (by less than half, twice in a row), what is left is the integrand's round-off,
+// which no split removes, and the halves are taken as they are. Without that stop, a sphere whose
+// centre lies within round-off of a face (a bed's sphere 1e-10 m from a periodic boundary)
+// split every interval down to `depth`: 2^30 evaluations, a hang of the analyser.
 template <class F>
-double adaptive(const F& f, double a, double b, double whole, double tol, int depth) {
+double adaptive(const F& f, double a, double b, double whole, double tol, double last_err,
+                int stalls, int depth) {
   const double m = 0.5 * (a + b);
   const double left = gauss8(f, a, m), right = gauss8(f, m, b);
-  if (depth <= 0 || std::abs(left + right - whole) <= tol) return left + right;
-  return adaptive(f, a, m, left, 0.5 * tol, depth - 1) +
-         adaptive(f, m, b, right, 0.5 * tol, depth - 1);
+  const double err = std::abs(left + right - whole);
+  if (depth <= 0 || err <= tol) return left + right;
+  // Two splits in a row that did not halve the difference: round-off.
+  stalls = err > 0.5 * last_err ? stalls + 1 : 0;
+  if (stalls >= 2) return left + right;
+  return adaptive(f, a, m, left, 0.5 * tol, err, stalls, depth - 1) +
+         adaptive(f, m, b, right, 0.5 * tol, err, stalls, depth - 1);
 }
 
 }  // namespace
@@ -111,7 +137,8 @@ double sphereBoxVolume(const std::array<double, 3>& c, double r, const Box& box)
   double v = 0.0;
   for (int i = 0; i + 1 < n; ++i) {
     if (cuts[i + 1] <= cuts[i]) continue;
-    v += adaptive(area, cuts[i], cuts[i + 1], gauss8(area, cuts[i], cuts[i + 1]), tol, 30);
+    v += adaptive(area, cuts[i], cuts[i + 1], gauss8(area, cuts[i], cuts[i + 1]), tol,
+                  std::numeric_limits<double>::infinity(), 0, 30);
   }
   return v;
 }

@@ -29,6 +29,27 @@ TEST(Geometry, WholeHalfQuarterAndEighthSpheres) {
   EXPECT_DOUBLE_EQ(sphereBoxVolume({0, 0, 20}, 1.0, kBig), 0.0);
 }
 
+// A sphere whose centre lies within round-off of a face of the box (in a settled bed, a
+// sphere 1e-10 m from the periodic boundary, 5e-6 of its radius): the side holding the
+// centre is half the sphere and a slab, V / 2 + pi (r^2 d - d^3 / 3). The quadrature used
+// to split every interval down to its depth limit there (2^30 evaluations: the analyser
+// ran for hours on one such sphere of a dt-study bed); each of these must end, exact.
+TEST(Geometry, ASphereCentredWithinRoundOffOfAFaceIsHalfASphereAndASlab) {
+  const double r = 18.104237734246528;  // the bed's sphere, um
+  for (double rel : {1e-10, 1e-8, 1e-7, 4.72e-6, 1e-5, 1e-4}) {
+    const double d = rel * r;
+    const double expect = sphereVolume(r) / 2 + M_PI * (r * r * d - d * d * d / 3);
+    for (int axis = 0; axis < 3; ++axis) {
+      Box box{{-100, -100, -100}, {100, 100, 100}};
+      std::array<double, 3> c{0, 0, 0};
+      box.lo[axis] = 0.0, c[axis] = d;  // the centre on the box's side of its face
+      EXPECT_NEAR(sphereBoxVolume(c, r, box), expect, 1e-12 * expect) << rel << " " << axis;
+      box.lo[axis] = -100, box.hi[axis] = 0.0, c[axis] = -d;
+      EXPECT_NEAR(sphereBoxVolume(c, r, box), expect, 1e-12 * expect) << rel << " " << axis;
+    }
+  }
+}
+
 TEST(Geometry, CapsCutByEachFaceMatchTheCapFormula) {
   const double r = 2.0;
   for (double h : {0.1, 0.7, 1.9, 2.0, 3.3}) {
