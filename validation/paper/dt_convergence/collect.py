@@ -117,6 +117,14 @@ def main():
     rows = [[names.get(r[0], r[0])] + r[1:] for r in rows]
     target = os.path.join(here, 'summary_partial.csv')
     kept_header, kept = read_rows(target) if os.path.exists(target) else (header, [])
+    if kept_header != header and set(kept_header) <= set(header):
+        # A case analysed by a later build, whose analyser has more metrics: the study's
+        # columns are kept, the new ones left out (the windows along x are collected with
+        # --profiles for every case alike).
+        extra = [c for c in header if c not in kept_header]
+        print(f'{run}/summary.csv: columns the study does not have, left out: {", ".join(extra)}')
+        rows = [[r[header.index(c)] for c in kept_header] for r in rows]
+        header = kept_header
     if kept_header != header:
         print(f'{target}: its header differs from {run}/summary.csv; nothing written')
         return 2
