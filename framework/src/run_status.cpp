@@ -79,7 +79,7 @@ Progress readProgress(const fs::path& dir) {
 constexpr long long kLiveSeconds = 60;
 
 struct State {
-  std::string word;    // done, failed, running, interrupted, started, not begun
+  std::string word;    // done, failed, running, waiting, interrupted, not begun
   std::string detail;  // the progress line or the failure's message
 };
 
@@ -111,9 +111,9 @@ State stateOf(const fs::path& dir, bool held) {
   if (held && p.present && p.age_s <= kLiveSeconds) {
     s = {"running", p.line};
   } else {
-    // Held but no line in the last minute: waiting (for a shared pile, say), or a build
-    // that writes none.
-    s.word = held ? "started" : "interrupted";
+    // Held, but no line in the last minute: begun in an earlier try and waiting for its
+    // turn, waiting for a pile another case settles, or run by a build that writes none.
+    s.word = held ? "waiting" : "interrupted";
     if (p.present) s.detail = "last: " + p.line + " (" + age(p.age_s) + ")";
   }
   if (!finished.empty()) s.detail += (s.detail.empty() ? "" : "; ") + ("finished: " + finished);
@@ -210,7 +210,7 @@ int cmdStatus(const std::vector<std::string>& args, std::ostream& out, std::ostr
   out << cases.size() << (cases.size() == 1 ? " case:" : " cases:");
   bool first = true;
   for (const char* w :
-       {"done", "running", "started", "interrupted", "failed", "damaged", "not begun"}) {
+       {"done", "running", "waiting", "interrupted", "failed", "damaged", "not begun"}) {
     const auto it = counts.find(w);
     if (it == counts.end()) continue;
     out << (first ? " " : ", ") << it->second << " " << w;

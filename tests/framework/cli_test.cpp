@@ -538,6 +538,13 @@ TEST_F(Cli, StatusSaysWhereEachCaseOfASweepStands) {
         std::string::npos)
         << s;
     EXPECT_NE(s.find("3 cases: 1 running, 2 not begun\n"), std::string::npos) << s;
+    // Held, but the case's line is ten minutes old: it waits (its turn, a pile).
+    std::ofstream(progress) << (now - 600) << "\nstop: 60.0% 10 steps/s ETA 4.0 s\n";
+    out.str("");
+    EXPECT_EQ(cli({"status", dir.string()}), kExitOk);
+    EXPECT_NE(out.str().find("  case_000  waiting     src.count=2\n    last: stop: 60.0%"),
+              std::string::npos)
+        << out.str();
   }
   for (int tries = 0; tries < 8; ++tries) {
     clearStopRequest();
