@@ -222,6 +222,14 @@ int cmdRun(const std::vector<std::string>& args, const ModuleRegistry& registry,
   if (!cache_text.empty()) {
     std::error_code ec;
     cache_text = std::filesystem::absolute(cache_text, ec).lexically_normal().string();
+    // Made now, so that a folder that cannot be is bad input before any node runs, not a
+    // failure when the first pile is saved.
+    std::filesystem::create_directories(cache_text, ec);
+    if (ec || !std::filesystem::is_directory(cache_text)) {
+      err << "powderbed run: --cache " << cache_text << " cannot be made a folder ("
+          << (ec ? ec.message() : std::string("a file of that name is in the way")) << ")\n";
+      return kExitBadInput;
+    }
   }
   if (vm.count("out") && out_dir.empty()) {
     err << "powderbed run: --out needs a folder (leave it out for runs/<pipeline>-<time>)\n";

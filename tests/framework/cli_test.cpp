@@ -259,6 +259,15 @@ sweep:
   EXPECT_NE(err.str().find("--cache cannot be given with it"), std::string::npos) << err.str();
   EXPECT_EQ(cli({"run", file, "--out", (tmp.path() / "d").string(), "--cache", ""}), kExitBadInput);
   EXPECT_NE(err.str().find("--cache needs a folder"), std::string::npos) << err.str();
+  // A cache that cannot be a folder (a file in the way): bad input before any node runs.
+  const std::string in_the_way = tmp.write("not_a_folder", "x");
+  powderbed::testing::executionLog().clear();
+  EXPECT_EQ(cli({"run", file, "--out", (tmp.path() / "e").string(), "--cache", in_the_way,
+                 "--log-level", "off"}),
+            kExitBadInput);
+  EXPECT_NE(err.str().find("--cache " + in_the_way + " cannot be made a folder"), std::string::npos)
+      << err.str();
+  EXPECT_TRUE(powderbed::testing::executionLog().empty());
 }
 
 TEST_F(Cli, ModulesAndConfigDefault) {
